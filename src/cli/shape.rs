@@ -1,0 +1,60 @@
+//! `grains shape <family> --eta X [--json]`: a shape's exact numbers.
+
+use super::{CliError, eta_arg, family_arg, positive_arg};
+use crate::shape::{Family, Shape};
+use clap::Args;
+
+/// Arguments of `grains shape`.
+#[derive(Debug, Args)]
+pub struct ShapeArgs {
+    /// Family: disk, A|trimer, B|rounded-rectangle, C|truncated-triangle, D|elongated-hexagon.
+    #[arg(value_parser = family_arg)]
+    pub family: Family,
+    /// Shape parameter η = ΔR/R (a number, or eta0 = 1 − √3/2); default: the family's
+    /// usual value (0 for disks, 0.3 for A and B, η0 for C and D).
+    #[arg(long, value_parser = eta_arg, allow_hyphen_values = true)]
+    pub eta: Option<f64>,
+    /// Circumscribed radius R (length units; the numbers are for unit areal density).
+    #[arg(long, default_value_t = 1.0, value_parser = positive_arg)]
+    pub radius: f64,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs `grains shape`.
+pub fn run(a: ShapeArgs) -> Result<(), CliError> {
+    let eta = a.eta.unwrap_or(a.family.default_eta());
+    let s = Shape::new(a.family, eta, a.radius)?;
+    if a.json {
+        let v = serde_json::json!({
+            "family": s.family().name(),
+            "letter": s.family().letter(),
+            "eta": s.eta(),
+            "radius": s.circumradius(),
+            "inradius": s.inradius(),
+            "nu": s.nu(),
+            "area": s.area(),
+            "inertia": s.inertia(1.0),
+            "eta_range": s.family().eta_range_text(),
+        });
+        println!("{v}");
+    } else {
+        println!(
+            "{} ({}), η = {}  [valid: {}]",
+            s.family().name(),
+            s.family().letter(),
+            s.eta(),
+            s.family().eta_range_text()
+        );
+        println!("  R (circumscribed)  {:.12}", s.circumradius());
+        println!("  inscribed radius   {:.12}", s.inradius());
+        println!("  ν = area / (π R²)  {:.12}", s.nu());
+        println!("  area               {:.12}", s.area());
+        println!(
+            "  polar moment ∫r²dA {:.12}   (moment of inertia at unit areal density)",
+            s.inertia(1.0)
+        );
+    }
+    Ok(())
+}

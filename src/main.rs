@@ -1,0 +1,32 @@
+//! The `grains` binary: parse, dispatch, print errors. Exit codes: 0 success, 1 a
+//! failure while working, 2 bad input (a value, a file, a terminal that cannot be used).
+
+use clap::Parser;
+use grains::cli::{Cli, run};
+
+fn main() {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            use clap::error::ErrorKind;
+            if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) {
+                let _ = e.print();
+                std::process::exit(0);
+            }
+            // clap's message names the argument, the value and what is allowed; keep it
+            // and drop the trailing hint so the error stays one clear statement.
+            let text = e.render().to_string();
+            let text = text
+                .split("\nFor more information")
+                .next()
+                .unwrap_or(&text)
+                .trim_end();
+            eprintln!("{text}");
+            std::process::exit(2);
+        }
+    };
+    if let Err(e) = run(cli) {
+        eprintln!("error: {e}");
+        std::process::exit(e.exit_code());
+    }
+}
