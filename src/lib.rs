@@ -11,6 +11,7 @@ pub mod contact;
 pub mod draw;
 pub mod effect;
 pub mod math;
+pub mod measure;
 pub mod packing;
 pub mod render;
 pub mod shape;
