@@ -14,6 +14,7 @@ pub mod math;
 pub mod measure;
 pub mod packing;
 pub mod render;
+pub mod scene;
 pub mod shape;
 pub mod solver;
 pub mod world;

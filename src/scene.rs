@@ -1,0 +1,753 @@
+//! Scenes: the TOML file on disk ([`SceneSpec`]) validated into a [`Scene`].
+//!
+//! A scene gives the packing (family, η, N, seed), the method (CD or MD) with its
+//! parameters, the confining pressure and the phases: preparation (deposit + inscribe,
+//! geometric), isotropic compaction, biaxial shear. Each dynamic phase declares its
+//! effects — only those run — and its end criterion. Unknown keys are errors; every
+//! error names the file, the key and what is allowed. Built-in scenes live in
+//! `assets/scenes/` and are compiled into the binary (`demo`, `compaction`, `biaxial`).
+//!
+//! Units (see the README): lengths in mean diameters ⟨d⟩, the confining pressure `p0`
+//! (force / length in 2D) and the areal density ρs set the time unit
+//! `t0 = ⟨d⟩ √(ρs / p0)`. This module only reads and validates; it runs nothing and,
+//! apart from [`Scene::from_file`], touches no files.
+
+use crate::effect::{Effects, Friction, Gravity};
+use crate::math::{Real, Vec2};
+use crate::shape::{Family, Shape, parse_eta};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// Built-in scenes: `(name, TOML text)`.
+pub const BUILTIN: [(&str, &str); 3] = [
+    ("demo", include_str!("../assets/scenes/demo.toml")),
+    (
+        "compaction",
+        include_str!("../assets/scenes/compaction.toml"),
+    ),
+    ("biaxial", include_str!("../assets/scenes/biaxial.toml")),
+];
+
+/// Why a scene is not valid.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SceneError {
+    /// The file could not be read.
+    #[error("cannot read scene file '{file}': {reason}")]
+    Read {
+        /// The file.
+        file: String,
+        /// The cause.
+        reason: String,
+    },
+    /// Not valid TOML, a missing key, a wrong type or an unknown key.
+    #[error("scene '{file}': {message}")]
+    Syntax {
+        /// The file (or built-in name).
+        file: String,
+        /// The parser's message, naming the key and the line.
+        message: String,
+    },
+    /// A value outside what is allowed.
+    #[error("scene '{file}': {key} = {value} is not allowed: {allowed}")]
+    Value {
+        /// The file (or built-in name).
+        file: String,
+        /// The key, dotted.
+        key: String,
+        /// The value given.
+        value: String,
+        /// What is allowed.
+        allowed: String,
+    },
+    /// No built-in scene of that name.
+    #[error(
+        "no built-in scene '{0}': built-in scenes are demo, compaction, biaxial (or give a file with --scene)"
+    )]
+    UnknownBuiltin(String),
+}
+
+// ---------------------------------------------------------------- the file format
+
+/// The TOML file as written on disk.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SceneSpec {
+    /// Scene name.
+    pub name: String,
+    /// One line saying what the scene is for.
+    #[serde(default)]
+    pub description: String,
+    /// The packing.
+    pub packing: PackingSpec,
+    /// The method and its parameters.
+    pub method: MethodSpec,
+    /// The confining pressure p0 (force / length) and the areal density.
+    #[serde(default)]
+    pub material: MaterialSpec,
+    /// The dynamic phases, in order.
+    #[serde(rename = "phase")]
+    pub phases: Vec<PhaseSpec>,
+}
+
+/// `[packing]`: preparation by deposit and inscription.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PackingSpec {
+    /// Family name or letter.
+    pub family: String,
+    /// η: a number, or the string "eta0". Default: the family's usual value.
+    #[serde(default)]
+    pub eta: Option<toml::Value>,
+    /// Number of particles.
+    pub n: i64,
+    /// Seed of radii and orientations.
+    #[serde(default = "one")]
+    pub seed: i64,
+    /// Smallest radius (default 1/(3 ln 3): ⟨d⟩ = 1).
+    #[serde(default)]
+    pub rmin: Option<Real>,
+}
+
+fn one() -> i64 {
+    1
+}
+
+/// `[material]`.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialSpec {
+    /// Confining pressure p0 (force / length). Default 1: sets the force unit.
+    #[serde(default = "unit")]
+    pub pressure: Real,
+    /// Areal density ρs (mass / length²). Default 1: sets the mass unit.
+    #[serde(default = "unit")]
+    pub density: Real,
+}
+
+fn unit() -> Real {
+    1.0
+}
+
+impl Default for MaterialSpec {
+    fn default() -> Self {
+        MaterialSpec {
+            pressure: 1.0,
+            density: 1.0,
+        }
+    }
+}
+
+/// `[method]`.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct MethodSpec {
+    /// "cd" or "md".
+    pub kind: String,
+    /// CD parameters (used when kind = "cd").
+    #[serde(default)]
+    pub cd: Option<CdSpec>,
+    /// MD parameters (used when kind = "md").
+    #[serde(default)]
+    pub md: Option<MdSpec>,
+}
+
+/// `[method.cd]`.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, Default)]
+#[serde(deny_unknown_fields)]
+pub struct CdSpec {
+    /// Time step in units of t0.
+    pub time_step: Option<Real>,
+    /// NLGS tolerance of the quadratic convergence norm.
+    pub tolerance: Option<Real>,
+    /// NLGS iteration cap per step.
+    pub max_iterations: Option<i64>,
+    /// Warm start from the previous step's impulses.
+    pub warm_start: Option<bool>,
+}
+
+/// `[method.md]`.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, Default)]
+#[serde(deny_unknown_fields)]
+pub struct MdSpec {
+    /// Normal stiffness ratio kn / p0.
+    pub stiffness: Option<Real>,
+    /// Normal damping as a fraction of critical.
+    pub damping: Option<Real>,
+    /// Tangential to normal stiffness ratio kt / kn.
+    pub tangential_ratio: Option<Real>,
+    /// Time step as a fraction of the contact time π √(m_min / kn).
+    pub time_step_fraction: Option<Real>,
+}
+
+/// `[[phase]]`.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PhaseSpec {
+    /// "compaction" or "shear".
+    pub kind: String,
+    /// The effects of this phase; an effect not listed does not exist in it.
+    #[serde(default)]
+    pub effects: EffectsSpec,
+    /// Shear only: inertial number of the imposed vertical strain rate (default 1e-3).
+    #[serde(default)]
+    pub inertial_number: Option<Real>,
+    /// When the phase ends.
+    #[serde(default)]
+    pub end: EndSpec,
+}
+
+/// `[phase.effects]`.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, Default)]
+#[serde(deny_unknown_fields)]
+pub struct EffectsSpec {
+    /// `friction = { particle = 0.5, wall = 0.0 }`.
+    pub friction: Option<FrictionSpec>,
+    /// `gravity = { x = 0, y = -1 }` (length / t0²).
+    pub gravity: Option<GravitySpec>,
+    /// `damping = { rate = 0.1 }` (1 / t0); MD only.
+    pub damping: Option<DampingSpec>,
+}
+
+/// Friction coefficients.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct FrictionSpec {
+    /// Between particles.
+    pub particle: Real,
+    /// Between particles and walls.
+    #[serde(default)]
+    pub wall: Real,
+}
+
+/// Gravity vector.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct GravitySpec {
+    /// x component.
+    #[serde(default)]
+    pub x: Real,
+    /// y component.
+    pub y: Real,
+}
+
+/// Damping rate.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct DampingSpec {
+    /// Rate (1 / t0).
+    pub rate: Real,
+}
+
+/// `[phase.end]`.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, Default)]
+#[serde(deny_unknown_fields)]
+pub struct EndSpec {
+    /// Compaction: kinetic energy per particle below this, in units of p0 ⟨d⟩².
+    pub kinetic_energy: Option<Real>,
+    /// Compaction: relative change of ρ over the check window below this.
+    pub packing_fraction_change: Option<Real>,
+    /// Compaction: the check window, in time units t0.
+    pub window: Option<Real>,
+    /// Shear: vertical strain at which the phase ends (default 0.3).
+    pub vertical_strain: Option<Real>,
+    /// Any phase: hard cap on its steps (the phase stops there and says so).
+    pub max_steps: Option<i64>,
+}
+
+// ---------------------------------------------------------------- the validated scene
+
+/// The method and its validated parameters.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum Method {
+    /// Contact dynamics.
+    Cd(CdSettings),
+    /// Molecular dynamics.
+    Md(MdSettings),
+}
+
+impl Method {
+    /// "cd" or "md".
+    pub fn name(&self) -> &'static str {
+        match self {
+            Method::Cd(_) => "cd",
+            Method::Md(_) => "md",
+        }
+    }
+}
+
+/// CD settings, in scene units.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CdSettings {
+    /// Time step (t0). Default 2e-3 t0: a grain under p0 moves far less than 1e-3 ⟨d⟩ per
+    /// step at quasi-static rates, so the contact set of a step is the right one.
+    pub time_step: Real,
+    /// NLGS tolerance (default 1.666e-4, the LMGC90 community's habit).
+    pub tolerance: Real,
+    /// NLGS iteration cap per step (default 2000).
+    pub max_iterations: u32,
+    /// Warm start (default true).
+    pub warm_start: bool,
+}
+
+impl Default for CdSettings {
+    fn default() -> Self {
+        CdSettings {
+            time_step: 2e-3,
+            tolerance: 1.666e-4,
+            max_iterations: 2000,
+            warm_start: true,
+        }
+    }
+}
+
+/// MD settings, in scene units.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct MdSettings {
+    /// kn / p0 (default 1e4: overlaps of 1e-4 ⟨d⟩ under p0, rigid for the benchmark).
+    pub stiffness: Real,
+    /// Normal damping as a fraction of critical (default 0.95: restitution ≈ 0).
+    pub damping: Real,
+    /// kt / kn (default 0.5).
+    pub tangential_ratio: Real,
+    /// Time step as a fraction of π √(m_min / kn) (default 0.05).
+    pub time_step_fraction: Real,
+}
+
+impl Default for MdSettings {
+    fn default() -> Self {
+        MdSettings {
+            stiffness: 1e4,
+            damping: 0.95,
+            tangential_ratio: 0.5,
+            time_step_fraction: 0.05,
+        }
+    }
+}
+
+/// What a dynamic phase does to the walls.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum PhaseKind {
+    /// Isotropic compaction: (choice) bottom and left walls fixed, top and right pushed
+    /// by p0 × their length — for a frame without gravity equivalent to four pressure
+    /// walls, and free of the rigid drift of the whole frame.
+    Compaction,
+    /// Biaxial shear: bottom fixed, top moving down at `ε̇ H0`, (choice) left fixed and
+    /// right pushed by p0 (the lateral stress is then p0 on both sides).
+    Shear {
+        /// Inertial number `I = ε̇ ⟨d⟩ √(ρs/p0)` of the imposed rate.
+        inertial_number: Real,
+    },
+}
+
+impl PhaseKind {
+    /// "compaction" or "shear".
+    pub fn name(&self) -> &'static str {
+        match self {
+            PhaseKind::Compaction => "compaction",
+            PhaseKind::Shear { .. } => "shear",
+        }
+    }
+}
+
+/// When a phase ends.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct EndCriteria {
+    /// Compaction: Ek / (N p0 ⟨d⟩²) below this (default 1e-8).
+    pub kinetic_energy: Real,
+    /// Compaction: |Δρ| / ρ over `window` below this (default 1e-4).
+    pub packing_fraction_change: Real,
+    /// Compaction: check window (t0, default 2).
+    pub window: Real,
+    /// Shear: final vertical strain (default 0.3).
+    pub vertical_strain: Real,
+    /// Hard cap on the phase's steps (default 1 000 000).
+    pub max_steps: u64,
+}
+
+impl Default for EndCriteria {
+    fn default() -> Self {
+        EndCriteria {
+            kinetic_energy: 1e-8,
+            packing_fraction_change: 1e-4,
+            window: 2.0,
+            vertical_strain: 0.3,
+            max_steps: 1_000_000,
+        }
+    }
+}
+
+/// A validated dynamic phase.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Phase {
+    /// What it does.
+    pub kind: PhaseKind,
+    /// Its effects (wall drives are always on in a phase).
+    pub effects: Effects,
+    /// When it ends.
+    pub end: EndCriteria,
+}
+
+/// A validated scene.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Scene {
+    /// Name.
+    pub name: String,
+    /// What it is for.
+    pub description: String,
+    /// Family.
+    pub family: Family,
+    /// η.
+    pub eta: Real,
+    /// Number of particles.
+    pub n: usize,
+    /// Seed.
+    pub seed: u64,
+    /// Smallest radius (length).
+    pub rmin: Real,
+    /// Method and parameters.
+    pub method: Method,
+    /// Confining pressure p0 (force / length).
+    pub pressure: Real,
+    /// Areal density ρs.
+    pub density: Real,
+    /// Dynamic phases in order.
+    pub phases: Vec<Phase>,
+}
+
+impl Scene {
+    /// A built-in scene by name.
+    pub fn builtin(name: &str) -> Result<Scene, SceneError> {
+        let (n, text) = BUILTIN
+            .iter()
+            .find(|(n, _)| *n == name)
+            .ok_or_else(|| SceneError::UnknownBuiltin(name.to_string()))?;
+        Scene::from_toml(text, &format!("built-in {n}"))
+    }
+
+    /// Reads and validates a scene file.
+    pub fn from_file(path: &Path) -> Result<Scene, SceneError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| SceneError::Read {
+            file: file.clone(),
+            reason: e.to_string(),
+        })?;
+        Scene::from_toml(&text, &file)
+    }
+
+    /// Parses and validates TOML text; `file` names it in errors.
+    pub fn from_toml(text: &str, file: &str) -> Result<Scene, SceneError> {
+        let spec: SceneSpec = toml::from_str(text).map_err(|e| SceneError::Syntax {
+            file: file.to_string(),
+            message: e.to_string().trim_end().replace('\n', " | "),
+        })?;
+        spec.validate(file)
+    }
+
+    /// "cd" or "md".
+    pub fn method_name(&self) -> &'static str {
+        self.method.name()
+    }
+}
+
+impl SceneSpec {
+    /// Validates every value, naming the key and the allowed range on error.
+    pub fn validate(&self, file: &str) -> Result<Scene, SceneError> {
+        let bad = |key: &str, value: String, allowed: &str| SceneError::Value {
+            file: file.to_string(),
+            key: key.to_string(),
+            value,
+            allowed: allowed.to_string(),
+        };
+        let family: Family = self.packing.family.parse().map_err(|_| {
+            bad(
+                "packing.family",
+                format!("\"{}\"", self.packing.family),
+                crate::shape::FAMILY_NAMES,
+            )
+        })?;
+        let eta = match &self.packing.eta {
+            None => family.default_eta(),
+            Some(toml::Value::Float(v)) => *v,
+            Some(toml::Value::Integer(v)) => *v as Real,
+            Some(toml::Value::String(s)) => parse_eta(s)
+                .map_err(|_| bad("packing.eta", format!("\"{s}\""), "a number, or \"eta0\""))?,
+            Some(v) => return Err(bad("packing.eta", v.to_string(), "a number, or \"eta0\"")),
+        };
+        if !family.accepts(eta) {
+            return Err(bad(
+                "packing.eta",
+                format!("{eta}"),
+                &format!(
+                    "for family {} ({}): {}",
+                    family.name(),
+                    family.letter(),
+                    family.eta_range_text()
+                ),
+            ));
+        }
+        Shape::new(family, eta, 1.0)
+            .map_err(|e| bad("packing.eta", format!("{eta}"), &e.to_string()))?;
+        if !(1..=10_000_000).contains(&self.packing.n) {
+            return Err(bad(
+                "packing.n",
+                self.packing.n.to_string(),
+                "a whole number from 1 to 10000000",
+            ));
+        }
+        if self.packing.seed < 0 {
+            return Err(bad(
+                "packing.seed",
+                self.packing.seed.to_string(),
+                "a whole number ≥ 0",
+            ));
+        }
+        let rmin = self.packing.rmin.unwrap_or(crate::packing::DEFAULT_RMIN);
+        if !(rmin.is_finite() && rmin > 0.0) {
+            return Err(bad("packing.rmin", rmin.to_string(), "a positive length"));
+        }
+        let positive = |key: &str, v: Real| {
+            if v.is_finite() && v > 0.0 {
+                Ok(v)
+            } else {
+                Err(bad(key, v.to_string(), "a positive number"))
+            }
+        };
+        let pressure = positive("material.pressure", self.material.pressure)?;
+        let density = positive("material.density", self.material.density)?;
+        let method = match self.method.kind.as_str() {
+            "cd" => {
+                let d = CdSettings::default();
+                let s = self.method.cd.clone().unwrap_or_default();
+                let max_iterations = s.max_iterations.unwrap_or(d.max_iterations as i64);
+                if !(1..=1_000_000).contains(&max_iterations) {
+                    return Err(bad(
+                        "method.cd.max_iterations",
+                        max_iterations.to_string(),
+                        "1 to 1000000",
+                    ));
+                }
+                let tolerance =
+                    positive("method.cd.tolerance", s.tolerance.unwrap_or(d.tolerance))?;
+                if tolerance >= 1.0 {
+                    return Err(bad(
+                        "method.cd.tolerance",
+                        tolerance.to_string(),
+                        "a number in (0, 1)",
+                    ));
+                }
+                Method::Cd(CdSettings {
+                    time_step: positive("method.cd.time_step", s.time_step.unwrap_or(d.time_step))?,
+                    tolerance,
+                    max_iterations: max_iterations as u32,
+                    warm_start: s.warm_start.unwrap_or(d.warm_start),
+                })
+            }
+            "md" => {
+                let d = MdSettings::default();
+                let s = self.method.md.clone().unwrap_or_default();
+                let stiffness =
+                    positive("method.md.stiffness", s.stiffness.unwrap_or(d.stiffness))?;
+                if stiffness < 1e2 {
+                    return Err(bad(
+                        "method.md.stiffness",
+                        stiffness.to_string(),
+                        "kn/p0 ≥ 100 (the benchmark asks ≥ 1000)",
+                    ));
+                }
+                let damping = s.damping.unwrap_or(d.damping);
+                if !(0.0..1.0).contains(&damping) {
+                    return Err(bad(
+                        "method.md.damping",
+                        damping.to_string(),
+                        "a fraction of critical damping in [0, 1)",
+                    ));
+                }
+                let ratio = positive(
+                    "method.md.tangential_ratio",
+                    s.tangential_ratio.unwrap_or(d.tangential_ratio),
+                )?;
+                let frac = positive(
+                    "method.md.time_step_fraction",
+                    s.time_step_fraction.unwrap_or(d.time_step_fraction),
+                )?;
+                Method::Md(MdSettings {
+                    stiffness,
+                    damping,
+                    tangential_ratio: ratio,
+                    time_step_fraction: frac,
+                })
+            }
+            other => {
+                return Err(bad(
+                    "method.kind",
+                    format!("\"{other}\""),
+                    "\"cd\" or \"md\"",
+                ));
+            }
+        };
+        if self.phases.is_empty() {
+            return Err(bad(
+                "phase",
+                "[]".into(),
+                "at least one [[phase]] (compaction, then optionally shear)",
+            ));
+        }
+        let mut phases = Vec::new();
+        for (i, p) in self.phases.iter().enumerate() {
+            let key = |k: &str| format!("phase[{i}].{k}");
+            let kind = match p.kind.as_str() {
+                "compaction" => {
+                    if p.inertial_number.is_some() {
+                        return Err(bad(
+                            &key("inertial_number"),
+                            format!("{:?}", p.inertial_number),
+                            "only in a shear phase",
+                        ));
+                    }
+                    PhaseKind::Compaction
+                }
+                "shear" => {
+                    let inertial_number = p.inertial_number.unwrap_or(1e-3);
+                    if !(inertial_number.is_finite()
+                        && inertial_number > 0.0
+                        && inertial_number <= 1.0)
+                    {
+                        return Err(bad(
+                            &key("inertial_number"),
+                            inertial_number.to_string(),
+                            "a number in (0, 1] (quasi-static: ≤ 1e-3)",
+                        ));
+                    }
+                    PhaseKind::Shear { inertial_number }
+                }
+                other => {
+                    return Err(bad(
+                        &key("kind"),
+                        format!("\"{other}\""),
+                        "\"compaction\" or \"shear\"",
+                    ));
+                }
+            };
+            let friction = match &p.effects.friction {
+                None => None,
+                Some(f) => {
+                    for (k, v) in [("particle", f.particle), ("wall", f.wall)] {
+                        if !(v.is_finite() && (0.0..=10.0).contains(&v)) {
+                            return Err(bad(
+                                &key(&format!("effects.friction.{k}")),
+                                v.to_string(),
+                                "a friction coefficient in [0, 10]",
+                            ));
+                        }
+                    }
+                    Some(Friction {
+                        particle: f.particle,
+                        wall: f.wall,
+                    })
+                }
+            };
+            let gravity = match &p.effects.gravity {
+                None => None,
+                Some(g) => {
+                    if !(g.x.is_finite() && g.y.is_finite()) {
+                        return Err(bad(
+                            &key("effects.gravity"),
+                            format!("({}, {})", g.x, g.y),
+                            "finite components",
+                        ));
+                    }
+                    Some(Gravity {
+                        acceleration: Vec2::new(g.x, g.y),
+                    })
+                }
+            };
+            let damping = match &p.effects.damping {
+                None => None,
+                Some(d) => {
+                    if matches!(method, Method::Cd(_)) {
+                        return Err(bad(
+                            &key("effects.damping"),
+                            format!("{{ rate = {} }}", d.rate),
+                            "only with method md (CD is dissipative by construction)",
+                        ));
+                    }
+                    Some(crate::effect::Damping {
+                        rate: positive(&key("effects.damping.rate"), d.rate)?,
+                    })
+                }
+            };
+            let e = &p.end;
+            let de = EndCriteria::default();
+            let max_steps = e.max_steps.unwrap_or(de.max_steps as i64);
+            if max_steps < 1 {
+                return Err(bad(
+                    &key("end.max_steps"),
+                    max_steps.to_string(),
+                    "a whole number ≥ 1",
+                ));
+            }
+            let vertical_strain = e.vertical_strain.unwrap_or(de.vertical_strain);
+            if !(vertical_strain > 0.0 && vertical_strain < 0.9) {
+                return Err(bad(
+                    &key("end.vertical_strain"),
+                    vertical_strain.to_string(),
+                    "a strain in (0, 0.9)",
+                ));
+            }
+            let end = EndCriteria {
+                kinetic_energy: positive(
+                    &key("end.kinetic_energy"),
+                    e.kinetic_energy.unwrap_or(de.kinetic_energy),
+                )?,
+                packing_fraction_change: positive(
+                    &key("end.packing_fraction_change"),
+                    e.packing_fraction_change
+                        .unwrap_or(de.packing_fraction_change),
+                )?,
+                window: positive(&key("end.window"), e.window.unwrap_or(de.window))?,
+                vertical_strain,
+                max_steps: max_steps as u64,
+            };
+            phases.push(Phase {
+                kind,
+                effects: Effects {
+                    gravity,
+                    friction,
+                    wall_drives: true,
+                    damping,
+                },
+                end,
+            });
+        }
+        Ok(Scene {
+            name: self.name.clone(),
+            description: self.description.clone(),
+            family,
+            eta,
+            n: self.packing.n as usize,
+            seed: self.packing.seed as u64,
+            rmin,
+            method,
+            pressure,
+            density,
+            phases,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn builtin_scenes_are_valid() {
+        for (name, _) in BUILTIN {
+            let s = Scene::builtin(name).unwrap();
+            assert!(!s.phases.is_empty(), "{name}");
+        }
+        let b = Scene::builtin("biaxial").unwrap();
+        assert_eq!(b.phases.len(), 2);
+        assert!(b.phases[0].effects.friction.is_none());
+        assert_eq!(b.phases[1].effects.friction.unwrap().particle, 0.5);
+    }
+}
