@@ -16,5 +16,6 @@ pub mod packing;
 pub mod render;
 pub mod scene;
 pub mod shape;
+pub mod sim;
 pub mod solver;
 pub mod world;

@@ -16,19 +16,11 @@
 //! particle–particle sum alone misses a layer of half a grain along each wall, about
 //! ⟨d⟩/W of the stress (3 % for N = 1 000). Sign: compression positive.
 
+pub use crate::contact::ContactForce;
 use crate::contact::{ContactKind, ContactSet, pair_of_key};
 use crate::math::{Real, Tensor2, perp, principal_values};
 use crate::world::{Side, World, is_wall};
 use serde::{Deserialize, Serialize};
-
-/// The force at one contact point, in its contact frame (force units).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct ContactForce {
-    /// Normal force, ≥ 0 when repulsive; acts on `b` along `+n`.
-    pub normal: Real,
-    /// Tangential force along `perp(n)`, acting on `b`.
-    pub tangent: Real,
-}
 
 /// Options of the contact-network gauges.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]

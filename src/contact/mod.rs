@@ -60,6 +60,17 @@ pub fn pair_of_key(key: u64) -> u64 {
     key >> 12
 }
 
+/// The force at one contact point, in its contact frame (force units): `normal ≥ 0`
+/// is the repulsive force on body `b` along `+n` (on `a` along `−n`), `tangent` acts on
+/// `b` along `perp(n)`. CD reports impulses / dt; MD its spring–dashpot forces.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ContactForce {
+    /// Normal force, ≥ 0 when repulsive; acts on `b` along `+n`.
+    pub normal: Real,
+    /// Tangential force along `perp(n)`, acting on `b`.
+    pub tangent: Real,
+}
+
 /// What persists at a contact point from one step to the next.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct PointState {

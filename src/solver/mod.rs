@@ -32,3 +32,59 @@ pub struct StepReport {
     /// Effects that were computed during the step.
     pub effects: EffectMask,
 }
+
+/// A knob that trades accuracy for speed, shown and turned live.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Knob {
+    /// CD: NLGS tolerance of the convergence norm (dimensionless).
+    Tolerance,
+    /// CD: time step (t0); MD: time step as a fraction of the contact time.
+    TimeStep,
+    /// MD: normal stiffness kn / p0.
+    Stiffness,
+}
+
+impl Knob {
+    /// Name for people.
+    pub fn name(self) -> &'static str {
+        match self {
+            Knob::Tolerance => "tolerance",
+            Knob::TimeStep => "time step",
+            Knob::Stiffness => "kn/p0",
+        }
+    }
+}
+
+/// What the simulation needs from a time integrator (CD or MD).
+pub trait Integrator: Send {
+    /// Advances the world by one time step: detection, forces or impulses, update.
+    fn step(
+        &mut self,
+        world: &mut crate::world::World,
+        contacts: &mut crate::contact::ContactSet,
+        detector: &mut crate::contact::Detector,
+        effects: &crate::effect::Effects,
+    ) -> StepReport;
+
+    /// The force at every contact point of `contacts` after the last step, in the
+    /// contact frame (CD: impulse / dt). Read-only.
+    fn contact_forces(
+        &self,
+        world: &crate::world::World,
+        contacts: &crate::contact::ContactSet,
+        out: &mut Vec<crate::contact::ContactForce>,
+    );
+
+    /// The time step (time units).
+    fn time_step(&self) -> Real;
+
+    /// "cd" or "md".
+    fn name(&self) -> &'static str;
+
+    /// The value of a knob, if this method has it.
+    fn knob(&self, knob: Knob) -> Option<Real>;
+
+    /// Sets a knob; `Err` says why the value is refused (e.g. an MD time step beyond
+    /// the stability limit) and what is allowed.
+    fn set_knob(&mut self, knob: Knob, value: Real) -> Result<(), String>;
+}
