@@ -2,10 +2,12 @@
 //!
 //! The library behind the `grains` program. Layers, each importing only those before
 //! it: [`math`] ← [`shape`] ← [`packing`]; [`shape`] ← [`world`] ← [`contact`] ←
-//! [`effect`] ← [`solver`]; [`shape`] ← [`draw`] ← [`render`]; [`cli`] on top.
+//! [`effect`] ← [`solver`]; [`shape`] ← [`draw`] ← [`render`]; [`sim`], [`render`] ← [`app`] (the
+//! explorer's model, no terminal types) ← [`ui`] (ratatui); [`cli`] on top.
 
 #![warn(missing_docs)]
 
+pub mod app;
 pub mod cli;
 pub mod contact;
 pub mod draw;
@@ -18,4 +20,5 @@ pub mod scene;
 pub mod shape;
 pub mod sim;
 pub mod solver;
+pub mod ui;
 pub mod world;

@@ -8,6 +8,7 @@
 use crate::shape::{Family, parse_eta};
 use clap::{Parser, Subcommand};
 
+pub mod explore;
 pub mod pack;
 pub mod shape;
 
@@ -15,9 +16,9 @@ pub mod shape;
 #[derive(Debug, Parser)]
 #[command(name = "grains", version, about, long_about = None)]
 pub struct Cli {
-    /// What to do.
+    /// What to do; with none, the explorer opens on the default scene.
     #[command(subcommand)]
-    pub command: Command,
+    pub command: Option<Command>,
 }
 
 /// The subcommands.
@@ -27,6 +28,8 @@ pub enum Command {
     Shape(shape::ShapeArgs),
     /// Build a reference disk packing by geometric deposition and inscribe a family in it.
     Pack(pack::PackArgs),
+    /// Open the live terminal explorer on a scene (the default when no command is given).
+    Explore(explore::ExploreArgs),
 }
 
 /// Why a command failed.
@@ -73,9 +76,13 @@ impl From<crate::render::RenderError> for CliError {
 
 /// Runs a parsed command line.
 pub fn run(cli: Cli) -> Result<(), CliError> {
-    match cli.command {
+    match cli
+        .command
+        .unwrap_or_else(|| Command::Explore(Default::default()))
+    {
         Command::Shape(a) => shape::run(a),
         Command::Pack(a) => pack::run(a),
+        Command::Explore(a) => explore::run(a),
     }
 }
 

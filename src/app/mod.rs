@@ -1,0 +1,553 @@
+//! The terminal explorer's brain, in the Elm style: a [`Model`], the [`Message`]s
+//! that change it, and [`update`], the only function that changes it.
+//!
+//! `update` is pure with respect to the world outside: what must happen out there
+//! (a command to the simulation thread, a PNG to write, a session to save) is queued
+//! as an [`Effect`] in [`Model::outbox`] and carried out by [`perform`], which feeds
+//! the result back as a message. The simulation itself runs on the [`worker`] thread,
+//! which owns the [`Engine`]; the model only ever holds copies of its state.
+//!
+//! This module does not draw and imports no terminal crate: the views, the key map
+//! and the event loop are in `ui`, which turns keys into these messages.
+
+pub mod engine;
+pub mod worker;
+
+pub use engine::{Engine, EngineError, build};
+pub use worker::{Command, Note, Worker, WorkerSettings, WorkerUpdate};
+
+use crate::draw::PackingView;
+use crate::math::Real;
+use crate::measure::Gauges;
+use crate::scene::{Method, Scene};
+use crate::shape::Family;
+use crate::sim::{Action, MethodKind, Snapshot};
+use crate::solver::Knob;
+use std::path::{Path, PathBuf};
+
+/// The η step of one key press.
+pub const ETA_STEP: Real = 0.05;
+
+/// The speeds (steps per frame period) the speed keys move through.
+pub const SPEEDS: [u32; 10] = [1, 2, 5, 10, 20, 50, 100, 200, 500, 1000];
+
+/// The factor one key press applies to a knob: tolerance and stiffness move by
+/// √10 (a decade in two presses), the time step by 2.
+pub fn knob_factor(k: Knob) -> Real {
+    match k {
+        Knob::Tolerance | Knob::Stiffness => 10f64.sqrt(),
+        Knob::TimeStep => 2.0,
+    }
+}
+
+/// Everything that can happen to the model.
+#[derive(Clone, Debug)]
+pub enum Message {
+    /// η one step up (clamped to the family's range).
+    EtaUp,
+    /// η one step down (clamped to the family's range).
+    EtaDown,
+    /// The next family (disk, A, B, C, D, wrapping).
+    NextFamily,
+    /// The previous family.
+    PreviousFamily,
+    /// Start isotropic compaction (and resume).
+    Compact,
+    /// Start biaxial shear (and resume).
+    Shear,
+    /// Pause or resume stepping.
+    TogglePause,
+    /// Switch between CD and MD.
+    ToggleMethod,
+    /// CD tolerance ÷ √10.
+    TighterTolerance,
+    /// CD tolerance × √10.
+    LooserTolerance,
+    /// Time step ÷ 2.
+    SmallerTimeStep,
+    /// Time step × 2.
+    LargerTimeStep,
+    /// MD stiffness × √10.
+    StifferContacts,
+    /// MD stiffness ÷ √10.
+    SofterContacts,
+    /// More steps per frame.
+    SpeedUp,
+    /// Fewer steps per frame.
+    SpeedDown,
+    /// Write the current frame as `snapshot-<step>.png`.
+    SavePng,
+    /// Save the session.
+    SaveSession,
+    /// Show or hide the help overlay.
+    ToggleHelp,
+    /// Hide the help overlay.
+    CloseHelp,
+    /// Leave the explorer.
+    Quit,
+    /// The simulation thread's newest state.
+    Worker(Box<WorkerUpdate>),
+    /// The simulation thread died; the text says why.
+    WorkerDied(String),
+    /// A PNG was written (its path) or could not be (why).
+    PngWritten(Result<PathBuf, String>),
+    /// A session was saved (its path) or could not be (why).
+    SessionSaved(Result<PathBuf, String>),
+}
+
+/// Something `update` wants done outside the model.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Effect {
+    /// Send a command to the simulation thread.
+    Send(Command),
+    /// Write the current frame as a PNG in the working directory.
+    WritePng,
+    /// Save the session.
+    SaveSession,
+}
+
+/// How much a status message matters.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Level {
+    /// Something happened as asked.
+    Info,
+    /// Not done, and why (e.g. η at the end of its range).
+    Warning,
+    /// Something failed.
+    Error,
+}
+
+/// The one-line message under the status line.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Status {
+    /// The text.
+    pub text: String,
+    /// How much it matters.
+    pub level: Level,
+}
+
+/// The newest state received from the simulation thread.
+#[derive(Clone, Debug)]
+pub struct Latest {
+    /// The state.
+    pub snapshot: Snapshot,
+    /// Its gauges.
+    pub gauges: Gauges,
+    /// Mean wall time per step of the last batch (ms).
+    pub ms_per_step: f64,
+    /// True while the simulation steps.
+    pub running: bool,
+    /// True once the phase met its end criterion.
+    pub phase_done: bool,
+}
+
+/// The explorer's whole state; the view is a pure function of it.
+#[derive(Clone, Debug)]
+pub struct Model {
+    /// Name of the scene.
+    pub scene: String,
+    /// Number of particles.
+    pub n: usize,
+    /// The family asked for (the snapshot says which one is shown).
+    pub family: Family,
+    /// The η asked for.
+    pub eta: Real,
+    /// The method asked for.
+    pub method: MethodKind,
+    /// Knob values: the snapshot's, or the ones just asked for.
+    pub knobs: Vec<(Knob, Real)>,
+    /// Steps per frame period.
+    pub speed: u32,
+    /// True while paused by the user.
+    pub paused: bool,
+    /// True while the help overlay is shown.
+    pub help: bool,
+    /// True once the user asked to leave.
+    pub quit: bool,
+    /// The newest state, once one arrived.
+    pub latest: Option<Latest>,
+    /// The shear curve: (εq, sin φ).
+    pub chart: Vec<(f64, f64)>,
+    /// The message under the status line.
+    pub status: Option<Status>,
+    /// Why the simulation thread died, if it did.
+    pub dead: Option<String>,
+    /// Effects waiting to be carried out by [`perform`].
+    pub outbox: Vec<Effect>,
+    /// Commands sent to the simulation thread so far.
+    pub commands_sent: u64,
+    /// Updates received so far.
+    pub updates: u64,
+}
+
+impl Model {
+    /// The model at start, for a scene and the worker's settings.
+    pub fn new(scene: &Scene, settings: &WorkerSettings) -> Model {
+        let (method, knobs) = match scene.method {
+            Method::Cd(c) => (
+                MethodKind::Cd,
+                vec![
+                    (Knob::Tolerance, c.tolerance),
+                    (Knob::TimeStep, c.time_step),
+                ],
+            ),
+            Method::Md(m) => (
+                MethodKind::Md,
+                vec![
+                    (Knob::TimeStep, m.time_step_fraction),
+                    (Knob::Stiffness, m.stiffness),
+                ],
+            ),
+        };
+        Model {
+            scene: scene.name.clone(),
+            n: scene.n,
+            family: scene.family,
+            eta: scene.eta,
+            method,
+            knobs,
+            speed: settings.speed,
+            paused: settings.paused,
+            help: false,
+            quit: false,
+            latest: None,
+            chart: Vec::new(),
+            status: Some(Status {
+                text: "preparing the packing… press ? for the keys".into(),
+                level: Level::Info,
+            }),
+            dead: None,
+            outbox: Vec::new(),
+            commands_sent: 0,
+            updates: 0,
+        }
+    }
+
+    /// The value of a knob as the model knows it.
+    pub fn knob(&self, k: Knob) -> Option<Real> {
+        self.knobs.iter().find(|(q, _)| *q == k).map(|(_, v)| *v)
+    }
+
+    fn send(&mut self, c: Command) {
+        self.commands_sent += 1;
+        self.outbox.push(Effect::Send(c));
+    }
+
+    fn say(&mut self, level: Level, text: impl Into<String>) {
+        self.status = Some(Status {
+            text: text.into(),
+            level,
+        });
+    }
+}
+
+/// The largest η the η keys reach for a family: the top of its range, or one step
+/// below an open top (B and D are degenerate at η = 1).
+pub fn eta_top(f: Family) -> Real {
+    let (_, hi, inclusive) = f.eta_range();
+    if inclusive { hi } else { hi - ETA_STEP }
+}
+
+fn snap(x: Real) -> Real {
+    let g = (x / ETA_STEP).round() * ETA_STEP;
+    if (g - x).abs() < 1e-9 { g } else { x }
+}
+
+fn step_eta(m: &mut Model, up: bool) {
+    let f = m.family;
+    let (lo, _, _) = f.eta_range();
+    let top = eta_top(f);
+    if f == Family::Disk {
+        m.say(
+            Level::Warning,
+            "disks have only η = 0: press → for another family",
+        );
+        return;
+    }
+    let at_end = if up {
+        m.eta >= top - 1e-12
+    } else {
+        m.eta <= lo + 1e-12
+    };
+    if at_end {
+        let end = if up { "top" } else { "bottom" };
+        m.say(
+            Level::Warning,
+            format!(
+                "η = {:.3} is the {end} of the {} range ({})",
+                m.eta,
+                f.name(),
+                f.eta_range_text()
+            ),
+        );
+        return;
+    }
+    let target = if up {
+        m.eta + ETA_STEP
+    } else {
+        m.eta - ETA_STEP
+    };
+    m.eta = snap(target.clamp(lo, top));
+    m.send(Command::Apply(Action::SetEta(m.eta)));
+    m.say(
+        Level::Info,
+        format!("η → {:.3}: re-inscribing and compacting again", m.eta),
+    );
+}
+
+fn step_family(m: &mut Model, next: bool) {
+    m.family = if next {
+        m.family.next()
+    } else {
+        m.family.previous()
+    };
+    if !m.family.accepts(m.eta) {
+        m.eta = m.family.default_eta();
+    }
+    m.send(Command::Apply(Action::SetFamily(m.family)));
+    m.say(
+        Level::Info,
+        format!(
+            "family → {} ({}), η = {:.3}: re-inscribing and compacting again",
+            m.family.name(),
+            m.family.letter(),
+            m.eta
+        ),
+    );
+}
+
+fn step_knob(m: &mut Model, k: Knob, up: bool) {
+    let Some(v) = m.knob(k) else {
+        m.say(
+            Level::Warning,
+            format!(
+                "{} has no {} knob",
+                m.method.name().to_uppercase(),
+                k.name()
+            ),
+        );
+        return;
+    };
+    let f = knob_factor(k);
+    let new = if up { v * f } else { v / f };
+    for e in m.knobs.iter_mut() {
+        if e.0 == k {
+            e.1 = new;
+        }
+    }
+    m.send(Command::Apply(Action::SetKnob(k, new)));
+    m.say(Level::Info, format!("{} → {:.3e}", k.name(), new));
+}
+
+fn step_speed(m: &mut Model, up: bool) {
+    let i = SPEEDS.iter().position(|&s| s >= m.speed).unwrap_or(0);
+    let j = if up {
+        (i + 1).min(SPEEDS.len() - 1)
+    } else {
+        i.saturating_sub(1)
+    };
+    if SPEEDS[j] == m.speed {
+        let end = if up { "fastest" } else { "slowest" };
+        m.say(
+            Level::Warning,
+            format!("{} steps per frame is the {end} speed", m.speed),
+        );
+        return;
+    }
+    m.speed = SPEEDS[j];
+    m.send(Command::Speed(m.speed));
+    m.say(Level::Info, format!("speed → {} steps per frame", m.speed));
+}
+
+fn note_text(n: &Note) -> (Level, String) {
+    match n {
+        Note::Applied(Action::SetEta(e)) => {
+            (Level::Info, format!("η = {e:.3}: re-inscribed, compacting"))
+        }
+        Note::Applied(Action::SetFamily(f)) => (
+            Level::Info,
+            format!("{} ({}): re-inscribed, compacting", f.name(), f.letter()),
+        ),
+        Note::Applied(Action::Compact) => (Level::Info, "compaction started".into()),
+        Note::Applied(Action::Shear) => (Level::Info, "biaxial shear started".into()),
+        Note::Applied(Action::SetMethod(k)) => (
+            Level::Info,
+            format!(
+                "method → {} (contact history reset)",
+                k.name().to_uppercase()
+            ),
+        ),
+        Note::Applied(Action::SetKnob(k, v)) => (Level::Info, format!("{} = {v:.3e}", k.name())),
+        Note::Refused(_, why) => (Level::Error, format!("refused: {why}")),
+        Note::Trouble(why) => (Level::Error, why.clone()),
+    }
+}
+
+fn receive(m: &mut Model, up: WorkerUpdate) {
+    m.updates += 1;
+    // Settings come from the simulation only once it has seen every command sent:
+    // an older update must not undo a key pressed since.
+    if up.commands_seen >= m.commands_sent {
+        m.family = up.snapshot.family;
+        m.eta = up.snapshot.eta;
+        m.method = if up.snapshot.method == "md" {
+            MethodKind::Md
+        } else {
+            MethodKind::Cd
+        };
+        m.knobs = up.snapshot.knobs.clone();
+    }
+    if up.chart_reset {
+        m.chart.clear();
+    }
+    m.chart.extend(up.chart.iter().copied());
+    for n in &up.notes {
+        let (level, text) = note_text(n);
+        m.say(level, text);
+    }
+    if m.updates == 1 && up.notes.is_empty() {
+        m.say(Level::Info, "running — press ? for the keys");
+    }
+    m.latest = Some(Latest {
+        snapshot: up.snapshot,
+        gauges: up.gauges,
+        ms_per_step: up.ms_per_step,
+        running: up.running,
+        phase_done: up.phase_done,
+    });
+}
+
+/// Changes the model for one message; effects go to [`Model::outbox`].
+pub fn update(m: &mut Model, msg: Message) {
+    match msg {
+        Message::EtaUp => step_eta(m, true),
+        Message::EtaDown => step_eta(m, false),
+        Message::NextFamily => step_family(m, true),
+        Message::PreviousFamily => step_family(m, false),
+        Message::Compact | Message::Shear => {
+            let (action, what) = if matches!(msg, Message::Compact) {
+                (Action::Compact, "compaction")
+            } else {
+                (Action::Shear, "shear")
+            };
+            m.send(Command::Apply(action));
+            if m.paused {
+                m.paused = false;
+                m.send(Command::Pause(false));
+            }
+            m.say(Level::Info, format!("starting {what}…"));
+        }
+        Message::TogglePause => {
+            m.paused = !m.paused;
+            m.send(Command::Pause(m.paused));
+            m.say(Level::Info, if m.paused { "paused" } else { "resumed" });
+        }
+        Message::ToggleMethod => {
+            m.method = match m.method {
+                MethodKind::Cd => MethodKind::Md,
+                MethodKind::Md => MethodKind::Cd,
+            };
+            m.send(Command::Apply(Action::SetMethod(m.method)));
+            m.say(
+                Level::Info,
+                format!("method → {}…", m.method.name().to_uppercase()),
+            );
+        }
+        Message::TighterTolerance => step_knob(m, Knob::Tolerance, false),
+        Message::LooserTolerance => step_knob(m, Knob::Tolerance, true),
+        Message::SmallerTimeStep => step_knob(m, Knob::TimeStep, false),
+        Message::LargerTimeStep => step_knob(m, Knob::TimeStep, true),
+        Message::StifferContacts => step_knob(m, Knob::Stiffness, true),
+        Message::SofterContacts => step_knob(m, Knob::Stiffness, false),
+        Message::SpeedUp => step_speed(m, true),
+        Message::SpeedDown => step_speed(m, false),
+        Message::SavePng => {
+            if m.latest.is_some() {
+                m.outbox.push(Effect::WritePng);
+            } else {
+                m.say(Level::Warning, "nothing to draw yet");
+            }
+        }
+        Message::SaveSession => m.outbox.push(Effect::SaveSession),
+        Message::ToggleHelp => m.help = !m.help,
+        Message::CloseHelp => m.help = false,
+        Message::Quit => {
+            m.quit = true;
+            m.send(Command::Quit);
+        }
+        Message::Worker(up) => receive(m, *up),
+        Message::WorkerDied(why) => {
+            m.say(Level::Error, why.clone());
+            m.dead = Some(why);
+        }
+        Message::PngWritten(Ok(p)) => m.say(Level::Info, format!("wrote {}", p.display())),
+        Message::PngWritten(Err(e)) => m.say(Level::Error, e),
+        Message::SessionSaved(Ok(p)) => {
+            m.say(Level::Info, format!("session saved to {}", p.display()))
+        }
+        Message::SessionSaved(Err(e)) => m.say(Level::Warning, e),
+    }
+}
+
+/// Width in pixels of the PNG that `p` writes.
+pub const PNG_WIDTH: u32 = 1200;
+
+/// Writes the model's current frame as `snapshot-<step>.png` in `dir`.
+pub fn write_png(m: &Model, dir: &Path) -> Result<PathBuf, String> {
+    let Some(l) = &m.latest else {
+        return Err("nothing to draw yet".into());
+    };
+    let s = &l.snapshot;
+    let view = PackingView {
+        shapes: &s.shapes,
+        centres: &s.positions,
+        angles: &s.angles,
+        frame_min: s.frame_min,
+        frame_max: s.frame_max,
+    };
+    let path = dir.join(format!("snapshot-{}.png", s.step));
+    crate::render::render_packing(&view, PNG_WIDTH)
+        .and_then(|p| p.save_png(&path))
+        .map_err(|e| e.to_string())?;
+    Ok(path)
+}
+
+/// Saves the session. Session recording is not part of this build yet, so this says
+/// so rather than pretending.
+pub fn save_session(m: &Model) -> Result<PathBuf, String> {
+    let _ = m;
+    Err("session saving is not available yet".into())
+}
+
+/// Carries out the model's queued effects: commands go to the worker, files are
+/// written in `dir`, and each result comes back through [`update`].
+pub fn perform(m: &mut Model, worker: &Worker, dir: &Path) {
+    while !m.outbox.is_empty() {
+        let effects = std::mem::take(&mut m.outbox);
+        for e in effects {
+            match e {
+                Effect::Send(c) => worker.send(c),
+                Effect::WritePng => {
+                    let r = write_png(m, dir);
+                    update(m, Message::PngWritten(r));
+                }
+                Effect::SaveSession => {
+                    let r = save_session(m);
+                    update(m, Message::SessionSaved(r));
+                }
+            }
+        }
+    }
+}
+
+/// Takes the worker's newest update (and its death, if it died) into the model.
+pub fn poll(m: &mut Model, worker: &Worker) {
+    if let Some(up) = worker.take() {
+        update(m, Message::Worker(Box::new(up)));
+    }
+    if m.dead.is_none()
+        && let Some(why) = worker.dead()
+    {
+        update(m, Message::WorkerDied(why));
+    }
+}

@@ -1,0 +1,355 @@
+//! The worker thread: it owns the [`Engine`], steps it, applies the UI's commands
+//! between steps, and publishes the newest state into a one-slot mailbox.
+//!
+//! The UI never waits on physics: it sends [`Command`]s over a channel (never
+//! blocking) and takes the newest [`WorkerUpdate`] when it draws. Updates coalesce —
+//! only the newest snapshot matters — but the chart points and the action results of
+//! the updates it replaces are kept, so no point of the sin φ curve and no refusal is
+//! lost. The worker runs at most `speed` steps per frame period and checks its
+//! commands between steps, so a key reaches the simulation after at most one step.
+//! This module knows nothing about terminals.
+
+use super::engine::Engine;
+use crate::measure::Gauges;
+use crate::sim::{Action, Snapshot};
+use std::collections::VecDeque;
+use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender, TryRecvError};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+/// What the UI asks of the worker.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Command {
+    /// Apply an action to the engine.
+    Apply(Action),
+    /// Stop (`true`) or resume (`false`) stepping.
+    Pause(bool),
+    /// Steps per frame period.
+    Speed(u32),
+    /// Stop the thread.
+    Quit,
+}
+
+/// What became of an action, reported back to the UI.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Note {
+    /// The engine accepted the action.
+    Applied(Action),
+    /// The engine refused the action, saying why.
+    Refused(Action, String),
+    /// Stepping stopped because of numerical trouble.
+    Trouble(String),
+}
+
+/// The worker's newest state, as the UI receives it.
+#[derive(Clone, Debug)]
+pub struct WorkerUpdate {
+    /// The state.
+    pub snapshot: Snapshot,
+    /// Its gauges.
+    pub gauges: Gauges,
+    /// Mean wall-clock time per step over the last batch (ms); 0 if none was run.
+    pub ms_per_step: f64,
+    /// Steps in the last batch.
+    pub batch_steps: u32,
+    /// True while the worker is stepping (not paused, phase not done, not stopped).
+    pub running: bool,
+    /// True if the phase has met its end criterion.
+    pub phase_done: bool,
+    /// Number of commands the worker had handled when it made this update.
+    pub commands_seen: u64,
+    /// New points (εq, sin φ) of the shear curve since the previous update taken.
+    pub chart: Vec<(f64, f64)>,
+    /// True if the curve restarted (a new phase, packing or method) since the previous
+    /// update taken: the UI drops its old points.
+    pub chart_reset: bool,
+    /// Results of actions since the previous update taken.
+    pub notes: Vec<Note>,
+}
+
+/// Settings of the worker loop.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WorkerSettings {
+    /// Steps per frame period at most.
+    pub speed: u32,
+    /// The frame period: the worker publishes at least this often while it steps
+    /// (default 40 ms: 25 updates a second, more than the eye needs).
+    pub frame: Duration,
+    /// Start paused.
+    pub paused: bool,
+}
+
+impl Default for WorkerSettings {
+    fn default() -> Self {
+        WorkerSettings {
+            speed: 20,
+            frame: Duration::from_millis(40),
+            paused: false,
+        }
+    }
+}
+
+#[derive(Default)]
+struct Mailbox {
+    latest: Option<WorkerUpdate>,
+    dead: Option<String>,
+}
+
+/// The handle the UI holds: send commands, take the newest update.
+///
+/// Dropping it stops the thread (after the step in progress) and joins it.
+pub struct Worker {
+    commands: Sender<Command>,
+    mailbox: Arc<Mutex<Mailbox>>,
+    handle: Option<JoinHandle<()>>,
+}
+
+impl Worker {
+    /// Starts the worker thread; it takes ownership of the engine and publishes the
+    /// initial state at once.
+    pub fn spawn<E: Engine>(engine: E, settings: WorkerSettings) -> Worker {
+        let (tx, rx) = mpsc::channel();
+        let mailbox = Arc::new(Mutex::new(Mailbox::default()));
+        let mb = Arc::clone(&mailbox);
+        let handle = std::thread::Builder::new()
+            .name("simulation".into())
+            .spawn(move || {
+                let inner = Arc::clone(&mb);
+                let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(move || {
+                    Loop::new(engine, settings, rx, inner).run()
+                }));
+                if let Err(p) = result {
+                    let why = p
+                        .downcast_ref::<&str>()
+                        .map(|s| s.to_string())
+                        .or_else(|| p.downcast_ref::<String>().cloned())
+                        .unwrap_or_else(|| "unknown cause".into());
+                    lock(&mb).dead = Some(format!("the simulation panicked: {why}"));
+                }
+            })
+            .ok();
+        if handle.is_none() {
+            lock(&mailbox).dead = Some("cannot start the simulation thread".into());
+        }
+        Worker {
+            commands: tx,
+            mailbox,
+            handle,
+        }
+    }
+
+    /// Sends a command; never blocks (a dead worker ignores it, see [`Worker::dead`]).
+    pub fn send(&self, c: Command) {
+        let _ = self.commands.send(c);
+    }
+
+    /// Takes the newest update, if one arrived since the last call.
+    pub fn take(&self) -> Option<WorkerUpdate> {
+        lock(&self.mailbox).latest.take()
+    }
+
+    /// Why the worker died, if it did (a panic in the engine).
+    pub fn dead(&self) -> Option<String> {
+        lock(&self.mailbox).dead.clone()
+    }
+}
+
+impl Drop for Worker {
+    fn drop(&mut self) {
+        let _ = self.commands.send(Command::Quit);
+        if let Some(h) = self.handle.take() {
+            let _ = h.join();
+        }
+    }
+}
+
+fn lock(m: &Mutex<Mailbox>) -> std::sync::MutexGuard<'_, Mailbox> {
+    m.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+struct Loop<E> {
+    engine: E,
+    settings: WorkerSettings,
+    rx: Receiver<Command>,
+    mailbox: Arc<Mutex<Mailbox>>,
+    pending: VecDeque<Command>,
+    running: bool,
+    stopped: bool,
+    seen: u64,
+    notes: Vec<Note>,
+    chart_reset: bool,
+    last_phase: &'static str,
+}
+
+impl<E: Engine> Loop<E> {
+    fn new(
+        engine: E,
+        settings: WorkerSettings,
+        rx: Receiver<Command>,
+        mailbox: Arc<Mutex<Mailbox>>,
+    ) -> Self {
+        Loop {
+            engine,
+            running: !settings.paused,
+            settings,
+            rx,
+            mailbox,
+            pending: VecDeque::new(),
+            stopped: false,
+            seen: 0,
+            notes: Vec::new(),
+            chart_reset: true,
+            last_phase: "",
+        }
+    }
+
+    fn stepping(&self) -> bool {
+        self.running && !self.stopped && !self.engine.phase_done()
+    }
+
+    /// Handles one command; false on `Quit`.
+    fn handle(&mut self, c: Command) -> bool {
+        self.seen += 1;
+        match c {
+            Command::Quit => return false,
+            Command::Pause(p) => self.running = !p,
+            Command::Speed(s) => self.settings.speed = s.max(1),
+            Command::Apply(a) => {
+                match self.engine.apply(a) {
+                    Ok(()) => {
+                        self.notes.push(Note::Applied(a));
+                        // A new packing, phase or method starts a new curve; a knob
+                        // does not.
+                        if !matches!(a, Action::SetKnob(..)) {
+                            self.chart_reset = true;
+                            self.stopped = false;
+                        }
+                    }
+                    Err(why) => self.notes.push(Note::Refused(a, why)),
+                }
+            }
+        }
+        true
+    }
+
+    /// Takes every command already waiting; false on `Quit`.
+    fn drain(&mut self) -> bool {
+        loop {
+            match self.rx.try_recv() {
+                Ok(c) => self.pending.push_back(c),
+                Err(TryRecvError::Empty) => break,
+                Err(TryRecvError::Disconnected) => return false,
+            }
+        }
+        while let Some(c) = self.pending.pop_front() {
+            if !self.handle(c) {
+                return false;
+            }
+        }
+        true
+    }
+
+    fn publish(&mut self, ms_per_step: f64, batch_steps: u32) {
+        let snapshot = self.engine.snapshot();
+        let gauges = self.engine.gauges();
+        let phase_done = self.engine.phase_done();
+        if snapshot.phase != self.last_phase {
+            self.chart_reset = true;
+            self.last_phase = snapshot.phase;
+        }
+        let mut chart = Vec::new();
+        if snapshot.phase == "shear" {
+            chart.push((snapshot.strains.q, gauges.sin_phi));
+        }
+        let mut up = WorkerUpdate {
+            snapshot,
+            gauges,
+            ms_per_step,
+            batch_steps,
+            running: self.running && !self.stopped && !phase_done,
+            phase_done,
+            commands_seen: self.seen,
+            chart,
+            chart_reset: std::mem::take(&mut self.chart_reset),
+            notes: std::mem::take(&mut self.notes),
+        };
+        let mut mb = lock(&self.mailbox);
+        if let Some(old) = mb.latest.take() {
+            if !up.chart_reset {
+                let mut pts = old.chart;
+                pts.append(&mut up.chart);
+                up.chart = pts;
+            }
+            up.chart_reset |= old.chart_reset;
+            let mut notes = old.notes;
+            notes.append(&mut up.notes);
+            up.notes = notes;
+        }
+        mb.latest = Some(up);
+    }
+
+    fn run(mut self) {
+        self.publish(0.0, 0);
+        loop {
+            if !self.drain() {
+                return;
+            }
+            if !self.stepping() {
+                if !self.notes.is_empty() || self.chart_reset {
+                    self.publish(0.0, 0);
+                }
+                // Idle: wait for the next command without spinning.
+                match self.rx.recv() {
+                    Ok(c) => {
+                        if !self.handle(c) {
+                            return;
+                        }
+                        self.publish(0.0, 0);
+                    }
+                    Err(_) => return,
+                }
+                continue;
+            }
+            let start = Instant::now();
+            let mut steps = 0u32;
+            while steps < self.settings.speed && start.elapsed() < self.settings.frame {
+                let report = self.engine.step();
+                steps += 1;
+                if report.non_finite {
+                    self.stopped = true;
+                    self.notes.push(Note::Trouble(format!(
+                        "non-finite values at step {}: stepping stopped (change η, the \
+                         method or a knob to go on)",
+                        report.step
+                    )));
+                    break;
+                }
+                if self.engine.phase_done() {
+                    break;
+                }
+                // A command waiting is handled before the next step.
+                match self.rx.try_recv() {
+                    Ok(c) => {
+                        self.pending.push_back(c);
+                        break;
+                    }
+                    Err(TryRecvError::Empty) => {}
+                    Err(TryRecvError::Disconnected) => return,
+                }
+            }
+            let elapsed = start.elapsed();
+            let ms = elapsed.as_secs_f64() * 1e3 / steps.max(1) as f64;
+            self.publish(ms, steps);
+            if self.pending.is_empty()
+                && let Some(rest) = self.settings.frame.checked_sub(start.elapsed())
+            {
+                match self.rx.recv_timeout(rest) {
+                    Ok(c) => self.pending.push_back(c),
+                    Err(RecvTimeoutError::Timeout) => {}
+                    Err(RecvTimeoutError::Disconnected) => return,
+                }
+            }
+        }
+    }
+}

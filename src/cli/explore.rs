@@ -1,0 +1,143 @@
+//! `grains explore` (and `grains` with no arguments): the live terminal explorer on
+//! a scene, with keys for η, family, phase, method and the accuracy knobs.
+//!
+//! This file only turns the arguments into a validated scene, checks that there is a
+//! terminal, builds the engine and hands over to `ui::run`; the terminal is restored
+//! on every way out (a panic included, by ratatui's panic hook).
+
+use super::{CliError, count_arg, eta_arg, family_arg};
+use crate::app::{self, EngineError, Model, Worker, WorkerSettings};
+use crate::scene::{CdSettings, MdSettings, Method, Scene};
+use crate::shape::{Family, Shape};
+use crate::sim::MethodKind;
+use crate::ui::{self, RunOptions, TerminalEvents};
+use clap::Args;
+use std::io::IsTerminal;
+use std::path::PathBuf;
+
+/// The built-in scene the explorer opens when none is given.
+pub const DEFAULT_SCENE: &str = "demo";
+
+/// Arguments of `grains explore`.
+#[derive(Debug, Default, Args)]
+pub struct ExploreArgs {
+    /// Built-in scene: demo (default), compaction, biaxial.
+    #[arg(value_name = "SCENE", conflicts_with = "scene_file")]
+    pub scene: Option<String>,
+    /// A scene file (TOML) instead of a built-in scene.
+    #[arg(long = "scene", value_name = "FILE")]
+    pub scene_file: Option<PathBuf>,
+    /// Family instead of the scene's: disk, A|trimer, B|rounded-rectangle,
+    /// C|truncated-triangle, D|elongated-hexagon.
+    #[arg(long, value_parser = family_arg)]
+    pub family: Option<Family>,
+    /// η instead of the scene's (a number, or eta0); with --family alone, the family's
+    /// usual η if the scene's is not valid for it.
+    #[arg(long, value_parser = eta_arg, allow_hyphen_values = true)]
+    pub eta: Option<f64>,
+    /// Number of particles instead of the scene's (a few hundred to a few thousand
+    /// stay live on a small machine).
+    #[arg(short = 'n', long = "particles", value_parser = count_arg)]
+    pub n: Option<usize>,
+    /// Method instead of the scene's: cd or md (with that method's default settings).
+    #[arg(long, value_parser = method_arg)]
+    pub method: Option<MethodKind>,
+    /// Seed instead of the scene's.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Steps per frame at start (1 to 1000; default 20).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    pub speed: Option<u32>,
+    /// Start paused.
+    #[arg(long)]
+    pub paused: bool,
+}
+
+/// clap value parser for a method.
+pub fn method_arg(s: &str) -> Result<MethodKind, String> {
+    match s.trim().to_ascii_lowercase().as_str() {
+        "cd" => Ok(MethodKind::Cd),
+        "md" => Ok(MethodKind::Md),
+        _ => Err(format!("'{s}' is not a method: give cd or md")),
+    }
+}
+
+/// The scene the arguments ask for: the built-in or file scene with the overrides
+/// applied and validated.
+pub fn scene_of(a: &ExploreArgs) -> Result<Scene, CliError> {
+    let input = |e: crate::scene::SceneError| CliError::Input(e.to_string());
+    let mut scene = match (&a.scene_file, &a.scene) {
+        (Some(path), _) => Scene::from_file(path).map_err(input)?,
+        (None, Some(name)) => Scene::builtin(name).map_err(input)?,
+        (None, None) => Scene::builtin(DEFAULT_SCENE).map_err(input)?,
+    };
+    if let Some(f) = a.family {
+        scene.family = f;
+        if a.eta.is_none() && !f.accepts(scene.eta) {
+            scene.eta = f.default_eta();
+        }
+    }
+    if let Some(eta) = a.eta {
+        scene.eta = eta;
+    }
+    if !scene.family.accepts(scene.eta) {
+        return Err(CliError::Input(format!(
+            "η = {} is not valid for family {} ({}): {}",
+            scene.eta,
+            scene.family.name(),
+            scene.family.letter(),
+            scene.family.eta_range_text()
+        )));
+    }
+    Shape::new(scene.family, scene.eta, 1.0)?;
+    if let Some(n) = a.n {
+        scene.n = n;
+    }
+    if let Some(seed) = a.seed {
+        scene.seed = seed;
+    }
+    match (a.method, scene.method) {
+        (Some(MethodKind::Cd), Method::Md(_)) => scene.method = Method::Cd(CdSettings::default()),
+        (Some(MethodKind::Md), Method::Cd(_)) => scene.method = Method::Md(MdSettings::default()),
+        _ => {}
+    }
+    Ok(scene)
+}
+
+/// The message when there is no terminal to draw in.
+pub const NOT_A_TERMINAL: &str = "grains explore needs an interactive terminal, and this is \
+     not one (output piped or redirected, or no terminal at all); for headless work use \
+     `grains run` or `grains pack --png FILE`";
+
+/// Runs `grains explore`.
+pub fn run(a: ExploreArgs) -> Result<(), CliError> {
+    let scene = scene_of(&a)?;
+    if !(std::io::stdout().is_terminal() && std::io::stdin().is_terminal()) {
+        return Err(CliError::Input(NOT_A_TERMINAL.into()));
+    }
+    let engine = app::build(&scene).map_err(|e: EngineError| CliError::Failed(e.to_string()))?;
+    let settings = WorkerSettings {
+        speed: a.speed.unwrap_or(WorkerSettings::default().speed),
+        paused: a.paused,
+        ..WorkerSettings::default()
+    };
+    let mut model = Model::new(&scene, &settings);
+    let mut terminal = ratatui::try_init()
+        .map_err(|e| CliError::Failed(format!("cannot set up the terminal: {e}")))?;
+    let result = {
+        let worker = Worker::spawn(engine, settings);
+        ui::run(
+            &mut terminal,
+            &mut model,
+            &worker,
+            &mut TerminalEvents,
+            &RunOptions::default(),
+        )
+        // The worker is dropped (stopped and joined) here, before the terminal is
+        // restored.
+    };
+    ratatui::restore();
+    result
+        .map(|_| ())
+        .map_err(|e| CliError::Failed(e.to_string()))
+}

@@ -1,0 +1,129 @@
+//! The terminal side of the explorer: the views ([`view`]), the packing drawn in
+//! half-blocks ([`packing`]), the single key map ([`keys`]) and the event loop
+//! ([`run`]), generic over the ratatui `Backend` so tests drive it with `TestBackend`.
+//!
+//! The loop turns terminal events into `app::Message`s in one place ([`message_of`]),
+//! hands them to `app::update`, carries out the effects, and draws at a fixed tick
+//! independent of the physics: it never waits on the simulation thread, so a key is
+//! answered (and redrawn) at once however long a step takes. This module holds no
+//! state of its own and computes no physics.
+
+pub mod keys;
+pub mod packing;
+pub mod view;
+
+pub use view::{MIN_SIZE, view};
+
+use crate::app::{self, Message, Model, Worker};
+use ratatui::Terminal;
+use ratatui::backend::Backend;
+use ratatui::crossterm::event::{self, Event};
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+/// Where terminal events come from: the real terminal, or a script in tests.
+pub trait Events {
+    /// The next event, waiting at most `timeout`; `Ok(None)` if none came.
+    fn next(&mut self, timeout: Duration) -> std::io::Result<Option<Event>>;
+}
+
+/// The real terminal's events (crossterm).
+#[derive(Debug, Default)]
+pub struct TerminalEvents;
+
+impl Events for TerminalEvents {
+    fn next(&mut self, timeout: Duration) -> std::io::Result<Option<Event>> {
+        if event::poll(timeout)? {
+            Ok(Some(event::read()?))
+        } else {
+            Ok(None)
+        }
+    }
+}
+
+/// How the loop runs.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    /// Redraw period (default 33 ms, 30 frames a second); keys redraw at once.
+    pub tick: Duration,
+    /// Where PNG snapshots are written.
+    pub dir: PathBuf,
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        RunOptions {
+            tick: Duration::from_millis(33),
+            dir: PathBuf::from("."),
+        }
+    }
+}
+
+/// Why the loop stopped other than by the user's wish.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// Drawing or reading the terminal failed.
+    #[error("terminal: {0}")]
+    Terminal(String),
+    /// The simulation thread died.
+    #[error("{0}")]
+    Simulation(String),
+}
+
+/// The message a terminal event sends, if any (the key map; resizes just redraw).
+pub fn message_of(ev: &Event) -> Option<Message> {
+    match ev {
+        Event::Key(k) => keys::Key::of(k).and_then(keys::message),
+        _ => None,
+    }
+}
+
+/// Frame statistics of a run, for measuring.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RunStats {
+    /// Frames drawn.
+    pub frames: u64,
+    /// Total time spent drawing (view + backend), seconds.
+    pub draw_seconds: f64,
+    /// Longest single draw, seconds.
+    pub max_draw_seconds: f64,
+}
+
+/// Runs the explorer until the user quits (`Ok`) or the simulation dies (`Err`).
+pub fn run<B: Backend>(
+    terminal: &mut Terminal<B>,
+    model: &mut Model,
+    worker: &Worker,
+    events: &mut impl Events,
+    opts: &RunOptions,
+) -> Result<RunStats, RunError> {
+    let mut stats = RunStats::default();
+    let term = |e: &dyn std::fmt::Display| RunError::Terminal(e.to_string());
+    loop {
+        app::poll(model, worker);
+        let t = Instant::now();
+        terminal.draw(|f| view(model, f)).map_err(|e| term(&e))?;
+        let d = t.elapsed().as_secs_f64();
+        stats.frames += 1;
+        stats.draw_seconds += d;
+        stats.max_draw_seconds = stats.max_draw_seconds.max(d);
+        if model.quit {
+            return Ok(stats);
+        }
+        if let Some(why) = &model.dead {
+            return Err(RunError::Simulation(why.clone()));
+        }
+        // Wait for events until the next tick; any event redraws at once.
+        let deadline = t + opts.tick;
+        let timeout = deadline.saturating_duration_since(Instant::now());
+        if let Some(ev) = events.next(timeout).map_err(|e| term(&e))? {
+            if let Event::Resize(..) = ev {
+                terminal.autoresize().map_err(|e| term(&e))?;
+            }
+            if let Some(msg) = message_of(&ev) {
+                app::update(model, msg);
+                app::perform(model, worker, &opts.dir);
+            }
+        }
+    }
+}

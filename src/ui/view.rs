@@ -1,0 +1,327 @@
+//! The screen as a pure function of the model: the packing drawn large, the gauges
+//! (sin φ, M, Z, Zc, ρ, I), the sin φ–strain chart, the status line with the accuracy
+//! knobs, the message line, and the help overlay listing the key map. Nothing here
+//! changes the model.
+
+use super::keys::KEYMAP;
+use super::packing::PackingWidget;
+use crate::app::{Latest, Level, Model};
+use crate::solver::Knob;
+use ratatui::Frame;
+use ratatui::layout::{Constraint, Layout, Rect};
+use ratatui::style::{Color, Modifier, Style};
+use ratatui::symbols::Marker;
+use ratatui::text::{Line, Span};
+use ratatui::widgets::{Axis, Block, Chart, Clear, Dataset, GraphType, LineGauge, Paragraph, Wrap};
+
+/// The smallest terminal the explorer draws in (columns, rows).
+pub const MIN_SIZE: (u16, u16) = (60, 20);
+
+const ACCENT: Color = Color::Rgb(230, 159, 0);
+const DIM: Style = Style::new().fg(Color::Gray);
+
+/// Draws the whole screen.
+pub fn view(m: &Model, f: &mut Frame) {
+    let area = f.area();
+    if area.width < MIN_SIZE.0 || area.height < MIN_SIZE.1 {
+        too_small(f, area);
+        return;
+    }
+    let [main, status, message] = Layout::vertical([
+        Constraint::Min(8),
+        Constraint::Length(2),
+        Constraint::Length(1),
+    ])
+    .areas(area);
+    let side = (area.width * 38 / 100).clamp(32, 56);
+    let [left, right] =
+        Layout::horizontal([Constraint::Min(20), Constraint::Length(side)]).areas(main);
+    packing_panel(m, f, left);
+    let [gauges, chart] =
+        Layout::vertical([Constraint::Length(9), Constraint::Min(5)]).areas(right);
+    gauges_panel(m, f, gauges);
+    chart_panel(m, f, chart);
+    status_line(m, f, status);
+    message_line(m, f, message);
+    if m.help {
+        help_overlay(f, area);
+    }
+}
+
+fn too_small(f: &mut Frame, area: Rect) {
+    let text = vec![
+        Line::from("grains explore: this terminal is too small"),
+        Line::from(format!(
+            "it is {}×{}; the explorer needs at least {}×{} (columns × rows)",
+            area.width, area.height, MIN_SIZE.0, MIN_SIZE.1
+        )),
+        Line::from("enlarge the window, or press q to quit"),
+    ];
+    f.render_widget(Paragraph::new(text).wrap(Wrap { trim: true }), area);
+}
+
+fn packing_panel(m: &Model, f: &mut Frame, area: Rect) {
+    let family = m
+        .latest
+        .as_ref()
+        .map(|l| l.snapshot.family)
+        .unwrap_or(m.family);
+    let title = format!(
+        " {} ({}) · η {:.3} · {} particles · scene {} ",
+        family.name(),
+        family.letter(),
+        m.latest.as_ref().map(|l| l.snapshot.eta).unwrap_or(m.eta),
+        m.n,
+        m.scene
+    );
+    let block = Block::bordered().title(title);
+    let inner = block.inner(area);
+    f.render_widget(block, area);
+    match &m.latest {
+        Some(l) => f.render_widget(
+            PackingWidget {
+                snapshot: &l.snapshot,
+            },
+            inner,
+        ),
+        None => f.render_widget(
+            Paragraph::new("preparing the packing (deposit, inscription)…").style(DIM),
+            inner,
+        ),
+    }
+}
+
+fn gauge<'a>(label: &str, value: String, ratio: Option<f64>) -> LineGauge<'a> {
+    LineGauge::default()
+        .label(Line::from(vec![
+            Span::raw(format!("{label:<6}")),
+            Span::styled(
+                format!("{value:>8} "),
+                Style::new().add_modifier(Modifier::BOLD),
+            ),
+        ]))
+        .ratio(ratio.unwrap_or(0.0).clamp(0.0, 1.0))
+        .filled_style(Style::new().fg(ACCENT))
+        .unfilled_style(Style::new().fg(Color::DarkGray))
+}
+
+fn gauges_panel(m: &Model, f: &mut Frame, area: Rect) {
+    let block = Block::bordered().title(" gauges ");
+    let inner = block.inner(area);
+    f.render_widget(block, area);
+    let Some(Latest {
+        gauges: g,
+        snapshot: s,
+        ..
+    }) = &m.latest
+    else {
+        f.render_widget(
+            Paragraph::new("waiting for the first state…").style(DIM),
+            inner,
+        );
+        return;
+    };
+    let rows = Layout::vertical([Constraint::Length(1); 7]).split(inner);
+    let items = [
+        gauge("sin φ", format!("{:.3}", g.sin_phi), Some(g.sin_phi)),
+        gauge(
+            "walls",
+            format!("{:.3}", g.sin_phi_walls),
+            Some(g.sin_phi_walls),
+        ),
+        match g.mobilization {
+            Some(v) => gauge("M", format!("{v:.3}"), Some(v)),
+            None => gauge("M", "— μ=0".into(), None),
+        },
+        gauge("Z", format!("{:.3}", g.z), Some(g.z / 6.0)),
+        gauge("Zc", format!("{:.3}", g.zc), Some(g.zc / 6.0)),
+        gauge(
+            "ρ",
+            format!("{:.4}", g.packing_fraction),
+            Some(g.packing_fraction),
+        ),
+        gauge(
+            "I",
+            format!("{:.1e}", s.inertial_number),
+            Some(if s.inertial_number > 0.0 {
+                ((s.inertial_number.log10() + 6.0) / 6.0).clamp(0.0, 1.0)
+            } else {
+                0.0
+            }),
+        ),
+    ];
+    for (w, r) in items.into_iter().zip(rows.iter()) {
+        f.render_widget(w, *r);
+    }
+}
+
+fn chart_panel(m: &Model, f: &mut Frame, area: Rect) {
+    let block = Block::bordered().title(" sin φ against εq ");
+    if m.chart.is_empty() {
+        let inner = block.inner(area);
+        f.render_widget(block, area);
+        f.render_widget(
+            Paragraph::new("the shear curve is drawn here once shear runs (press s)")
+                .style(DIM)
+                .wrap(Wrap { trim: true }),
+            inner,
+        );
+        return;
+    }
+    let xmax = m.chart.iter().map(|p| p.0).fold(0.01, f64::max);
+    let ymax = m.chart.iter().map(|p| p.1).fold(0.5, f64::max) * 1.1;
+    let chart = Chart::new(vec![
+        Dataset::default()
+            .marker(Marker::Braille)
+            .graph_type(GraphType::Line)
+            .style(Style::new().fg(ACCENT))
+            .data(&m.chart),
+    ])
+    .block(block)
+    .x_axis(
+        Axis::default()
+            .bounds([0.0, xmax])
+            .labels(["0".to_string(), format!("εq {xmax:.3}")])
+            .style(DIM),
+    )
+    .y_axis(
+        Axis::default()
+            .bounds([0.0, ymax])
+            .labels(["0".to_string(), format!("{ymax:.2}")])
+            .style(DIM),
+    );
+    f.render_widget(chart, area);
+}
+
+fn knob_text(k: Knob, v: f64) -> String {
+    match k {
+        Knob::Tolerance => format!("tol {v:.1e}"),
+        Knob::TimeStep => format!("dt {v:.1e}"),
+        Knob::Stiffness => format!("kn/p0 {v:.1e}"),
+    }
+}
+
+fn status_line(m: &Model, f: &mut Frame, area: Rect) {
+    let sep = Span::styled(" │ ", DIM);
+    let bold = Style::new().add_modifier(Modifier::BOLD);
+    let mut spans: Vec<Span> = Vec::new();
+    let (family, eta) = m
+        .latest
+        .as_ref()
+        .map(|l| (l.snapshot.family, l.snapshot.eta))
+        .unwrap_or((m.family, m.eta));
+    spans.push(Span::styled(
+        format!("{} η {eta:.3}", family.letter()),
+        bold,
+    ));
+    if family != m.family || (eta - m.eta).abs() > 1e-9 {
+        spans.push(Span::styled(
+            format!(" → {} η {:.3}", m.family.letter(), m.eta),
+            Style::new().fg(ACCENT),
+        ));
+    }
+    spans.push(sep.clone());
+    match &m.latest {
+        Some(l) => {
+            let s = &l.snapshot;
+            let r = &s.report;
+            let state = if m.dead.is_some() {
+                "stopped"
+            } else if m.paused {
+                "paused"
+            } else if l.phase_done {
+                "done"
+            } else if l.running {
+                "running"
+            } else {
+                "idle"
+            };
+            spans.push(Span::styled(format!("{} ({state})", s.phase), bold));
+            spans.push(sep.clone());
+            spans.push(Span::styled(m.method.name().to_uppercase(), bold));
+            spans.push(sep.clone());
+            spans.push(Span::raw(format!("step {}", s.step)));
+            spans.push(sep.clone());
+            spans.push(Span::raw(format!("{:.2} ms/step", l.ms_per_step)));
+            spans.push(sep.clone());
+            spans.push(Span::raw(format!(
+                "{} it res {:.1e}{}",
+                r.iterations,
+                r.residual,
+                if r.converged { "" } else { " (not converged)" }
+            )));
+        }
+        None => spans.push(Span::styled("starting", DIM)),
+    }
+    spans.push(sep.clone());
+    let knobs: Vec<String> = m.knobs.iter().map(|(k, v)| knob_text(*k, *v)).collect();
+    spans.push(Span::raw(knobs.join(" ")));
+    spans.push(sep);
+    spans.push(Span::raw(format!("×{} steps/frame", m.speed)));
+    f.render_widget(
+        Paragraph::new(Line::from(spans)).wrap(Wrap { trim: true }),
+        area,
+    );
+}
+
+fn message_line(m: &Model, f: &mut Frame, area: Rect) {
+    let hint = " ? help  q quit ";
+    let [text, keys] = Layout::horizontal([
+        Constraint::Min(10),
+        Constraint::Length(hint.chars().count() as u16),
+    ])
+    .areas(area);
+    if let Some(st) = &m.status {
+        let style = match st.level {
+            Level::Info => Style::new(),
+            Level::Warning => Style::new().fg(Color::Yellow),
+            Level::Error => Style::new().fg(Color::Red).add_modifier(Modifier::BOLD),
+        };
+        f.render_widget(Paragraph::new(st.text.as_str()).style(style), text);
+    }
+    f.render_widget(Paragraph::new(hint).style(DIM), keys);
+}
+
+/// The lines of the help overlay: one per binding, its keys then what they do.
+pub fn help_lines() -> Vec<Line<'static>> {
+    KEYMAP
+        .iter()
+        .map(|b| {
+            Line::from(vec![
+                Span::styled(
+                    format!("{:>9}  ", b.label),
+                    Style::new().fg(ACCENT).add_modifier(Modifier::BOLD),
+                ),
+                Span::raw(b.description),
+            ])
+        })
+        .collect()
+}
+
+fn help_overlay(f: &mut Frame, area: Rect) {
+    let lines = help_lines();
+    let n = lines.len() as u16;
+    // One column when it fits, two side by side otherwise.
+    let columns: u16 = if n + 2 <= area.height { 1 } else { 2 };
+    let per_column = n.div_ceil(columns);
+    let col_width = lines.iter().map(|l| l.width() as u16).max().unwrap_or(20) + 1;
+    let width = (col_width * columns + 2).min(area.width);
+    let height = (per_column + 2).min(area.height);
+    let popup = Rect {
+        x: area.x + (area.width - width) / 2,
+        y: area.y + (area.height - height) / 2,
+        width,
+        height,
+    };
+    f.render_widget(Clear, popup);
+    let block = Block::bordered().title(" keys (? or Esc to close) ");
+    let inner = block.inner(popup);
+    f.render_widget(block, popup);
+    let parts = Layout::horizontal(vec![Constraint::Ratio(1, columns as u32); columns as usize])
+        .split(inner);
+    for (c, part) in parts.iter().enumerate() {
+        let start = c * per_column as usize;
+        let end = (start + per_column as usize).min(lines.len());
+        f.render_widget(Paragraph::new(lines[start..end].to_vec()), *part);
+    }
+}
