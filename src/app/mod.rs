@@ -248,8 +248,11 @@ pub fn eta_top(f: Family) -> Real {
     if inclusive { hi } else { hi - ETA_STEP }
 }
 
+/// `x` on the grid of η steps when it is within rounding of it, so that 0.3 + 0.05
+/// is 0.35 exactly (the nearest double), not 0.35000000000000003.
 fn snap(x: Real) -> Real {
-    let g = (x / ETA_STEP).round() * ETA_STEP;
+    let per_unit = (1.0 / ETA_STEP).round();
+    let g = (x * per_unit).round() / per_unit;
     if (g - x).abs() < 1e-9 { g } else { x }
 }
 
@@ -540,14 +543,19 @@ pub fn perform(m: &mut Model, worker: &Worker, dir: &Path) {
     }
 }
 
-/// Takes the worker's newest update (and its death, if it died) into the model.
-pub fn poll(m: &mut Model, worker: &Worker) {
+/// Takes the worker's newest update (and its death, if it died) into the model;
+/// true if anything arrived.
+pub fn poll(m: &mut Model, worker: &Worker) -> bool {
+    let mut changed = false;
     if let Some(up) = worker.take() {
         update(m, Message::Worker(Box::new(up)));
+        changed = true;
     }
     if m.dead.is_none()
         && let Some(why) = worker.dead()
     {
         update(m, Message::WorkerDied(why));
+        changed = true;
     }
+    changed
 }

@@ -6,7 +6,7 @@
 //! on every way out (a panic included, by ratatui's panic hook).
 
 use super::{CliError, count_arg, eta_arg, family_arg};
-use crate::app::{self, EngineError, Model, Worker, WorkerSettings};
+use crate::app::{self, Engine, EngineError, Model, Worker, WorkerSettings};
 use crate::scene::{CdSettings, MdSettings, Method, Scene};
 use crate::shape::{Family, Shape};
 use crate::sim::MethodKind;
@@ -112,16 +112,31 @@ pub const NOT_A_TERMINAL: &str = "grains explore needs an interactive terminal, 
 /// Runs `grains explore`.
 pub fn run(a: ExploreArgs) -> Result<(), CliError> {
     let scene = scene_of(&a)?;
-    if !(std::io::stdout().is_terminal() && std::io::stdin().is_terminal()) {
-        return Err(CliError::Input(NOT_A_TERMINAL.into()));
-    }
+    require_terminal()?;
     let engine = app::build(&scene).map_err(|e: EngineError| CliError::Failed(e.to_string()))?;
+    run_engine(&scene, engine, &a)
+}
+
+/// `Err` with [`NOT_A_TERMINAL`] (exit code 2) unless standard input and output are
+/// both a terminal.
+pub fn require_terminal() -> Result<(), CliError> {
+    if std::io::stdout().is_terminal() && std::io::stdin().is_terminal() {
+        Ok(())
+    } else {
+        Err(CliError::Input(NOT_A_TERMINAL.into()))
+    }
+}
+
+/// Runs the explorer on an engine already built for `scene`, in the real terminal,
+/// and restores the terminal on the way out (ratatui's panic hook does it on a panic).
+pub fn run_engine(scene: &Scene, engine: impl Engine, a: &ExploreArgs) -> Result<(), CliError> {
+    require_terminal()?;
     let settings = WorkerSettings {
         speed: a.speed.unwrap_or(WorkerSettings::default().speed),
         paused: a.paused,
         ..WorkerSettings::default()
     };
-    let mut model = Model::new(&scene, &settings);
+    let mut model = Model::new(scene, &settings);
     let mut terminal = ratatui::try_init()
         .map_err(|e| CliError::Failed(format!("cannot set up the terminal: {e}")))?;
     let result = {

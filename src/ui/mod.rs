@@ -44,7 +44,8 @@ impl Events for TerminalEvents {
 /// How the loop runs.
 #[derive(Clone, Debug)]
 pub struct RunOptions {
-    /// Redraw period (default 33 ms, 30 frames a second); keys redraw at once.
+    /// Period at which the loop looks for a new state (default 33 ms, so at most 30
+    /// frames a second); a key is handled and redrawn at once.
     pub tick: Duration,
     /// Where PNG snapshots are written.
     pub dir: PathBuf,
@@ -99,30 +100,44 @@ pub fn run<B: Backend>(
 ) -> Result<RunStats, RunError> {
     let mut stats = RunStats::default();
     let term = |e: &dyn std::fmt::Display| RunError::Terminal(e.to_string());
+    // Draw only when something changed (a new state, a key, a resize): an unchanged
+    // screen costs nothing, leaving the cores to the physics.
+    let mut dirty = true;
+    let mut next_tick = Instant::now();
     loop {
-        app::poll(model, worker);
-        let t = Instant::now();
-        terminal.draw(|f| view(model, f)).map_err(|e| term(&e))?;
-        let d = t.elapsed().as_secs_f64();
-        stats.frames += 1;
-        stats.draw_seconds += d;
-        stats.max_draw_seconds = stats.max_draw_seconds.max(d);
+        dirty |= app::poll(model, worker);
+        if dirty {
+            let t = Instant::now();
+            terminal.draw(|f| view(model, f)).map_err(|e| term(&e))?;
+            let d = t.elapsed().as_secs_f64();
+            stats.frames += 1;
+            stats.draw_seconds += d;
+            stats.max_draw_seconds = stats.max_draw_seconds.max(d);
+            dirty = false;
+        }
         if model.quit {
             return Ok(stats);
         }
         if let Some(why) = &model.dead {
             return Err(RunError::Simulation(why.clone()));
         }
-        // Wait for events until the next tick; any event redraws at once.
-        let deadline = t + opts.tick;
-        let timeout = deadline.saturating_duration_since(Instant::now());
-        if let Some(ev) = events.next(timeout).map_err(|e| term(&e))? {
+        // Wait for events until the next tick; an event is handled and drawn at once.
+        let now = Instant::now();
+        if next_tick <= now {
+            next_tick = now + opts.tick;
+        }
+        if let Some(ev) = events
+            .next(next_tick.saturating_duration_since(now))
+            .map_err(|e| term(&e))?
+        {
             if let Event::Resize(..) = ev {
                 terminal.autoresize().map_err(|e| term(&e))?;
+                dirty = true;
             }
             if let Some(msg) = message_of(&ev) {
                 app::update(model, msg);
                 app::perform(model, worker, &opts.dir);
+                dirty = true;
             }
         }
     }

@@ -1,0 +1,901 @@
+//! The terminal explorer driven as a user would: key events through the key map into
+//! `app::update`, the screen drawn on ratatui's `TestBackend` at fixed sizes, the
+//! simulation on its worker thread. The engine here is a deterministic test double (a
+//! real packing from `grains::packing`, gauges that move with the steps, actions
+//! recorded), so these tests check the explorer, not the physics.
+
+use grains::app::{
+    self, Command, Effect, Engine, Level, Message, Model, Worker, WorkerSettings, WorkerUpdate,
+};
+use grains::math::{Real, Vec2};
+use grains::measure::{Gauges, Strains};
+use grains::packing::{
+    DEFAULT_RMIN, DiskPacking, Packing, default_width, deposit, inscribe, sample_radii,
+};
+use grains::scene::Scene;
+use grains::shape::Family;
+use grains::sim::{Action, MethodKind, Snapshot};
+use grains::solver::{Knob, StepReport};
+use grains::ui::keys::{KEYMAP, Key};
+use grains::ui::{self, Events, RunOptions};
+use ratatui::Terminal;
+use ratatui::backend::TestBackend;
+use ratatui::crossterm::event::{Event, KeyCode, KeyEvent, KeyModifiers};
+use std::collections::VecDeque;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+// ------------------------------------------------------------------ the test engine
+
+/// A deterministic engine: a real deposit and inscription; each step turns every
+/// particle a little and moves the gauges; actions are recorded.
+struct TestEngine {
+    reference: DiskPacking,
+    packing: Packing,
+    family: Family,
+    eta: Real,
+    method: MethodKind,
+    knobs: Vec<(Knob, Real)>,
+    step: u64,
+    phase: &'static str,
+    phase_start: u64,
+    /// Steps after which a phase is done (None: never).
+    phase_length: Option<u64>,
+    /// Wall time each step takes (to imitate a large packing).
+    step_time: Duration,
+    actions: Arc<Mutex<Vec<Action>>>,
+}
+
+fn cd_knobs() -> Vec<(Knob, Real)> {
+    vec![(Knob::Tolerance, 1.666e-4), (Knob::TimeStep, 2e-3)]
+}
+
+impl TestEngine {
+    fn new(n: usize, family: Family, eta: Real) -> TestEngine {
+        let radii = sample_radii(n, DEFAULT_RMIN, 1).unwrap();
+        let reference = deposit(&radii, default_width(&radii)).unwrap();
+        let packing = inscribe(&reference, family, eta, 1).unwrap();
+        TestEngine {
+            reference,
+            packing,
+            family,
+            eta,
+            method: MethodKind::Cd,
+            knobs: cd_knobs(),
+            step: 0,
+            phase: "compaction",
+            phase_start: 0,
+            phase_length: None,
+            step_time: Duration::ZERO,
+            actions: Arc::new(Mutex::new(Vec::new())),
+        }
+    }
+
+    fn reinscribe(&mut self) {
+        self.packing = inscribe(&self.reference, self.family, self.eta, 1).unwrap();
+        self.start("compaction");
+    }
+
+    fn start(&mut self, phase: &'static str) {
+        self.phase = phase;
+        self.phase_start = self.step;
+    }
+}
+
+impl Engine for TestEngine {
+    fn step(&mut self) -> StepReport {
+        if !self.step_time.is_zero() {
+            std::thread::sleep(self.step_time);
+        }
+        self.step += 1;
+        for (i, a) in self.packing.angles.iter_mut().enumerate() {
+            *a += 1e-3 * (i % 7) as Real;
+        }
+        StepReport {
+            step: self.step,
+            iterations: 10 + (self.step % 5) as u32,
+            residual: 1e-4 / (1 + self.step) as Real,
+            converged: true,
+            contacts: 2 * self.packing.shapes.len(),
+            ..Default::default()
+        }
+    }
+
+    fn apply(&mut self, a: Action) -> Result<(), String> {
+        self.actions.lock().unwrap().push(a);
+        match a {
+            Action::SetEta(e) => {
+                if !self.family.accepts(e) {
+                    return Err(format!(
+                        "η = {e} is outside {}",
+                        self.family.eta_range_text()
+                    ));
+                }
+                self.eta = e;
+                self.reinscribe();
+            }
+            Action::SetFamily(f) => {
+                self.family = f;
+                if !f.accepts(self.eta) {
+                    self.eta = f.default_eta();
+                }
+                self.reinscribe();
+            }
+            Action::Compact => self.start("compaction"),
+            Action::Shear => self.start("shear"),
+            Action::SetMethod(m) => {
+                self.method = m;
+                self.knobs = match m {
+                    MethodKind::Cd => cd_knobs(),
+                    MethodKind::Md => vec![(Knob::TimeStep, 0.05), (Knob::Stiffness, 1e4)],
+                };
+            }
+            Action::SetKnob(k, v) => match self.knobs.iter_mut().find(|e| e.0 == k) {
+                Some(e) => e.1 = v,
+                None => return Err(format!("{} has no {}", self.method.name(), k.name())),
+            },
+        }
+        Ok(())
+    }
+
+    fn snapshot(&self) -> Snapshot {
+        let shear = self.phase == "shear";
+        let q = if shear {
+            1e-3 * (self.step - self.phase_start) as Real
+        } else {
+            0.0
+        };
+        Snapshot {
+            step: self.step,
+            time: self.step as Real * 2e-3,
+            family: self.family,
+            eta: self.eta,
+            method: self.method.name(),
+            phase: self.phase,
+            phase_done: self.phase_done(),
+            shapes: self.packing.shapes.clone(),
+            positions: self.packing.centres.clone(),
+            angles: self.packing.angles.clone(),
+            frame_min: Vec2::zeros(),
+            frame_max: Vec2::new(self.packing.width, self.packing.height),
+            report: StepReport {
+                step: self.step,
+                iterations: 10 + (self.step % 5) as u32,
+                residual: 1e-4,
+                converged: true,
+                ..Default::default()
+            },
+            strains: Strains {
+                yy: q,
+                q,
+                ..Default::default()
+            },
+            inertial_number: if shear { 1e-3 } else { 0.0 },
+            time_step: 2e-3,
+            knobs: self.knobs.clone(),
+        }
+    }
+
+    fn gauges(&mut self) -> Gauges {
+        let t = self.step as Real;
+        Gauges {
+            sin_phi: 0.25 + 0.1 * (t * 0.01).sin(),
+            sin_phi_walls: 0.24 + 0.1 * (t * 0.01).sin(),
+            packing_fraction: self.packing.packing_fraction(),
+            z: 3.5 + 0.5 * (t * 0.003).sin(),
+            zc: 4.5,
+            mobilization: Some(0.3),
+            ..Default::default()
+        }
+    }
+
+    fn phase_done(&self) -> bool {
+        self.phase_length
+            .is_some_and(|l| self.step - self.phase_start >= l)
+    }
+}
+
+// ------------------------------------------------------------------ helpers
+
+fn demo_model() -> Model {
+    let scene = Scene::builtin("demo").unwrap();
+    Model::new(&scene, &WorkerSettings::default())
+}
+
+/// The screen of a test backend as text, rows joined by newlines.
+fn screen(t: &Terminal<TestBackend>) -> String {
+    let buf = t.backend().buffer();
+    let w = buf.area.width as usize;
+    buf.content()
+        .chunks(w)
+        .map(|row| row.iter().map(|c| c.symbol()).collect::<String>())
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+fn draw(m: &Model, w: u16, h: u16) -> Terminal<TestBackend> {
+    let mut t = Terminal::new(TestBackend::new(w, h)).unwrap();
+    t.draw(|f| ui::view(m, f)).unwrap();
+    t
+}
+
+fn sent(m: &Model) -> Vec<Command> {
+    m.outbox
+        .iter()
+        .filter_map(|e| match e {
+            Effect::Send(c) => Some(*c),
+            _ => None,
+        })
+        .collect()
+}
+
+fn key(c: KeyCode) -> Event {
+    Event::Key(KeyEvent::new(c, KeyModifiers::NONE))
+}
+
+fn ch(c: char) -> Event {
+    let m = if c.is_ascii_uppercase() || "?{}+".contains(c) {
+        KeyModifiers::SHIFT
+    } else {
+        KeyModifiers::NONE
+    };
+    Event::Key(KeyEvent::new(KeyCode::Char(c), m))
+}
+
+fn press(m: &mut Model, ev: Event) {
+    let msg = ui::message_of(&ev).unwrap_or_else(|| panic!("no message for {ev:?}"));
+    app::update(m, msg);
+}
+
+/// Waits for the worker's next update and feeds it to the model.
+fn wait_update(m: &mut Model, w: &Worker) -> WorkerUpdate {
+    let t = Instant::now();
+    loop {
+        if let Some(u) = w.take() {
+            app::update(m, Message::Worker(Box::new(u.clone())));
+            return u;
+        }
+        assert!(
+            t.elapsed() < Duration::from_secs(10),
+            "no update from the worker"
+        );
+        std::thread::sleep(Duration::from_millis(2));
+    }
+}
+
+fn event_of(k: Key) -> Event {
+    match k {
+        Key::Char(c) => ch(c),
+        Key::Ctrl(c) => Event::Key(KeyEvent::new(KeyCode::Char(c), KeyModifiers::CONTROL)),
+        Key::Up => key(KeyCode::Up),
+        Key::Down => key(KeyCode::Down),
+        Key::Left => key(KeyCode::Left),
+        Key::Right => key(KeyCode::Right),
+        Key::Esc => key(KeyCode::Esc),
+    }
+}
+
+// ------------------------------------------------------------------ the key map
+
+#[test]
+fn every_key_of_the_map_sends_its_message_and_no_key_is_bound_twice() {
+    let mut seen = Vec::new();
+    for b in KEYMAP {
+        for &k in b.keys {
+            assert!(!seen.contains(&k), "{k:?} is bound twice");
+            seen.push(k);
+            let msg = ui::message_of(&event_of(k)).unwrap();
+            assert_eq!(
+                std::mem::discriminant(&msg),
+                std::mem::discriminant(&b.message),
+                "{k:?}"
+            );
+        }
+    }
+    // A key release and an unbound key send nothing.
+    let mut release = KeyEvent::new(KeyCode::Char('q'), KeyModifiers::NONE);
+    release.kind = ratatui::crossterm::event::KeyEventKind::Release;
+    assert!(ui::message_of(&Event::Key(release)).is_none());
+    assert!(ui::message_of(&ch('z')).is_none());
+}
+
+#[test]
+fn eta_keys_step_by_0_05_and_stop_at_the_end_of_the_range_with_a_message() {
+    let mut m = demo_model();
+    assert_eq!((m.family, m.eta), (Family::Trimer, 0.3));
+    press(&mut m, key(KeyCode::Up));
+    assert!((m.eta - 0.35).abs() < 1e-12);
+    assert_eq!(sent(&m), vec![Command::Apply(Action::SetEta(m.eta))]);
+    for _ in 0..10 {
+        press(&mut m, key(KeyCode::Up));
+    }
+    assert_eq!(m.eta, 0.5, "clamped to the trimer's top");
+    let st = m.status.clone().unwrap();
+    assert_eq!(st.level, Level::Warning);
+    assert!(
+        st.text.contains("top") && st.text.contains("0 ≤ η ≤ 0.5"),
+        "{}",
+        st.text
+    );
+    // Only the steps that changed η were sent: 0.35, 0.40, 0.45, 0.50.
+    assert_eq!(sent(&m).len(), 4);
+    m.outbox.clear();
+    for _ in 0..12 {
+        press(&mut m, key(KeyCode::Down));
+    }
+    assert_eq!(m.eta, 0.0);
+    assert_eq!(sent(&m).len(), 10);
+    assert!(m.status.as_ref().unwrap().text.contains("bottom"));
+}
+
+#[test]
+fn family_keys_cycle_through_every_family_and_keep_eta_valid() {
+    let mut m = demo_model();
+    let mut order = vec![m.family];
+    for _ in 0..5 {
+        press(&mut m, key(KeyCode::Right));
+        assert!(m.family.accepts(m.eta), "{:?} η {}", m.family, m.eta);
+        order.push(m.family);
+    }
+    use Family::*;
+    assert_eq!(
+        order,
+        vec![
+            Trimer,
+            RoundedRectangle,
+            TruncatedTriangle,
+            ElongatedHexagon,
+            Disk,
+            Trimer
+        ]
+    );
+    press(&mut m, key(KeyCode::Left));
+    assert_eq!(m.family, Disk);
+    assert_eq!(m.eta, 0.0);
+    press(&mut m, ch('F'));
+    assert_eq!(m.family, ElongatedHexagon);
+    let families: Vec<_> = sent(&m)
+        .into_iter()
+        .filter_map(|c| match c {
+            Command::Apply(Action::SetFamily(f)) => Some(f),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(families.len(), 7);
+    // Disks have one η: the η keys say so and send nothing.
+    press(&mut m, ch('f'));
+    assert_eq!(m.family, Disk);
+    m.outbox.clear();
+    press(&mut m, key(KeyCode::Up));
+    assert!(sent(&m).is_empty());
+    assert!(m.status.unwrap().text.contains("only η = 0"));
+}
+
+#[test]
+fn phase_pause_and_method_keys() {
+    let mut m = demo_model();
+    press(&mut m, ch(' '));
+    assert!(m.paused);
+    assert_eq!(sent(&m), vec![Command::Pause(true)]);
+    press(&mut m, ch(' '));
+    assert!(!m.paused);
+    m.outbox.clear();
+    press(&mut m, ch('s'));
+    assert_eq!(sent(&m), vec![Command::Apply(Action::Shear)]);
+    // Starting a phase while paused resumes.
+    press(&mut m, ch(' '));
+    m.outbox.clear();
+    press(&mut m, ch('c'));
+    assert_eq!(
+        sent(&m),
+        vec![Command::Apply(Action::Compact), Command::Pause(false)]
+    );
+    assert!(!m.paused);
+    m.outbox.clear();
+    assert_eq!(m.method, MethodKind::Cd);
+    press(&mut m, ch('m'));
+    assert_eq!(m.method, MethodKind::Md);
+    press(&mut m, ch('m'));
+    assert_eq!(m.method, MethodKind::Cd);
+    assert_eq!(
+        sent(&m),
+        vec![
+            Command::Apply(Action::SetMethod(MethodKind::Md)),
+            Command::Apply(Action::SetMethod(MethodKind::Cd))
+        ]
+    );
+}
+
+#[test]
+fn knob_keys_scale_tolerance_and_time_step_and_refuse_missing_knobs() {
+    let mut m = demo_model();
+    let tol = m.knob(Knob::Tolerance).unwrap();
+    let dt = m.knob(Knob::TimeStep).unwrap();
+    press(&mut m, ch('['));
+    assert!((m.knob(Knob::Tolerance).unwrap() - tol / 10f64.sqrt()).abs() < 1e-15);
+    press(&mut m, ch(']'));
+    press(&mut m, ch(']'));
+    assert!((m.knob(Knob::Tolerance).unwrap() - tol * 10f64.sqrt()).abs() < 1e-12);
+    press(&mut m, ch('{'));
+    assert!((m.knob(Knob::TimeStep).unwrap() - dt / 2.0).abs() < 1e-15);
+    press(&mut m, ch('}'));
+    press(&mut m, ch('}'));
+    assert!((m.knob(Knob::TimeStep).unwrap() - dt * 2.0).abs() < 1e-15);
+    let knob_cmds = sent(&m)
+        .iter()
+        .filter(|c| matches!(c, Command::Apply(Action::SetKnob(..))))
+        .count();
+    assert_eq!(knob_cmds, 6);
+    // CD has no stiffness: the key says so and sends nothing.
+    m.outbox.clear();
+    press(&mut m, ch('K'));
+    assert!(sent(&m).is_empty());
+    assert!(m.status.as_ref().unwrap().text.contains("no kn/p0 knob"));
+    press(&mut m, ch('k'));
+    assert!(sent(&m).is_empty());
+}
+
+#[test]
+fn speed_keys_move_along_the_ladder_and_stop_at_its_ends() {
+    let mut m = demo_model();
+    assert_eq!(m.speed, 20);
+    press(&mut m, ch('+'));
+    assert_eq!(m.speed, 50);
+    press(&mut m, ch('='));
+    assert_eq!(m.speed, 100);
+    assert_eq!(sent(&m), vec![Command::Speed(50), Command::Speed(100)]);
+    for _ in 0..20 {
+        press(&mut m, ch('-'));
+    }
+    assert_eq!(m.speed, 1);
+    assert!(m.status.as_ref().unwrap().text.contains("slowest"));
+    for _ in 0..20 {
+        press(&mut m, ch('+'));
+    }
+    assert_eq!(m.speed, 1000);
+}
+
+#[test]
+fn help_toggles_and_quit_quits() {
+    let mut m = demo_model();
+    press(&mut m, ch('?'));
+    assert!(m.help);
+    press(&mut m, ch('?'));
+    assert!(!m.help);
+    press(&mut m, ch('?'));
+    press(&mut m, key(KeyCode::Esc));
+    assert!(!m.help);
+    press(&mut m, ch('q'));
+    assert!(m.quit);
+    let mut m = demo_model();
+    press(
+        &mut m,
+        Event::Key(KeyEvent::new(KeyCode::Char('c'), KeyModifiers::CONTROL)),
+    );
+    assert!(m.quit, "Ctrl-C quits");
+    assert!(sent(&m).contains(&Command::Quit));
+}
+
+#[test]
+fn png_key_writes_the_current_frame_and_session_key_says_it_is_not_available() {
+    let mut m = demo_model();
+    let mut e = TestEngine::new(200, Family::Trimer, 0.3);
+    for _ in 0..7 {
+        e.step();
+    }
+    let w = Worker::spawn(
+        e,
+        WorkerSettings {
+            paused: true,
+            ..Default::default()
+        },
+    );
+    wait_update(&mut m, &w);
+    let dir = std::env::temp_dir().join(format!("grains-app-png-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    press(&mut m, ch('p'));
+    app::perform(&mut m, &w, &dir);
+    let png = dir.join("snapshot-7.png");
+    assert!(png.exists(), "{:?}", m.status);
+    assert!(m.status.as_ref().unwrap().text.contains("snapshot-7.png"));
+    press(&mut m, ch('w'));
+    app::perform(&mut m, &w, &dir);
+    assert_eq!(
+        m.status.as_ref().unwrap().text,
+        "session saving is not available yet"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+// ------------------------------------------------------------------ the screen
+
+fn running_model(n: usize) -> (Model, Worker, Arc<Mutex<Vec<Action>>>) {
+    let mut m = demo_model();
+    let e = TestEngine::new(n, Family::Trimer, 0.3);
+    let actions = Arc::clone(&e.actions);
+    let w = Worker::spawn(e, WorkerSettings::default());
+    wait_update(&mut m, &w);
+    (m, w, actions)
+}
+
+#[test]
+fn the_screen_shows_the_packing_gauges_status_and_chart_at_80x24_and_120x40() {
+    let (mut m, w, _) = running_model(300);
+    press(&mut m, ch('s'));
+    app::perform(&mut m, &w, std::path::Path::new("."));
+    // Let the shear run a little so the chart has points.
+    std::thread::sleep(Duration::from_millis(300));
+    wait_update(&mut m, &w);
+    assert!(!m.chart.is_empty());
+    let g = m.latest.as_ref().unwrap().gauges.clone();
+    for (cols, rows) in [(80, 24), (120, 40)] {
+        let t = draw(&m, cols, rows);
+        let s = screen(&t);
+        for label in ["sin φ", "M ", "Z ", "Zc", "ρ", "I "] {
+            assert!(s.contains(label), "{cols}×{rows}: no {label:?} in\n{s}");
+        }
+        for value in [
+            format!("{:.3}", g.sin_phi),
+            format!("{:.3}", g.mobilization.unwrap()),
+            format!("{:.3}", g.z),
+            format!("{:.3}", g.zc),
+            format!("{:.4}", g.packing_fraction),
+        ] {
+            assert!(s.contains(&value), "{cols}×{rows}: no {value} in\n{s}");
+        }
+        for word in [
+            "trimer (A)",
+            "shear",
+            "CD",
+            "step",
+            "ms/step",
+            "it res",
+            "tol",
+            "dt",
+        ] {
+            assert!(s.contains(word), "{cols}×{rows}: no {word:?} in\n{s}");
+        }
+        assert!(s.contains("sin φ against εq"));
+        // The packing is drawn in half blocks with true colours.
+        assert!(s.matches('▀').count() > 100, "{cols}×{rows}\n{s}");
+    }
+}
+
+#[test]
+fn the_help_overlay_lists_every_key_of_the_map() {
+    let (mut m, _w, _) = running_model(100);
+    press(&mut m, ch('?'));
+    for (cols, rows) in [(80, 24), (120, 40)] {
+        let s = screen(&draw(&m, cols, rows));
+        for b in KEYMAP {
+            assert!(
+                s.contains(b.label),
+                "{cols}×{rows}: no key {:?} in\n{s}",
+                b.label
+            );
+            assert!(
+                s.contains(b.description),
+                "{cols}×{rows}: no {:?} in\n{s}",
+                b.description
+            );
+        }
+    }
+}
+
+#[test]
+fn a_terminal_too_small_says_so_and_names_the_minimum() {
+    let m = demo_model();
+    let s = screen(&draw(&m, 50, 15));
+    assert!(s.contains("too small"), "{s}");
+    assert!(s.contains("60×20"), "{s}");
+    assert!(s.contains("50×15"), "{s}");
+}
+
+#[test]
+fn the_model_follows_the_worker_and_the_chart_keeps_every_coalesced_point() {
+    let mut m = demo_model();
+    let e = TestEngine::new(100, Family::Trimer, 0.3);
+    let w = Worker::spawn(
+        e,
+        WorkerSettings {
+            speed: 5,
+            frame: Duration::from_millis(5),
+            paused: false,
+        },
+    );
+    wait_update(&mut m, &w);
+    press(&mut m, ch('s'));
+    app::perform(&mut m, &w, std::path::Path::new("."));
+    // The UI does not look for 400 ms: the worker publishes ~80 times meanwhile.
+    std::thread::sleep(Duration::from_millis(400));
+    let u = wait_update(&mut m, &w);
+    assert!(u.notes.contains(&app::Note::Applied(Action::Shear)));
+    assert!(u.chart.len() > 20, "{} points", u.chart.len());
+    assert_eq!(m.chart.len(), u.chart.len());
+    assert!(m.chart.windows(2).all(|p| p[0].0 < p[1].0), "strain grows");
+    assert!(m.latest.as_ref().unwrap().snapshot.phase == "shear");
+}
+
+#[test]
+fn eta_and_family_changes_reach_the_engine_and_the_screen() {
+    let (mut m, w, actions) = running_model(200);
+    let dir = std::path::Path::new(".");
+    press(&mut m, key(KeyCode::Up));
+    press(&mut m, key(KeyCode::Right));
+    app::perform(&mut m, &w, dir);
+    let t = Instant::now();
+    while m.latest.as_ref().unwrap().snapshot.family != Family::RoundedRectangle {
+        assert!(t.elapsed() < Duration::from_secs(5));
+        wait_update(&mut m, &w);
+    }
+    let a = actions.lock().unwrap().clone();
+    assert_eq!(
+        a,
+        vec![
+            Action::SetEta(0.35),
+            Action::SetFamily(Family::RoundedRectangle)
+        ]
+    );
+    let snap = &m.latest.as_ref().unwrap().snapshot;
+    assert!((snap.eta - 0.35).abs() < 1e-12);
+    assert_eq!(snap.phase, "compaction");
+    let s = screen(&draw(&m, 120, 40));
+    assert!(s.contains("rounded-rectangle (B) · η 0.350"), "{s}");
+}
+
+#[test]
+fn a_refused_action_is_shown_and_the_model_returns_to_the_engine_s_values() {
+    let (mut m, w, _) = running_model(100);
+    // MD has no tolerance; ask the engine directly for one to see the refusal.
+    press(&mut m, ch('m'));
+    app::perform(&mut m, &w, std::path::Path::new("."));
+    let t = Instant::now();
+    while m.latest.as_ref().unwrap().snapshot.method != "md" {
+        assert!(t.elapsed() < Duration::from_secs(5));
+        wait_update(&mut m, &w);
+    }
+    assert_eq!(m.knob(Knob::Tolerance), None);
+    assert!(m.knob(Knob::Stiffness).is_some());
+    w.send(Command::Apply(Action::SetKnob(Knob::Tolerance, 1e-3)));
+    let t = Instant::now();
+    loop {
+        wait_update(&mut m, &w);
+        if m.status.as_ref().unwrap().level == Level::Error {
+            break;
+        }
+        assert!(t.elapsed() < Duration::from_secs(5));
+    }
+    assert!(m.status.as_ref().unwrap().text.starts_with("refused:"));
+}
+
+// ------------------------------------------------------------------ the run loop
+
+/// Events from a script: each item is an event, or a pause during which the loop
+/// sees only timeouts. Records when each event was handed over and when the loop
+/// came back for the next one (after handling and redrawing).
+struct Script {
+    items: VecDeque<Option<Event>>,
+    pause: Duration,
+    pause_until: Option<Instant>,
+    handed: Vec<Instant>,
+    returns: Vec<Instant>,
+    calls: u64,
+}
+
+impl Script {
+    fn new(items: Vec<Option<Event>>, pause: Duration) -> Script {
+        Script {
+            items: items.into(),
+            pause,
+            pause_until: None,
+            handed: Vec::new(),
+            returns: Vec::new(),
+            calls: 0,
+        }
+    }
+}
+
+impl Events for Script {
+    fn next(&mut self, timeout: Duration) -> std::io::Result<Option<Event>> {
+        self.calls += 1;
+        if self.handed.len() > self.returns.len() {
+            self.returns.push(Instant::now());
+        }
+        if let Some(until) = self.pause_until {
+            if Instant::now() < until {
+                std::thread::sleep(timeout.min(until - Instant::now()));
+                return Ok(None);
+            }
+            self.pause_until = None;
+        }
+        match self.items.pop_front() {
+            Some(Some(ev)) => {
+                self.handed.push(Instant::now());
+                Ok(Some(ev))
+            }
+            Some(None) => {
+                self.pause_until = Some(Instant::now() + self.pause);
+                std::thread::sleep(timeout.min(self.pause));
+                Ok(None)
+            }
+            None => Ok(Some(ch('q'))),
+        }
+    }
+}
+
+#[test]
+fn the_run_loop_on_a_test_backend_applies_keys_and_quits() {
+    let mut m = demo_model();
+    let e = TestEngine::new(300, Family::Trimer, 0.3);
+    let actions = Arc::clone(&e.actions);
+    let w = Worker::spawn(e, WorkerSettings::default());
+    let mut t = Terminal::new(TestBackend::new(120, 40)).unwrap();
+    let mut script = Script::new(
+        vec![
+            None,
+            Some(key(KeyCode::Up)),
+            None,
+            Some(ch('s')),
+            None,
+            Some(ch('?')),
+        ],
+        Duration::from_millis(150),
+    );
+    let stats = ui::run(&mut t, &mut m, &w, &mut script, &RunOptions::default()).unwrap();
+    assert!(m.quit);
+    assert!(stats.frames >= 6);
+    let a = actions.lock().unwrap().clone();
+    assert_eq!(a, vec![Action::SetEta(0.35), Action::Shear]);
+    // The last frame drawn is the help overlay (drawn before `q` was read).
+    let s = screen(&t);
+    assert!(s.contains("keys (? or Esc to close)"), "{s}");
+}
+
+#[test]
+fn keys_are_answered_at_once_while_a_large_packing_computes_slowly() {
+    // N = 1000 and 60 ms a step: the UI must not wait for physics.
+    let mut m = demo_model();
+    let mut e = TestEngine::new(1000, Family::Trimer, 0.3);
+    e.step_time = Duration::from_millis(60);
+    let w = Worker::spawn(e, WorkerSettings::default());
+    wait_update(&mut m, &w);
+    let mut t = Terminal::new(TestBackend::new(120, 40)).unwrap();
+    let mut items = Vec::new();
+    for k in [
+        key(KeyCode::Up),
+        ch('?'),
+        ch('?'),
+        ch('+'),
+        ch(' '),
+        ch(' '),
+    ] {
+        items.push(None);
+        items.push(Some(k));
+    }
+    let mut script = Script::new(items, Duration::from_millis(100));
+    let start = Instant::now();
+    let stats = ui::run(&mut t, &mut m, &w, &mut script, &RunOptions::default()).unwrap();
+    let wall = start.elapsed().as_secs_f64();
+    let latency: Vec<f64> = script
+        .handed
+        .iter()
+        .zip(&script.returns)
+        .map(|(a, b)| (*b - *a).as_secs_f64() * 1e3)
+        .collect();
+    let worst = latency.iter().cloned().fold(0.0, f64::max);
+    let fps = stats.frames as f64 / wall;
+    println!(
+        "N = 1000, 60 ms/step: key handled and redrawn in at most {worst:.1} ms \
+         ({latency:.1?}); {fps:.0} frames/s; mean draw {:.2} ms, max {:.2} ms",
+        stats.draw_seconds / stats.frames as f64 * 1e3,
+        stats.max_draw_seconds * 1e3
+    );
+    assert!(worst < 100.0, "a key took {worst} ms");
+    assert!(fps >= 10.0, "{fps} frames/s");
+    assert!((m.eta - 0.35).abs() < 1e-12);
+    assert_eq!(m.speed, 50);
+}
+
+// ------------------------------------------------------------------ timings
+
+/// The engine's state as the worker would send it.
+fn update_of(e: &mut TestEngine) -> WorkerUpdate {
+    let snapshot = e.snapshot();
+    let q = snapshot.strains.q;
+    let gauges = e.gauges();
+    WorkerUpdate {
+        chart: vec![(q, gauges.sin_phi)],
+        snapshot,
+        gauges,
+        ms_per_step: 1.0,
+        batch_steps: 1,
+        running: true,
+        phase_done: false,
+        commands_seen: 0,
+        chart_reset: false,
+        notes: Vec::new(),
+    }
+}
+
+/// A writer that counts the bytes it is given.
+struct Count(Arc<AtomicUsize>);
+
+impl std::io::Write for Count {
+    fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+        self.0.fetch_add(b.len(), Ordering::Relaxed);
+        Ok(b.len())
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+#[test]
+fn frame_draw_time_at_80x24_200x60_and_for_1000_particles() {
+    use ratatui::backend::CrosstermBackend;
+    use ratatui::layout::Rect;
+    use ratatui::{TerminalOptions, Viewport};
+    for n in [300, 1000] {
+        let mut e = TestEngine::new(n, Family::Trimer, 0.3);
+        e.apply(Action::Shear).unwrap();
+        for (cols, rows) in [(80, 24), (120, 40), (200, 60)] {
+            let frames = 30;
+            // Every frame shows a new state (the particles turn), as while running.
+            let mut m = demo_model();
+            let mut t = Terminal::new(TestBackend::new(cols, rows)).unwrap();
+            let mut test_ms = 0.0;
+            for _ in 0..frames {
+                e.step();
+                app::update(&mut m, Message::Worker(Box::new(update_of(&mut e))));
+                let start = Instant::now();
+                t.draw(|f| ui::view(&m, f)).unwrap();
+                test_ms += start.elapsed().as_secs_f64() * 1e3;
+            }
+            // The real backend's escape sequences, counted and dropped.
+            let written = Arc::new(AtomicUsize::new(0));
+            let area = Rect::new(0, 0, cols, rows);
+            let mut c = Terminal::with_options(
+                CrosstermBackend::new(Count(Arc::clone(&written))),
+                TerminalOptions {
+                    viewport: Viewport::Fixed(area),
+                },
+            )
+            .unwrap();
+            let mut real_ms = 0.0;
+            for _ in 0..frames {
+                e.step();
+                app::update(&mut m, Message::Worker(Box::new(update_of(&mut e))));
+                let start = Instant::now();
+                c.draw(|f| ui::view(&m, f)).unwrap();
+                real_ms += start.elapsed().as_secs_f64() * 1e3;
+            }
+            let bytes = written.load(Ordering::Relaxed) as f64 / frames as f64;
+            let (test_ms, real_ms) = (test_ms / frames as f64, real_ms / frames as f64);
+            println!(
+                "N = {n}, {cols}×{rows}: {test_ms:.2} ms per frame on TestBackend, \
+                 {real_ms:.2} ms on the crossterm backend ({:.0} kB of output per frame)",
+                bytes / 1e3
+            );
+            assert!(test_ms < 100.0 && real_ms < 100.0, "N = {n}, {cols}×{rows}");
+        }
+    }
+}
+
+// ------------------------------------------------------------------ the layering rule
+
+#[test]
+fn nothing_in_app_imports_a_terminal_crate() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("src/app");
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        let text = std::fs::read_to_string(&path).unwrap();
+        for forbidden in ["ratatui", "crossterm", "crate::ui"] {
+            let used = text
+                .lines()
+                .filter(|l| !l.trim_start().starts_with("//"))
+                .any(|l| l.contains(forbidden));
+            assert!(!used, "{} uses {forbidden}", path.display());
+        }
+    }
+}
