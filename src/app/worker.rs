@@ -113,18 +113,19 @@ impl Worker {
         let mailbox = Arc::new(Mutex::new(Mailbox::default()));
         let mb = Arc::clone(&mailbox);
         let handle = std::thread::Builder::new()
-            .name("simulation".into())
+            .name(THREAD_NAME.into())
             .spawn(move || {
                 let inner = Arc::clone(&mb);
                 let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(move || {
                     Loop::new(engine, settings, rx, inner).run()
                 }));
                 if let Err(p) = result {
-                    let why = p
-                        .downcast_ref::<&str>()
-                        .map(|s| s.to_string())
-                        .or_else(|| p.downcast_ref::<String>().cloned())
-                        .unwrap_or_else(|| "unknown cause".into());
+                    let why = take_panic_report().unwrap_or_else(|| {
+                        p.downcast_ref::<&str>()
+                            .map(|s| s.to_string())
+                            .or_else(|| p.downcast_ref::<String>().cloned())
+                            .unwrap_or_else(|| "unknown cause".into())
+                    });
                     lock(&mb).dead = Some(format!("the simulation panicked: {why}"));
                 }
             })
@@ -162,6 +163,44 @@ impl Drop for Worker {
             let _ = h.join();
         }
     }
+}
+
+/// The name of the worker thread.
+pub const THREAD_NAME: &str = "grains-simulation";
+
+static PANIC_REPORT: Mutex<Option<String>> = Mutex::new(None);
+
+fn take_panic_report() -> Option<String> {
+    PANIC_REPORT
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .take()
+}
+
+/// Makes a panic in the worker thread quiet: instead of the installed panic hook
+/// (which, in the terminal app, restores the terminal while the UI still draws), its
+/// message and place are kept for the UI, which stops and reports them. Panics in
+/// any other thread go to the hook installed before. Call once, after the terminal
+/// set-up has installed its hook.
+pub fn quiet_worker_panics() {
+    let previous = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        if std::thread::current().name() == Some(THREAD_NAME) {
+            let place = info
+                .location()
+                .map(|l| format!(" (at {}:{})", l.file(), l.line()))
+                .unwrap_or_default();
+            let what = info
+                .payload()
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| info.payload().downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown cause".into());
+            *PANIC_REPORT.lock().unwrap_or_else(|e| e.into_inner()) = Some(what + &place);
+        } else {
+            previous(info);
+        }
+    }));
 }
 
 fn lock(m: &Mutex<Mailbox>) -> std::sync::MutexGuard<'_, Mailbox> {

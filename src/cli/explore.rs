@@ -139,6 +139,9 @@ pub fn run_engine(scene: &Scene, engine: impl Engine, a: &ExploreArgs) -> Result
     let mut model = Model::new(scene, &settings);
     let mut terminal = ratatui::try_init()
         .map_err(|e| CliError::Failed(format!("cannot set up the terminal: {e}")))?;
+    // After ratatui's hook: a panic in the simulation is reported by the UI, which
+    // then restores the terminal itself.
+    app::worker::quiet_worker_panics();
     let result = {
         let worker = Worker::spawn(engine, settings);
         ui::run(

@@ -899,3 +899,76 @@ fn nothing_in_app_imports_a_terminal_crate() {
         }
     }
 }
+
+// ------------------------------------------------------------------ failures
+
+/// An engine that panics at its third step.
+struct Panicking(TestEngine);
+
+impl Engine for Panicking {
+    fn step(&mut self) -> StepReport {
+        let r = self.0.step();
+        assert!(r.step < 3, "engine failure at step {}", r.step);
+        r
+    }
+    fn apply(&mut self, a: Action) -> Result<(), String> {
+        self.0.apply(a)
+    }
+    fn snapshot(&self) -> Snapshot {
+        self.0.snapshot()
+    }
+    fn gauges(&mut self) -> Gauges {
+        self.0.gauges()
+    }
+    fn phase_done(&self) -> bool {
+        false
+    }
+}
+
+#[test]
+fn a_panic_in_the_engine_stops_the_loop_with_its_message() {
+    let mut m = demo_model();
+    let w = Worker::spawn(
+        Panicking(TestEngine::new(50, Family::Disk, 0.0)),
+        WorkerSettings::default(),
+    );
+    let mut t = Terminal::new(TestBackend::new(80, 24)).unwrap();
+    let mut script = Script::new(vec![None; 50], Duration::from_millis(20));
+    let err = ui::run(&mut t, &mut m, &w, &mut script, &RunOptions::default()).unwrap_err();
+    let text = err.to_string();
+    assert!(
+        text.contains("the simulation panicked") && text.contains("engine failure at step 3"),
+        "{text}"
+    );
+}
+
+#[test]
+fn without_a_terminal_explore_says_so_and_exits_with_2() {
+    for args in [
+        &["explore"][..],
+        &[][..],
+        &["explore", "--family", "C", "-n", "500"][..],
+    ] {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_grains"))
+            .args(args)
+            .stdin(std::process::Stdio::null())
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains("needs an interactive terminal")
+                && err.contains("grains run")
+                && err.contains("grains pack --png"),
+            "{err}"
+        );
+        assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
+    }
+    // Bad input is named before the terminal is looked at.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_grains"))
+        .args(["explore", "--family", "B", "--eta", "1.2"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("0 ≤ η < 1"));
+}
