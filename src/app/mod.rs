@@ -411,6 +411,21 @@ fn receive(m: &mut Model, up: WorkerUpdate) {
     if m.updates == 1 && up.notes.is_empty() {
         m.say(Level::Info, "running — press ? for the keys");
     }
+    let was_done = m.latest.as_ref().is_some_and(|l| l.phase_done);
+    if up.phase_done && !was_done {
+        let next = if up.snapshot.phase == "shear" {
+            "c compacts again, ↑ ↓ → ← change the packing"
+        } else {
+            "s shears, ↑ ↓ → ← change the packing"
+        };
+        m.say(
+            Level::Info,
+            format!(
+                "{} reached its end at step {}: {next}",
+                up.snapshot.phase, up.snapshot.step
+            ),
+        );
+    }
     m.latest = Some(Latest {
         snapshot: up.snapshot,
         gauges: up.gauges,

@@ -142,7 +142,11 @@ fn gauges_panel(m: &Model, f: &mut Frame, area: Rect) {
         ),
         gauge(
             "I",
-            format!("{:.1e}", s.inertial_number),
+            if s.inertial_number > 0.0 {
+                format!("{:.1e}", s.inertial_number)
+            } else {
+                "—".into()
+            },
             Some(if s.inertial_number > 0.0 {
                 ((s.inertial_number.log10() + 6.0) / 6.0).clamp(0.0, 1.0)
             } else {

@@ -972,3 +972,26 @@ fn without_a_terminal_explore_says_so_and_exits_with_2() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("0 ≤ η < 1"));
 }
+
+#[test]
+fn the_end_of_a_phase_is_announced_with_what_to_do_next() {
+    let mut m = demo_model();
+    let mut e = TestEngine::new(100, Family::Trimer, 0.3);
+    e.phase_length = Some(30);
+    let w = Worker::spawn(e, WorkerSettings::default());
+    let t = Instant::now();
+    while !m.latest.as_ref().is_some_and(|l| l.phase_done) {
+        assert!(t.elapsed() < Duration::from_secs(5));
+        wait_update(&mut m, &w);
+    }
+    let l = m.latest.as_ref().unwrap();
+    assert_eq!(l.snapshot.step, 30, "the worker stops stepping at the end");
+    assert!(!l.running);
+    let st = m.status.as_ref().unwrap().text.clone();
+    assert!(
+        st.contains("compaction reached its end at step 30") && st.contains("s shears"),
+        "{st}"
+    );
+    let s = screen(&draw(&m, 120, 40));
+    assert!(s.contains("compaction (done)"), "{s}");
+}
