@@ -23,11 +23,13 @@ pub struct PackArgs {
     #[arg(short = 'n', long = "particles", value_parser = count_arg, default_value = "1000")]
     pub n: usize,
     /// Seed of the radii and the orientations.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, allow_hyphen_values = true)]
     pub seed: u64,
     /// Smallest radius Rmin (length; Rmax = 3 Rmin). Default: 1/(3 ln 3), so that the
     /// mean diameter is 1.
-    #[arg(long, value_parser = positive_arg)]
+    // Regression: without allow_hyphen_values, `--rmin -1` was rejected as an unknown
+    // argument (with clap's usage lines) instead of naming the value and the rule.
+    #[arg(long, value_parser = positive_arg, allow_hyphen_values = true)]
     pub rmin: Option<f64>,
     /// Write a picture of the packing to this PNG file.
     #[arg(long)]

@@ -15,7 +15,9 @@ pub struct ShapeArgs {
     #[arg(long, value_parser = eta_arg, allow_hyphen_values = true)]
     pub eta: Option<f64>,
     /// Circumscribed radius R (length units; the numbers are for unit areal density).
-    #[arg(long, default_value_t = 1.0, value_parser = positive_arg)]
+    // Regression: without allow_hyphen_values, `--radius -1` was rejected as an unknown
+    // argument with a misleading tip (`-- -1`) instead of "not a positive number".
+    #[arg(long, default_value_t = 1.0, value_parser = positive_arg, allow_hyphen_values = true)]
     pub radius: f64,
     /// Print JSON instead of text.
     #[arg(long)]
