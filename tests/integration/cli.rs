@@ -1,0 +1,178 @@
+//! The `grains` binary as a user runs it: exit codes, error messages, JSON, PNG.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn grains(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_grains"))
+        .args(args)
+        .output()
+        .expect("the grains binary runs")
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+/// A bad-input run: exit code 2, nothing on stdout, one non-empty error line on stderr
+/// containing every word of `names`, and no panic.
+fn assert_input_error(args: &[&str], names: &[&str]) {
+    let out = grains(args);
+    let (stdout, stderr) = (text(&out.stdout), text(&out.stderr));
+    assert_eq!(out.status.code(), Some(2), "grains {args:?}: {stderr}");
+    assert!(
+        !stderr.contains("panicked"),
+        "grains {args:?} panicked: {stderr}"
+    );
+    assert!(
+        stdout.trim().is_empty(),
+        "grains {args:?} printed: {stdout}"
+    );
+    let lines: Vec<&str> = stderr.lines().filter(|l| !l.trim().is_empty()).collect();
+    assert_eq!(
+        lines.len(),
+        1,
+        "grains {args:?}: expected one message, got {stderr:?}"
+    );
+    assert!(lines[0].starts_with("error:"), "grains {args:?}: {stderr}");
+    for n in names {
+        assert!(
+            stderr.contains(n),
+            "grains {args:?}: '{stderr}' lacks '{n}'"
+        );
+    }
+}
+
+#[test]
+fn bad_input_exits_2_with_one_clear_message() {
+    // η below C's range: the family and its range.
+    assert_input_error(
+        &["shape", "C", "--eta", "0.05"],
+        &["0.05", "truncated-triangle", "0.13397", "0.5"],
+    );
+    // η not a number: the value and what to write instead.
+    assert_input_error(
+        &["shape", "C", "--eta", "abc"],
+        &["abc", "--eta", "0.3", "eta0"],
+    );
+    // No particles: the value and the allowed counts.
+    assert_input_error(&["pack", "-n", "0"], &["'0'", "1 to 10000000"]);
+    // Unknown family: the value and the allowed families.
+    assert_input_error(
+        &["shape", "E"],
+        &["'E'", "disk", "A|trimer", "B|", "C|", "D|elongated-hexagon"],
+    );
+    // η above D's range.
+    assert_input_error(
+        &["pack", "--family", "D", "--eta", "1.2"],
+        &["1.2", "elongated-hexagon", "0.13397", "< 1"],
+    );
+    // Other bad values, same contract.
+    assert_input_error(&["shape", "B", "--eta", "1"], &["rounded-rectangle", "< 1"]);
+    assert_input_error(&["shape", "A", "--eta", "NaN"], &["NaN"]);
+    assert_input_error(&["pack", "--rmin", "-1"], &["-1", "positive"]);
+    assert_input_error(&["pack", "-n", "ten"], &["ten", "1 to 10000000"]);
+    assert_input_error(&["shape", "A", "--radius", "-1"], &["-1", "positive"]);
+    assert_input_error(&["pack", "--seed", "-3"], &["-3", "--seed"]);
+}
+
+fn json(args: &[&str]) -> serde_json::Value {
+    let out = grains(args);
+    assert!(
+        out.status.success(),
+        "grains {args:?}: {}",
+        text(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout)
+        .unwrap_or_else(|e| panic!("grains {args:?}: not JSON ({e}): {}", text(&out.stdout)))
+}
+
+#[test]
+fn shape_json_has_the_exact_numbers() {
+    let v = json(&["shape", "A", "--eta", "0.3", "--json"]);
+    for field in ["family", "eta", "nu", "area", "inertia"] {
+        assert!(v.get(field).is_some(), "field {field} missing: {v}");
+    }
+    assert_eq!(v["family"], "trimer");
+    assert_eq!(v["eta"].as_f64(), Some(0.3));
+    // ν of the trimer, PROTOCOL.md §1, written out here.
+    let s: f64 = 0.7;
+    let a = (1.0 - s + s * s) / (2.0 - s);
+    let d = 1.0 - a;
+    let tv = (s * 3f64.sqrt() / 2.0).atan2(s / 2.0 - d);
+    let nu = (3.0 / std::f64::consts::PI) * (a * a * tv + a * d * tv.sin());
+    let got = v["nu"].as_f64().unwrap();
+    assert!(
+        ((got - nu) / nu).abs() < 1e-12,
+        "ν = {got}, closed form {nu}"
+    );
+    let area = v["area"].as_f64().unwrap();
+    assert!(
+        (area - nu * std::f64::consts::PI).abs() < 1e-12,
+        "area {area}"
+    );
+    assert!(v["inertia"].as_f64().unwrap() > 0.0);
+    // eta0 is accepted by name.
+    let h = json(&["shape", "D", "--eta", "eta0", "--json"]);
+    let hex = 3.0 * 3f64.sqrt() / (2.0 * std::f64::consts::PI);
+    assert!((h["nu"].as_f64().unwrap() - hex).abs() < 1e-12);
+}
+
+#[test]
+fn pack_json_and_png() {
+    let v = json(&[
+        "pack", "--family", "B", "--eta", "0.3", "-n", "200", "--json",
+    ]);
+    assert_eq!(v["n"].as_u64(), Some(200), "{v}");
+    let rho = v["deposit_packing_fraction"]
+        .as_f64()
+        .expect("a packing fraction");
+    assert!(rho > 0.6 && rho < 0.9, "ρ = {rho}");
+    let rho_b = v["shape_packing_fraction"]
+        .as_f64()
+        .expect("the shapes' fraction");
+    assert!(rho_b > 0.0 && rho_b < rho, "{rho_b} vs {rho}");
+
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"));
+    let png = dir.join(format!("cli-pack-{}.png", std::process::id()));
+    let _ = std::fs::remove_file(&png);
+    let path = png.to_str().unwrap();
+    let w = json(&[
+        "pack", "--family", "B", "--eta", "0.3", "-n", "200", "--json", "--png", path,
+    ]);
+    assert_eq!(w["n"].as_u64(), Some(200));
+    let bytes = std::fs::read(&png).expect("the PNG was written");
+    assert!(bytes.len() > 100, "{} bytes", bytes.len());
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "not a PNG signature");
+    // The first chunk is IHDR.
+    assert_eq!(&bytes[12..16], b"IHDR");
+    let _ = std::fs::remove_file(&png);
+}
+
+#[test]
+fn help_works_everywhere() {
+    for args in [
+        &["--help"][..],
+        &["-h"],
+        &["shape", "--help"],
+        &["pack", "--help"],
+        &["help", "shape"],
+        &["help", "pack"],
+        &["--version"],
+    ] {
+        let out = grains(args);
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "grains {args:?}: {}",
+            text(&out.stderr)
+        );
+        let stdout = text(&out.stdout);
+        assert!(!stdout.trim().is_empty(), "grains {args:?}: empty help");
+        assert!(!text(&out.stderr).contains("panicked"));
+    }
+    let shape_help = text(&grains(&["shape", "--help"]).stdout);
+    assert!(shape_help.contains("--eta") && shape_help.contains("--json"));
+    let pack_help = text(&grains(&["pack", "--help"]).stdout);
+    assert!(pack_help.contains("--particles") && pack_help.contains("--png"));
+}
