@@ -26,8 +26,9 @@ fn radii_are_uniform_by_area_fraction() {
     // Sampling noise: the sparsest bin (R near 3 Rmin) holds ≈ 3.6 % of the disks,
     // ≈ 3 600 of them, whose area varies by a few % within the bin, so its total area
     // has a relative standard deviation ≈ 1/√3600 ≈ 1.7 %; the densest bins ≈ 0.6 %.
-    // 3 % is what PROTOCOL's "equal area per bin" can be held to at this N; the seed
-    // is fixed, so the test is deterministic.
+    // 3 % is thus ≈ 2 σ for the worst of the ten bins: about one seed in seven would
+    // exceed it by chance (seed 1: worst bin 2.4 %). The seed is fixed, so the test is
+    // deterministic; the bias check below, at 20× the sample, is the sharp one.
     for (k, a) in area.iter().enumerate() {
         assert!(
             ((a - mean) / mean).abs() <= 0.03,
@@ -45,6 +46,24 @@ fn radii_are_uniform_by_area_fraction() {
     // DEFAULT_RMIN makes the mean diameter 1.
     let mean_d = 2.0 * radii.iter().sum::<Real>() / n as Real;
     assert!((mean_d - 1.0).abs() < 0.005, "mean diameter {mean_d}");
+}
+
+#[test]
+fn radii_have_no_bias_by_area_at_large_n() {
+    // N = 2 000 000: the sparsest bin holds ≈ 72 000 disks, σ ≈ 0.37 %; no bin may be
+    // off by 1 % (≈ 2.7 σ). A wrong inverse transform (e.g. uniform in R, or density
+    // ∝ 1/R) is off by tens of %.
+    let rmin = DEFAULT_RMIN;
+    let radii = sample_radii(2_000_000, rmin, 2).unwrap();
+    let mut area = [0.0; 10];
+    for &r in &radii {
+        let k = (((r - rmin) / (2.0 * rmin)) * 10.0).floor() as usize;
+        area[k.min(9)] += PI * r * r;
+    }
+    let mean = area.iter().sum::<Real>() / 10.0;
+    for (k, a) in area.iter().enumerate() {
+        assert!(((a - mean) / mean).abs() <= 0.01, "bin {k}: {a} vs {mean}");
+    }
 }
 
 #[test]
@@ -103,6 +122,20 @@ fn holds_up(normals: &[Vec2]) -> bool {
         }
     }
     false
+}
+
+#[test]
+fn the_stability_check_itself() {
+    let n = |x: Real, y: Real| Vec2::new(x, y).normalize();
+    // Two supports on either side hold a disk up; two on the same side do not.
+    assert!(holds_up(&[n(-1.0, 1.0), n(1.0, 1.0)]));
+    assert!(!holds_up(&[n(0.6, 0.8), n(0.8, 0.6)]));
+    // Against the left wall (normal +x), resting on a disk to its right.
+    assert!(holds_up(&[Vec2::new(1.0, 0.0), n(-0.5, 1.0)]));
+    assert!(!holds_up(&[Vec2::new(1.0, 0.0), n(0.5, 1.0)]));
+    // One support is not enough, nor is a disk on top.
+    assert!(!holds_up(&[n(0.1, 1.0)]));
+    assert!(!holds_up(&[n(-1.0, -1.0), n(1.0, -1.0)]));
 }
 
 #[test]
