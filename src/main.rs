@@ -20,7 +20,10 @@ fn main() {
                 .split("\nFor more information")
                 .next()
                 .unwrap_or(&text)
-                .trim_end();
+                .trim_end()
+                .replace("\n\nUsage: ", " — usage: ")
+                .replace("\n  ", " ")
+                .replace('\n', " ");
             eprintln!("{text}");
             std::process::exit(2);
         }
