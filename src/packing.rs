@@ -26,7 +26,7 @@ pub const SIZE_RATIO: Real = 3.0;
 /// `Rmin` for which the mean diameter ⟨d⟩ of the distribution is 1: for number
 /// density ∝ 1/R² on `[Rmin, 3 Rmin]`, ⟨R⟩ = 1.5 ln 3 · Rmin, so Rmin = 1 / (3 ln 3).
 /// Sizes near 1 keep absolute tolerances (and parry's coherence cache) meaningful.
-pub const DEFAULT_RMIN: Real = 0.303_413_075_420_770_4;
+pub const DEFAULT_RMIN: Real = 0.30341307554227914;
 
 /// Fraction of the deposit's total disk area used to size the box width,
 /// `W = √(Σ π R² / 0.8)`: a geometric deposit reaches a packing fraction near 0.8, so the
@@ -203,7 +203,7 @@ pub fn deposit(radii: &[Real], width: Real) -> Result<DiskPacking, PackingError>
     if !(rmin.is_finite() && rmin > 0.0) {
         return Err(PackingError::BadRmin(rmin));
     }
-    if !(width >= 2.0 * rmax) {
+    if width.is_nan() || width < 2.0 * rmax {
         return Err(PackingError::BoxTooNarrow {
             width,
             diameter: 2.0 * rmax,
@@ -220,10 +220,10 @@ pub fn deposit(radii: &[Real], width: Real) -> Result<DiskPacking, PackingError>
     for &r in radii {
         let mut best: Option<Vec2> = None;
         let mut consider = |p: Vec2, centres: &[Vec2], placed_r: &[Real], grid: &Grid| {
-            if let Some(b) = best {
-                if p.y > b.y + 1e-12 || (p.y >= b.y - 1e-12 && p.x >= b.x) {
-                    return;
-                }
+            if let Some(b) = best
+                && (p.y > b.y + 1e-12 || (p.y >= b.y - 1e-12 && p.x >= b.x))
+            {
+                return;
             }
             if p.y < r * (1.0 - TOUCH_TOL)
                 || p.x < r * (1.0 - TOUCH_TOL)
