@@ -1,10 +1,15 @@
 //! `grains pack`: reference disk deposit, inscription of a family, optional picture.
+//!
+//! A deposit has no forces, so its picture can only be coloured by family or by the
+//! number of contacts of the reference disks (the circumscribing circles: for disks
+//! these are the particles' contacts; for other families the inscribed shapes mostly
+//! do not touch until they are compacted).
 
 use super::{CliError, count_arg, eta_arg, family_arg, positive_arg};
-use crate::draw::PackingView;
-use crate::math::Vec2;
-use crate::packing::{DEFAULT_RMIN, default_width, deposit, inscribe, sample_radii};
-use crate::render::render_packing;
+use crate::draw::{Caption, ColourMode, Overlay, PackingView};
+use crate::math::{Real, Vec2};
+use crate::packing::{DEFAULT_RMIN, DiskPacking, default_width, deposit, inscribe, sample_radii};
+use crate::render::{RenderOptions, render_packing};
 use crate::shape::Family;
 use clap::Args;
 use std::path::PathBuf;
@@ -35,9 +40,64 @@ pub struct PackArgs {
     /// Width of the picture in pixels.
     #[arg(long, default_value_t = 1200)]
     pub width_px: u32,
+    /// Colouring of the picture: family, or contacts (number of contacts of each
+    /// reference disk, walls included).
+    #[arg(long, value_parser = pack_mode_arg, default_value = "family")]
+    pub mode: ColourMode,
+    /// Leave out the caption above the picture.
+    #[arg(long)]
+    pub no_caption: bool,
+    /// Leave out the legend below the picture.
+    #[arg(long)]
+    pub no_legend: bool,
     /// Print JSON instead of text.
     #[arg(long)]
     pub json: bool,
+}
+
+/// The colour modes that mean something for a deposit without forces.
+fn pack_mode_arg(s: &str) -> Result<ColourMode, String> {
+    match s.parse::<ColourMode>()? {
+        m @ (ColourMode::Family | ColourMode::Contacts) => Ok(m),
+        m => Err(format!(
+            "colour mode '{}' needs forces, which a deposit does not have: allowed family, contacts",
+            m.name()
+        )),
+    }
+}
+
+/// Relative gap below which two reference disks (or a disk and the floor or a side
+/// wall) count as touching: the deposit places disks in exact contact up to rounding
+/// (about 1e-12), and the next closest pairs are orders of magnitude farther apart.
+const TOUCH_TOLERANCE: Real = 1e-7;
+
+/// Number of contacts of every reference disk: other disks whose gap is below
+/// `TOUCH_TOLERANCE (Ri + Rj)`, plus the floor and the side walls within
+/// `TOUCH_TOLERANCE Ri`. A sweep along x keeps it near-linear in the number of disks.
+fn deposit_contacts(d: &DiskPacking) -> Vec<u32> {
+    let n = d.len();
+    let mut counts = vec![0u32; n];
+    let rmax = d.radii.iter().cloned().fold(0.0, Real::max);
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&i, &j| d.centres[i].x.total_cmp(&d.centres[j].x));
+    for (k, &i) in order.iter().enumerate() {
+        let (ci, ri) = (d.centres[i], d.radii[i]);
+        for &j in &order[k + 1..] {
+            let cj = d.centres[j];
+            if cj.x - ci.x > 2.0 * rmax * (1.0 + TOUCH_TOLERANCE) {
+                break;
+            }
+            let sum = ri + d.radii[j];
+            if (cj - ci).norm() - sum <= TOUCH_TOLERANCE * sum {
+                counts[i] += 1;
+                counts[j] += 1;
+            }
+        }
+        let tol = TOUCH_TOLERANCE * ri;
+        let walls = [ci.y - ri, ci.x - ri, d.width - ci.x - ri];
+        counts[i] += walls.iter().filter(|&&g| g <= tol).count() as u32;
+    }
+    counts
 }
 
 /// Runs `grains pack`.
@@ -59,7 +119,28 @@ pub fn run(a: PackArgs) -> Result<(), CliError> {
             frame_min: Vec2::zeros(),
             frame_max: Vec2::new(packing.width, packing.height),
         };
-        render_packing(&view, a.width_px)?.save_png(path)?;
+        let contacts = (a.mode == ColourMode::Contacts).then(|| deposit_contacts(&reference));
+        let overlay = Overlay {
+            contacts: contacts.as_deref(),
+            contacts_label: Some("contacts per reference disk, walls included"),
+            ..Overlay::default()
+        };
+        let caption = (!a.no_caption).then(|| Caption {
+            family: Some(a.family),
+            eta: (a.family != Family::Disk).then_some(eta),
+            particles: Some(packing.shapes.len()),
+            rho: Some(packing.packing_fraction()),
+            note: Some(format!("geometric deposit, seed {}", a.seed)),
+            ..Caption::default()
+        });
+        let options = RenderOptions {
+            width_px: a.width_px,
+            mode: a.mode,
+            caption,
+            legend: !a.no_legend,
+            ..RenderOptions::default()
+        };
+        render_packing(&view, &overlay, &options)?.save_png(path)?;
     }
     if a.json {
         let v = serde_json::json!({
