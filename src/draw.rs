@@ -644,6 +644,20 @@ pub struct Legend {
     pub items: Vec<LegendItem>,
 }
 
+/// A number with three significant digits, in plain notation between 0.001 and 10⁴ and
+/// in scientific notation (`1.23e-5`) outside.
+pub fn significant(x: Real) -> String {
+    let a = x.abs();
+    if x == 0.0 || !x.is_finite() {
+        format!("{x}")
+    } else if (1e-3..1e4).contains(&a) {
+        let decimals = (2 - a.log10().floor() as i32).max(0) as usize;
+        format!("{x:.decimals$}")
+    } else {
+        format!("{x:.2e}")
+    }
+}
+
 /// The legend of `style.mode` for this view and overlay.
 pub fn legend(view: &PackingView, overlay: &Overlay, style: &Style) -> Legend {
     match style.mode {
@@ -682,7 +696,10 @@ pub fn legend(view: &PackingView, overlay: &Overlay, style: &Style) -> Legend {
                 })
                 .collect();
             Legend {
-                title: format!("colour: particle pressure p / ⟨p⟩   (⟨p⟩ = {mean_p:.3e})"),
+                title: format!(
+                    "colour: particle pressure p / ⟨p⟩   (⟨p⟩ = {})",
+                    significant(mean_p)
+                ),
                 items: vec![LegendItem::ColourBar { colours, ticks }],
             }
         }
@@ -758,6 +775,15 @@ pub fn legend(view: &PackingView, overlay: &Overlay, style: &Style) -> Legend {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn three_significant_digits() {
+        assert_eq!(significant(2.5013), "2.50");
+        assert_eq!(significant(0.012345), "0.0123");
+        assert_eq!(significant(123.4), "123");
+        assert_eq!(significant(1.5e-6), "1.50e-6");
+        assert_eq!(significant(0.0), "0");
+    }
 
     #[test]
     fn viridis_ends_and_middle() {
