@@ -415,6 +415,9 @@ fn mean_pressure(p: &[Real]) -> Real {
 }
 
 /// The fill colour of particle `i` under `mode` (the overlay must pass [`Overlay::check`]).
+/// `mean_p` is the mean particle pressure the pressure map is normalised by (used in
+/// [`ColourMode::Pressure`] only; [`paint_packing`] passes the overlay's mean, with
+/// negative values counted as zero).
 pub fn particle_colour(
     view: &PackingView,
     overlay: &Overlay,

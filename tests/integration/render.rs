@@ -345,3 +345,12 @@ fn a_mode_without_its_data_is_an_error_and_fixed_sizes_are_exact() {
         Err(RenderError::NoRoom { .. })
     ));
 }
+
+#[test]
+fn draw_knows_nothing_of_pixels_or_fonts() {
+    // The layering rule: `draw` decides what is drawn, `render` rasterises it.
+    let src = include_str!("../../src/draw.rs");
+    for forbidden in ["tiny_skia", "fontdue", "Pixmap"] {
+        assert!(!src.contains(forbidden), "src/draw.rs mentions {forbidden}");
+    }
+}
