@@ -1,3 +1,4 @@
 mod cli;
 mod packing;
+mod render;
 mod shape;
