@@ -1,7 +1,7 @@
 //! grains: how particle shape controls the packing and strength of 2D granular media.
 //!
 //! The library behind the `grains` program. Layers, each importing only those before
-//! it: [`math`] ← [`shape`] ← [`packing`]; [`shape`] ← [`world`] ← [`contact`] ←
+//! it: [`math`] ← [`shape`] ← [`packing`]; [`shape`] ← [`world`] ← [`contact`] ← [`law`] ←
 //! [`effect`] ← [`solver`]; [`shape`] ← [`draw`] ← [`render`]; [`cli`] on top.
 
 #![warn(missing_docs)]
@@ -10,6 +10,7 @@ pub mod cli;
 pub mod contact;
 pub mod draw;
 pub mod effect;
+pub mod law;
 pub mod math;
 pub mod packing;
 pub mod render;

@@ -8,6 +8,8 @@
 //! Inside a step nothing returns `Result`: numerical trouble is reported in the
 //! [`StepReport`] and the caller stops the run with a clear message.
 
+pub mod md;
+
 use crate::effect::EffectMask;
 use crate::math::Real;
 use serde::{Deserialize, Serialize};

@@ -1,0 +1,732 @@
+//! Molecular dynamics (soft-particle DEM): linear spring–dashpot contacts with a
+//! tangential spring history, integrated by an explicit symplectic scheme.
+//!
+//! # What a step does
+//!
+//! 1. **Neighbour list (Verlet skin).** Pairs of bodies (particle–particle and
+//!    particle–wall) whose surfaces are closer than a skin `s` are listed by a full
+//!    detection (`contact::Detector` with alert distance `s`). The list is rebuilt only
+//!    when some surface point may have moved by more than `s / 2` since (bound:
+//!    `|Δx| + R |Δθ|` per particle, `|Δx|` for disks; plus the walls' motion), so no
+//!    contact can be missed.
+//! 2. **Narrow phase every step** on the listed pairs with alert 0: the contact set holds
+//!    exactly the overlapping points, their state (tangential springs) carried over by
+//!    key. Each point of a side-to-side contact keeps its own spring.
+//! 3. **Forces** from `law::md`: `f_n = kn δ + cn δ̇`, `cn = 2ζ√(m* kn)`; tangential
+//!    spring capped by Coulomb, only if friction is declared (otherwise no tangential
+//!    work at all). Gravity only if declared, global viscous damping only if declared.
+//! 4. **Walls**: `Fixed`, `Velocity` (imposed), `Pressure` (a wall of mass `Wall::mass`
+//!    pushed inwards by `p × wall_length`, integrated by the same scheme);
+//!    `Wall::reaction` is the particles' force on the wall along its axis.
+//! 5. **Integration: symplectic Euler in its leapfrog form** (kick, then drift):
+//!    `v ← v + dt F(x, v)/m`, `x ← x + dt v`. Positions follow exactly the velocity
+//!    Verlet trajectory (symplectic, time-reversible for conservative forces, one force
+//!    evaluation per step) and the stored velocity is the half-step velocity
+//!    `v_{n+1/2}`. **(choice)** Over velocity Verlet proper it needs no stored
+//!    accelerations, so `World` + `ContactSet` alone resume a run bit-for-bit; the price
+//!    is that the dashpot sees the velocity half a step late, an O(dt) error in the
+//!    restitution coefficient that is below 1 % for ζ ≤ 0.7 at `dt = T_c / 1000` and a
+//!    few per cent at the default step (see the tests). Rotation (3 degrees of freedom
+//!    per body) is skipped when nothing can make a body spin: frictionless disks.
+//!
+//! Contact forces are written into the contact state as impulses over the step
+//! (`normal_impulse = f_n dt`, `tangent_impulse = f_t dt`, on body `b`, along `n` and
+//! `perp(n)`), so gauges compute forces as impulse / dt for both solvers.
+//! `StepReport::max_overlap` is the largest overlap seen by this step's force
+//! evaluation, i.e. at the positions the step started from.
+//!
+//! # Determinism and threads
+//! Per-point forces are pure functions of the state and are computed in fixed chunks
+//! (rayon); they are then added to the bodies serially in contact order, and the
+//! integration is per body. Results are bit-identical whatever the number of threads.
+//!
+//! This module does not: detect contacts itself (it calls `contact`), choose end
+//! criteria of a phase (the scene does), or clip the dashpot (see `law::md`).
+
+use crate::contact::{ContactPoint, ContactSet, Detector, PointState, narrow, pair_of_key};
+use crate::effect::{EffectMask, Effects};
+use crate::law::md::{Tangential, contact_time, dashpot, normal_force, tangential_force};
+use crate::math::{Real, Vec2, cross, cross_scalar, perp};
+use crate::shape::Family;
+use crate::solver::StepReport;
+use crate::world::{Drive, Side, WALL_BASE, World, is_wall};
+use rayon::prelude::*;
+
+/// Default `kn / p0`. **(choice)** 10⁴: the typical overlap is `δ / ⟨d⟩ ≈ p0 / kn =
+/// 10⁻⁴`, close to the rigid limit the benchmark compares with CD (the CEGEO MD codes
+/// used ≥ 10³), while the cost, ∝ √(kn / p0) steps per unit of time, stays moderate.
+pub const DEFAULT_STIFFNESS_RATIO: Real = 1e4;
+
+/// Default fraction ζ of critical damping. **(choice)** 0.9: restitution
+/// `e = exp(−ζπ/√(1−ζ²)) ≈ 1.5·10⁻³`, i.e. practically inelastic collisions, as the
+/// benchmark asks (restitution ≈ 0), while staying below critical so the dashpot's
+/// explicit stability bound, `2(√(1+ζ²) − ζ)/ω`, is not tightened further.
+pub const DEFAULT_DAMPING_RATIO: Real = 0.9;
+
+/// Default `kt / kn`. **(choice)** 1/3, the 2D analogue of the usual 2/7 for spheres:
+/// for a disk contact the tangential spring acts on the inverse mass
+/// `1/m + R²/I = 3/m`, so `kt = kn / 3` gives tangential and normal oscillations the
+/// same period; neither mode then sets a shorter time step.
+pub const DEFAULT_TANGENTIAL_RATIO: Real = 1.0 / 3.0;
+
+/// Default time step as a fraction of the contact time `T_c = π √(m_min / kn)`.
+/// **(choice)** 1/20: a particle–wall contact is resolved in 20 steps and a contact
+/// between two of the lightest particles (reduced mass `m_min / 2`) in 14; this is a
+/// factor ≈ 2.3 below the single-contact stability bound [`MdSolver::stability_limit`]
+/// for disks, margin that covers the faster collective modes of a coordinated packing
+/// (the kn/p0 = 10⁵ compaction test runs at this fraction).
+pub const DEFAULT_TIME_STEP_FRACTION: Real = 1.0 / 20.0;
+
+/// Default Verlet skin in units of the mean diameter ⟨d⟩. **(choice)** 0.05: with
+/// overlaps of 10⁻⁴ ⟨d⟩ and quasi-static motion the list lasts hundreds of steps while
+/// holding only ≈ 1.5 times as many pairs as there are contacts.
+pub const DEFAULT_SKIN_RATIO: Real = 0.05;
+
+/// How the time step is chosen.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub enum TimeStep {
+    /// A fraction of the contact time `T_c = π √(m_min / kn)` (dimensionless).
+    FractionOfContactTime(Real),
+    /// An absolute time step (time).
+    Absolute(Real),
+}
+
+/// Parameters of the MD solver. Units: lengths in ⟨d⟩ (the packing's units), forces in
+/// force per unit thickness (2D), pressures in force / length.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct MdParams {
+    /// Normal stiffness over the confining pressure, `kn / p0` (dimensionless: in 2D,
+    /// `kn` and `p0` are both a force per length). Must be ≥ 1. Default
+    /// [`DEFAULT_STIFFNESS_RATIO`].
+    pub stiffness_ratio: Real,
+    /// Fraction ζ of critical damping of each contact's normal (and tangential)
+    /// oscillator, `cn = 2 ζ √(m* kn)` with the reduced mass `m*` (dimensionless, ≥ 0).
+    /// Default [`DEFAULT_DAMPING_RATIO`].
+    pub damping_ratio: Real,
+    /// `kt / kn` (dimensionless, > 0). Default [`DEFAULT_TANGENTIAL_RATIO`].
+    pub tangential_ratio: Real,
+    /// The time step. Default: [`DEFAULT_TIME_STEP_FRACTION`] of the contact time.
+    pub time_step: TimeStep,
+    /// Verlet skin in units of the mean diameter (dimensionless, > 0). Default
+    /// [`DEFAULT_SKIN_RATIO`].
+    pub skin_ratio: Real,
+}
+
+impl Default for MdParams {
+    fn default() -> Self {
+        MdParams {
+            stiffness_ratio: DEFAULT_STIFFNESS_RATIO,
+            damping_ratio: DEFAULT_DAMPING_RATIO,
+            tangential_ratio: DEFAULT_TANGENTIAL_RATIO,
+            time_step: TimeStep::FractionOfContactTime(DEFAULT_TIME_STEP_FRACTION),
+            skin_ratio: DEFAULT_SKIN_RATIO,
+        }
+    }
+}
+
+/// Why an MD solver could not be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MdError {
+    /// A parameter outside its range.
+    #[error("MD parameter `{name}` = {value} is out of range: {range}")]
+    OutOfRange {
+        /// The parameter.
+        name: &'static str,
+        /// Its value.
+        value: Real,
+        /// The allowed range.
+        range: &'static str,
+    },
+    /// The requested time step exceeds the explicit scheme's stability limit.
+    #[error(
+        "MD time step {dt:e} exceeds the stability limit {limit:e} \
+         (= {fraction:.4} of the contact time T_c = {contact_time:e}); use at most {limit:e}"
+    )]
+    TimeStepTooLarge {
+        /// Requested step (time).
+        dt: Real,
+        /// Largest stable step (time).
+        limit: Real,
+        /// The limit as a fraction of the contact time.
+        fraction: Real,
+        /// `T_c = π √(m_min / kn)` (time).
+        contact_time: Real,
+    },
+    /// The world has no particles (no contact time is defined).
+    #[error("the MD solver needs at least one particle")]
+    NoParticles,
+}
+
+/// Force on `b` and the torques on `a` and `b` of one contact point.
+#[derive(Clone, Copy, Debug, Default)]
+struct PointForce {
+    force: Vec2,
+    torque_a: Real,
+    torque_b: Real,
+}
+
+/// Scratch space, never saved.
+#[derive(Debug, Default)]
+struct Workspace {
+    pairs: Vec<(u32, u32)>,
+    list_set: ContactSet,
+    ref_position: Vec<Vec2>,
+    ref_angle: Vec<Real>,
+    ref_wall: [Real; 4],
+    valid: bool,
+    rebuilds: u64,
+    chunks: Vec<Vec<ContactPoint>>,
+    fresh: Vec<ContactPoint>,
+    old_state: Vec<PointState>,
+    point_force: Vec<PointForce>,
+    force: Vec<Vec2>,
+    torque: Vec<Real>,
+    lever: Vec<Real>,
+}
+
+/// Pairs per narrow-phase chunk and points per force chunk (fixed, independent of the
+/// thread count).
+const PAIR_CHUNK: usize = 2048;
+const POINT_CHUNK: usize = 2048;
+const BODY_CHUNK: usize = 2048;
+
+/// The MD solver: parameters resolved into stiffnesses and a time step, and its
+/// workspace.
+#[derive(Debug)]
+pub struct MdSolver {
+    params: MdParams,
+    kn: Real,
+    kt: Real,
+    dt: Real,
+    contact_time: Real,
+    stability_limit: Real,
+    skin: Real,
+    ws: Workspace,
+}
+
+fn check(name: &'static str, value: Real, ok: bool, range: &'static str) -> Result<(), MdError> {
+    if value.is_finite() && ok {
+        Ok(())
+    } else {
+        Err(MdError::OutOfRange { name, value, range })
+    }
+}
+
+impl MdSolver {
+    /// Resolves `params` for `world` under the reference pressure `p0` (force / length):
+    /// `kn = stiffness_ratio × p0`, `kt = tangential_ratio × kn`, the contact time
+    /// `T_c = π √(m_min / kn)` of the lightest particle, and the time step. Refuses a
+    /// time step beyond [`MdSolver::stability_limit`], with the limit in the error.
+    pub fn new(params: MdParams, world: &World, p0: Real) -> Result<MdSolver, MdError> {
+        let p = params;
+        check("p0", p0, p0 > 0.0, "> 0 (force / length)")?;
+        check(
+            "stiffness_ratio",
+            p.stiffness_ratio,
+            p.stiffness_ratio >= 1.0,
+            ">= 1 (kn / p0; the benchmark asks >= 1e3)",
+        )?;
+        check(
+            "damping_ratio",
+            p.damping_ratio,
+            p.damping_ratio >= 0.0,
+            ">= 0 (fraction of critical damping)",
+        )?;
+        check(
+            "tangential_ratio",
+            p.tangential_ratio,
+            p.tangential_ratio > 0.0,
+            "> 0 (kt / kn)",
+        )?;
+        check(
+            "skin_ratio",
+            p.skin_ratio,
+            p.skin_ratio > 0.0,
+            "> 0 (skin / <d>)",
+        )?;
+        let b = &world.bodies;
+        if b.is_empty() {
+            return Err(MdError::NoParticles);
+        }
+        let kn = p.stiffness_ratio * p0;
+        let kt = p.tangential_ratio * kn;
+        let m_min = b.mass.iter().cloned().fold(Real::INFINITY, Real::min);
+        let contact_time = contact_time(m_min, kn);
+        // Single-contact bound: the stiffest spring between two of the most mobile
+        // bodies, each contact point having inverse mass at most 1/m + R²/I (lever R).
+        let inv_mass = (0..b.len())
+            .map(|i| 1.0 / b.mass[i] + b.shape[i].circumradius().powi(2) / b.inertia[i])
+            .fold(0.0, Real::max);
+        let omega = (2.0 * kn.max(kt) * inv_mass).sqrt();
+        let z = p.damping_ratio;
+        let stability_limit = 2.0 * ((1.0 + z * z).sqrt() - z) / omega;
+        let dt = match p.time_step {
+            TimeStep::FractionOfContactTime(f) => {
+                check("time_step fraction", f, f > 0.0, "> 0 (dt / T_c)")?;
+                f * contact_time
+            }
+            TimeStep::Absolute(dt) => {
+                check("time_step", dt, dt > 0.0, "> 0 (time)")?;
+                dt
+            }
+        };
+        if dt > stability_limit {
+            return Err(MdError::TimeStepTooLarge {
+                dt,
+                limit: stability_limit,
+                fraction: stability_limit / contact_time,
+                contact_time,
+            });
+        }
+        Ok(MdSolver {
+            params,
+            kn,
+            kt,
+            dt,
+            contact_time,
+            stability_limit,
+            skin: p.skin_ratio * world.mean_diameter(),
+            ws: Workspace::default(),
+        })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &MdParams {
+        &self.params
+    }
+    /// Normal stiffness `kn` (force / length).
+    pub fn kn(&self) -> Real {
+        self.kn
+    }
+    /// Tangential stiffness `kt` (force / length).
+    pub fn kt(&self) -> Real {
+        self.kt
+    }
+    /// Time step (time).
+    pub fn dt(&self) -> Real {
+        self.dt
+    }
+    /// Contact time `T_c = π √(m_min / kn)` (time).
+    pub fn contact_time(&self) -> Real {
+        self.contact_time
+    }
+    /// Largest stable time step (time): `2 (√(1+ζ²) − ζ) / ω` with
+    /// `ω² = 2 max(kn, kt) max_i (1/m_i + R_i²/I_i)`, the highest frequency of a single
+    /// contact between two of the most mobile bodies (lever arm bounded by the
+    /// circumradius), damped at ζ.
+    pub fn stability_limit(&self) -> Real {
+        self.stability_limit
+    }
+    /// Verlet skin (length).
+    pub fn skin(&self) -> Real {
+        self.skin
+    }
+    /// Number of neighbour-list rebuilds so far.
+    pub fn rebuilds(&self) -> u64 {
+        self.ws.rebuilds
+    }
+    /// Forces the neighbour list to be rebuilt at the next step (e.g. after bodies were
+    /// added). Moving bodies by hand needs no call: displacements are checked each step.
+    pub fn invalidate(&mut self) {
+        self.ws.valid = false;
+    }
+
+    /// One MD step: advances `world` by `dt`, updating `contacts` (points and their
+    /// persistent state). `detector` builds the neighbour list when it must be rebuilt.
+    pub fn step(
+        &mut self,
+        world: &mut World,
+        contacts: &mut ContactSet,
+        detector: &mut Detector,
+        effects: &Effects,
+    ) -> StepReport {
+        let dt = self.dt;
+        let n = world.bodies.len();
+        self.update_neighbours(world, detector);
+        self.narrow(world, contacts);
+
+        let friction = effects.friction;
+        let rotate = friction.is_some()
+            || world
+                .bodies
+                .shape
+                .iter()
+                .any(|s| s.family() != Family::Disk);
+        let drives = effects.wall_drives;
+        let wall_velocity: [Real; 4] =
+            std::array::from_fn(|k| if drives { world.walls[k].velocity } else { 0.0 });
+        let coefs = Coefs {
+            kn: self.kn,
+            kt: self.kt,
+            zeta: self.params.damping_ratio,
+            dt,
+            mu_particle: effects.mu(false),
+            mu_wall: effects.mu(true),
+            friction: friction.is_some(),
+            rotate,
+            wall_velocity,
+        };
+
+        // Per-point forces, in fixed chunks.
+        let ws = &mut self.ws;
+        ws.point_force.clear();
+        ws.point_force
+            .resize(contacts.points.len(), PointForce::default());
+        let bodies = &world.bodies;
+        let max_overlap = contacts
+            .points
+            .par_chunks(POINT_CHUNK)
+            .zip(contacts.state.par_chunks_mut(POINT_CHUNK))
+            .zip(ws.point_force.par_chunks_mut(POINT_CHUNK))
+            .map(|((pts, st), pf)| {
+                let mut max_overlap: Real = 0.0;
+                for ((p, s), f) in pts.iter().zip(st.iter_mut()).zip(pf.iter_mut()) {
+                    max_overlap = max_overlap.max(-p.gap);
+                    *f = point_force(p, s, bodies, &coefs);
+                }
+                max_overlap
+            })
+            .reduce(|| 0.0, Real::max);
+
+        // Sum on bodies in contact order (deterministic).
+        ws.force.clear();
+        ws.force.resize(n, Vec2::zeros());
+        ws.torque.clear();
+        ws.torque.resize(n, 0.0);
+        let mut reaction = [0.0; 4];
+        for (p, f) in contacts.points.iter().zip(&ws.point_force) {
+            let a = p.a as usize;
+            ws.force[a] -= f.force;
+            ws.torque[a] += f.torque_a;
+            if is_wall(p.b) {
+                let side = Side::of(p.b);
+                reaction[side as usize] += f.force[side.axis()];
+            } else {
+                let b = p.b as usize;
+                ws.force[b] += f.force;
+                ws.torque[b] += f.torque_b;
+            }
+        }
+
+        // Walls.
+        let mut non_finite = false;
+        let lengths: [Real; 4] = std::array::from_fn(|k| world.wall_length(Side::ALL[k]));
+        for (k, w) in world.walls.iter_mut().enumerate() {
+            w.reaction = reaction[k];
+            if !drives {
+                continue;
+            }
+            match w.drive {
+                Drive::Fixed => w.velocity = 0.0,
+                Drive::Velocity(v) => w.velocity = v,
+                Drive::Pressure(p) => {
+                    let push = p * lengths[k] * w.side.inward_normal()[w.side.axis()];
+                    w.velocity += dt * (reaction[k] + push) / w.mass;
+                }
+            }
+            w.coordinate += dt * w.velocity;
+            non_finite |= !(w.coordinate.is_finite() && w.velocity.is_finite());
+        }
+
+        // Bodies: kick then drift.
+        let gravity = effects.gravity.map(|g| g.acceleration);
+        let damping = effects.damping.map(|d| d.rate);
+        let b = &mut world.bodies;
+        let (force, torque) = (&ws.force, &ws.torque);
+        let body_non_finite = b
+            .position
+            .par_chunks_mut(BODY_CHUNK)
+            .zip(b.velocity.par_chunks_mut(BODY_CHUNK))
+            .zip(b.angle.par_chunks_mut(BODY_CHUNK))
+            .zip(b.spin.par_chunks_mut(BODY_CHUNK))
+            .enumerate()
+            .map(|(c, (((x, v), th), w))| {
+                let base = c * BODY_CHUNK;
+                let mut check: Real = 0.0;
+                for k in 0..x.len() {
+                    let i = base + k;
+                    let mut acc = force[i] / b.mass[i];
+                    if let Some(g) = gravity {
+                        acc += g;
+                    }
+                    if let Some(c) = damping {
+                        acc -= c * v[k];
+                    }
+                    v[k] += dt * acc;
+                    x[k] += dt * v[k];
+                    if rotate {
+                        let mut alpha = torque[i] / b.inertia[i];
+                        if let Some(c) = damping {
+                            alpha -= c * w[k];
+                        }
+                        w[k] += dt * alpha;
+                    }
+                    th[k] += dt * w[k];
+                    check += x[k].x + x[k].y + v[k].x + v[k].y + w[k];
+                }
+                !check.is_finite()
+            })
+            .reduce(|| false, |p, q| p | q);
+        non_finite |= body_non_finite || !max_overlap.is_finite();
+
+        world.time += dt;
+        world.step += 1;
+        let mut mask = EffectMask::default();
+        if gravity.is_some() {
+            mask.insert(EffectMask::GRAVITY);
+        }
+        if friction.is_some() {
+            mask.insert(EffectMask::FRICTION);
+        }
+        if drives {
+            mask.insert(EffectMask::WALL_DRIVES);
+        }
+        if damping.is_some() {
+            mask.insert(EffectMask::DAMPING);
+        }
+        StepReport {
+            step: world.step,
+            iterations: 1,
+            residual: 0.0,
+            converged: true,
+            max_overlap,
+            non_finite,
+            contacts: contacts.len(),
+            effects: mask,
+        }
+    }
+
+    /// Rebuilds the neighbour list if some surface point may have moved by more than
+    /// half the skin since the last build.
+    fn update_neighbours(&mut self, world: &World, detector: &mut Detector) {
+        let ws = &mut self.ws;
+        let b = &world.bodies;
+        let n = b.len();
+        if ws.lever.len() != n || ws.ref_position.len() != n {
+            ws.valid = false;
+            ws.lever.clear();
+            ws.lever.extend(b.shape.iter().map(|s| match s.family() {
+                Family::Disk => 0.0,
+                _ => s.circumradius(),
+            }));
+        }
+        if ws.valid {
+            let moved = (0..n)
+                .map(|i| {
+                    (b.position[i] - ws.ref_position[i]).norm()
+                        + ws.lever[i] * (b.angle[i] - ws.ref_angle[i]).abs()
+                })
+                .fold(0.0, Real::max);
+            let wall_moved = (0..4)
+                .map(|k| (world.walls[k].coordinate - ws.ref_wall[k]).abs())
+                .fold(0.0, Real::max);
+            // NaN compares false: a non-finite state forces a rebuild.
+            if 2.0 * moved < self.skin && moved + wall_moved < self.skin {
+                return;
+            }
+        }
+        detector.detect(world, self.skin, &mut ws.list_set);
+        ws.pairs.clear();
+        let mut last = u64::MAX;
+        for p in &ws.list_set.points {
+            let k = pair_of_key(p.key);
+            if k != last {
+                ws.pairs.push((p.a, p.b));
+                last = k;
+            }
+        }
+        ws.ref_position.clone_from(&b.position);
+        ws.ref_angle.clone_from(&b.angle);
+        ws.ref_wall = std::array::from_fn(|k| world.walls[k].coordinate);
+        ws.valid = true;
+        ws.rebuilds += 1;
+    }
+
+    /// Exact contact points (alert 0) of the listed pairs, state carried over by key.
+    fn narrow(&mut self, world: &World, contacts: &mut ContactSet) {
+        let ws = &mut self.ws;
+        let b = &world.bodies;
+        let nchunks = ws.pairs.len().div_ceil(PAIR_CHUNK);
+        ws.chunks.resize_with(nchunks, Vec::new);
+        ws.pairs
+            .par_chunks(PAIR_CHUNK)
+            .zip(ws.chunks.par_iter_mut())
+            .for_each(|(pairs, out)| {
+                out.clear();
+                for &(i, j) in pairs {
+                    let a = i as usize;
+                    if j >= WALL_BASE {
+                        narrow::collide_wall(
+                            &b.shape[a],
+                            b.position[a],
+                            b.angle[a],
+                            &world.walls[(j - WALL_BASE) as usize],
+                            i,
+                            0.0,
+                            out,
+                        );
+                    } else {
+                        let c = j as usize;
+                        narrow::collide(
+                            &b.shape[a],
+                            b.position[a],
+                            b.angle[a],
+                            &b.shape[c],
+                            b.position[c],
+                            b.angle[c],
+                            i,
+                            j,
+                            0.0,
+                            out,
+                        );
+                    }
+                }
+            });
+        ws.fresh.clear();
+        for c in &ws.chunks[..nchunks] {
+            ws.fresh.extend_from_slice(c);
+        }
+        contacts.update(&mut ws.fresh, &mut ws.old_state);
+    }
+}
+
+/// Constants of the force evaluation of one step.
+#[derive(Clone, Copy, Debug)]
+struct Coefs {
+    kn: Real,
+    kt: Real,
+    zeta: Real,
+    dt: Real,
+    mu_particle: Real,
+    mu_wall: Real,
+    friction: bool,
+    rotate: bool,
+    wall_velocity: [Real; 4],
+}
+
+/// The force on `b` of one contact point (and the torques), updating its state.
+#[inline(always)]
+fn point_force(
+    p: &ContactPoint,
+    s: &mut PointState,
+    bodies: &crate::world::Bodies,
+    c: &Coefs,
+) -> PointForce {
+    let overlap = -p.gap;
+    if overlap <= 0.0 {
+        *s = PointState {
+            age: s.age,
+            ..PointState::default()
+        };
+        return PointForce::default();
+    }
+    let a = p.a as usize;
+    let n = p.normal;
+    let ra = p.point - bodies.position[a];
+    let mut va = bodies.velocity[a];
+    if c.rotate {
+        va += cross_scalar(bodies.spin[a], ra);
+    }
+    let ma = bodies.mass[a];
+    let (vb, m_red, rb, mu) = if is_wall(p.b) {
+        let side = Side::of(p.b);
+        let mut vb = Vec2::zeros();
+        vb[side.axis()] = c.wall_velocity[side as usize];
+        (vb, ma, Vec2::zeros(), c.mu_wall)
+    } else {
+        let b = p.b as usize;
+        let rb = p.point - bodies.position[b];
+        let mut vb = bodies.velocity[b];
+        if c.rotate {
+            vb += cross_scalar(bodies.spin[b], rb);
+        }
+        let mb = bodies.mass[b];
+        (vb, ma * mb / (ma + mb), rb, c.mu_particle)
+    };
+    let vrel = vb - va;
+    let fn_ = normal_force(overlap, -vrel.dot(&n), c.kn, dashpot(c.zeta, m_red, c.kn));
+    let mut force = n * fn_;
+    let mut ft = 0.0;
+    if c.friction && mu > 0.0 {
+        let t = perp(n);
+        let law = Tangential {
+            kt: c.kt,
+            ct: dashpot(c.zeta, m_red, c.kt),
+            mu,
+        };
+        ft = tangential_force(&mut s.tangent_spring, vrel.dot(&t), c.dt, fn_, law).0;
+        force += t * ft;
+    } else {
+        s.tangent_spring = 0.0;
+    }
+    s.normal_impulse = fn_ * c.dt;
+    s.tangent_impulse = ft * c.dt;
+    if c.rotate {
+        PointForce {
+            force,
+            torque_a: -cross(ra, force),
+            torque_b: cross(rb, force),
+        }
+    } else {
+        PointForce {
+            force,
+            torque_a: 0.0,
+            torque_b: 0.0,
+        }
+    }
+}
+
+/// Kinetic energy `Σ ½ m v² + ½ I ω²` of the particles (energy per unit thickness).
+pub fn kinetic_energy(world: &World) -> Real {
+    let b = &world.bodies;
+    (0..b.len())
+        .map(|i| {
+            0.5 * (b.mass[i] * b.velocity[i].norm_squared() + b.inertia[i] * b.spin[i].powi(2))
+        })
+        .sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::packing::{DEFAULT_RMIN, Packing, default_width, deposit, inscribe, sample_radii};
+
+    fn small_world() -> World {
+        let r = sample_radii(20, DEFAULT_RMIN, 1).unwrap();
+        let d = deposit(&r, default_width(&r)).unwrap();
+        let p: Packing = inscribe(&d, Family::Disk, 0.0, 1).unwrap();
+        World::from_packing(&p, 1.0, 1)
+    }
+
+    #[test]
+    fn defaults_resolve_and_a_too_large_step_is_refused_with_the_limit() {
+        let w = small_world();
+        let s = MdSolver::new(MdParams::default(), &w, 1.0).unwrap();
+        assert!((s.kn() - 1e4).abs() < 1e-9);
+        assert!((s.dt() - s.contact_time() / 20.0).abs() < 1e-18);
+        assert!(s.dt() < s.stability_limit());
+        let params = MdParams {
+            time_step: TimeStep::FractionOfContactTime(0.5),
+            ..MdParams::default()
+        };
+        match MdSolver::new(params, &w, 1.0) {
+            Err(MdError::TimeStepTooLarge { limit, .. }) => {
+                assert!((limit - s.stability_limit()).abs() < 1e-15);
+                let msg = MdSolver::new(params, &w, 1.0).unwrap_err().to_string();
+                assert!(msg.contains("stability limit"), "{msg}");
+            }
+            other => panic!("{other:?}"),
+        }
+        let bad = MdParams {
+            stiffness_ratio: Real::NAN,
+            ..MdParams::default()
+        };
+        assert!(matches!(
+            MdSolver::new(bad, &w, 1.0),
+            Err(MdError::OutOfRange {
+                name: "stiffness_ratio",
+                ..
+            })
+        ));
+    }
+}
