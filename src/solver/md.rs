@@ -47,7 +47,7 @@ use crate::contact::{ContactPoint, ContactSet, Detector, PointState, narrow, pai
 use crate::effect::{EffectMask, Effects};
 use crate::law::md::{Tangential, contact_time, dashpot, normal_force, tangential_force};
 use crate::math::{Real, Vec2, cross, cross_scalar, perp};
-use crate::shape::Family;
+use crate::shape::{Family, Geometry};
 use crate::solver::StepReport;
 use crate::world::{Drive, Side, WALL_BASE, World, is_wall};
 use rayon::prelude::*;
@@ -182,6 +182,10 @@ struct Workspace {
     force: Vec<Vec2>,
     torque: Vec<Real>,
     lever: Vec<Real>,
+    /// Radius of each disk, or a negative value for other families (fast path).
+    disk_radius: Vec<Real>,
+    /// True if every particle is a disk (cached with `disk_radius`).
+    all_disks: bool,
 }
 
 /// Pairs per narrow-phase chunk and points per force chunk (fixed, independent of the
@@ -325,6 +329,10 @@ impl MdSolver {
     pub fn rebuilds(&self) -> u64 {
         self.ws.rebuilds
     }
+    /// Number of pairs (particle–particle and particle–wall) in the neighbour list.
+    pub fn neighbour_pairs(&self) -> usize {
+        self.ws.pairs.len()
+    }
     /// Forces the neighbour list to be rebuilt at the next step (e.g. after bodies were
     /// added). Moving bodies by hand needs no call: displacements are checked each step.
     pub fn invalidate(&mut self) {
@@ -346,18 +354,14 @@ impl MdSolver {
         self.narrow(world, contacts);
 
         let friction = effects.friction;
-        let rotate = friction.is_some()
-            || world
-                .bodies
-                .shape
-                .iter()
-                .any(|s| s.family() != Family::Disk);
+        let rotate = friction.is_some() || !self.ws.all_disks;
         let drives = effects.wall_drives;
         let wall_velocity: [Real; 4] =
             std::array::from_fn(|k| if drives { world.walls[k].velocity } else { 0.0 });
         let coefs = Coefs {
             kn: self.kn,
             kt: self.kt,
+            kt_over_kn_sqrt: (self.kt / self.kn).sqrt(),
             zeta: self.params.damping_ratio,
             dt,
             mu_particle: effects.mu(false),
@@ -509,6 +513,13 @@ impl MdSolver {
                 Family::Disk => 0.0,
                 _ => s.circumradius(),
             }));
+            ws.disk_radius.clear();
+            ws.disk_radius
+                .extend(b.shape.iter().map(|s| match *s.geometry() {
+                    Geometry::Disk { radius } => radius,
+                    _ => -1.0,
+                }));
+            ws.all_disks = ws.disk_radius.iter().all(|&r| r > 0.0);
         }
         if ws.valid {
             let moved = (0..n)
@@ -545,48 +556,81 @@ impl MdSolver {
     /// Exact contact points (alert 0) of the listed pairs, state carried over by key.
     fn narrow(&mut self, world: &World, contacts: &mut ContactSet) {
         let ws = &mut self.ws;
-        let b = &world.bodies;
-        let nchunks = ws.pairs.len().div_ceil(PAIR_CHUNK);
-        ws.chunks.resize_with(nchunks, Vec::new);
-        ws.pairs
-            .par_chunks(PAIR_CHUNK)
-            .zip(ws.chunks.par_iter_mut())
-            .for_each(|(pairs, out)| {
-                out.clear();
-                for &(i, j) in pairs {
-                    let a = i as usize;
-                    if j >= WALL_BASE {
-                        narrow::collide_wall(
-                            &b.shape[a],
-                            b.position[a],
-                            b.angle[a],
-                            &world.walls[(j - WALL_BASE) as usize],
-                            i,
-                            0.0,
-                            out,
-                        );
-                    } else {
-                        let c = j as usize;
-                        narrow::collide(
-                            &b.shape[a],
-                            b.position[a],
-                            b.angle[a],
-                            &b.shape[c],
-                            b.position[c],
-                            b.angle[c],
-                            i,
-                            j,
-                            0.0,
-                            out,
-                        );
-                    }
-                }
-            });
+        let disk_radius = &ws.disk_radius;
         ws.fresh.clear();
-        for c in &ws.chunks[..nchunks] {
-            ws.fresh.extend_from_slice(c);
+        if rayon::current_num_threads() == 1 {
+            // Same points in the same order as the chunked path, without the copy.
+            narrow_pairs(world, disk_radius, &ws.pairs, &mut ws.fresh);
+        } else {
+            let nchunks = ws.pairs.len().div_ceil(PAIR_CHUNK);
+            ws.chunks.resize_with(nchunks, Vec::new);
+            ws.pairs
+                .par_chunks(PAIR_CHUNK)
+                .zip(ws.chunks.par_iter_mut())
+                .for_each(|(pairs, out)| {
+                    out.clear();
+                    narrow_pairs(world, disk_radius, pairs, out);
+                });
+            for c in &ws.chunks[..nchunks] {
+                ws.fresh.extend_from_slice(c);
+            }
         }
         contacts.update(&mut ws.fresh, &mut ws.old_state);
+    }
+}
+
+/// The contact points (gap < 0) of `pairs`, in order. Disk–disk pairs take a direct
+/// circle–circle path; every other pair goes through the narrow-phase dispatcher.
+fn narrow_pairs(
+    world: &World,
+    disk_radius: &[Real],
+    pairs: &[(u32, u32)],
+    out: &mut Vec<ContactPoint>,
+) {
+    let b = &world.bodies;
+    for &(i, j) in pairs {
+        let a = i as usize;
+        if j >= WALL_BASE {
+            narrow::collide_wall(
+                &b.shape[a],
+                b.position[a],
+                b.angle[a],
+                &world.walls[(j - WALL_BASE) as usize],
+                i,
+                0.0,
+                out,
+            );
+            continue;
+        }
+        let c = j as usize;
+        let (ra, rc) = (disk_radius[a], disk_radius[c]);
+        if ra > 0.0 && rc > 0.0 {
+            narrow::contact_circle_circle(
+                b.position[a],
+                ra,
+                b.position[c],
+                rc,
+                i,
+                j,
+                0,
+                0,
+                0.0,
+                out,
+            );
+        } else {
+            narrow::collide(
+                &b.shape[a],
+                b.position[a],
+                b.angle[a],
+                &b.shape[c],
+                b.position[c],
+                b.angle[c],
+                i,
+                j,
+                0.0,
+                out,
+            );
+        }
     }
 }
 
@@ -595,6 +639,7 @@ impl MdSolver {
 struct Coefs {
     kn: Real,
     kt: Real,
+    kt_over_kn_sqrt: Real,
     zeta: Real,
     dt: Real,
     mu_particle: Real,
@@ -644,14 +689,16 @@ fn point_force(
         (vb, ma * mb / (ma + mb), rb, c.mu_particle)
     };
     let vrel = vb - va;
-    let fn_ = normal_force(overlap, -vrel.dot(&n), c.kn, dashpot(c.zeta, m_red, c.kn));
+    let cn = dashpot(c.zeta, m_red, c.kn);
+    let fn_ = normal_force(overlap, -vrel.dot(&n), c.kn, cn);
     let mut force = n * fn_;
     let mut ft = 0.0;
     if c.friction && mu > 0.0 {
         let t = perp(n);
         let law = Tangential {
             kt: c.kt,
-            ct: dashpot(c.zeta, m_red, c.kt),
+            // 2ζ√(m* kt) = cn √(kt / kn).
+            ct: cn * c.kt_over_kn_sqrt,
             mu,
         };
         ft = tangential_force(&mut s.tangent_spring, vrel.dot(&t), c.dt, fn_, law).0;
