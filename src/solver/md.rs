@@ -25,8 +25,10 @@
 //!    `v_{n+1/2}`. **(choice)** Over velocity Verlet proper it needs no stored
 //!    accelerations, so `World` + `ContactSet` alone resume a run bit-for-bit; the price
 //!    is that the dashpot sees the velocity half a step late, an O(dt) error in the
-//!    restitution coefficient that is below 1 % for ζ ≤ 0.7 at `dt = T_c / 1000` and a
-//!    few per cent at the default step (see the tests). Rotation (3 degrees of freedom
+//!    restitution coefficient: below 1 % for ζ ≤ 0.7 at `dt = T_c / 1000`; at the
+//!    default step −0.5 % at ζ = 0.05 to −5 % at ζ = 0.3, and 25–45 % of an already
+//!    small rebound (e < 0.17) for ζ ≥ 0.5 (the collisions are a little more
+//!    dissipative than the formula says; see the integration tests). Rotation (3 degrees of freedom
 //!    per body) is skipped when nothing can make a body spin: frictionless disks.
 //!
 //! Contact forces are written into the contact state as impulses over the step
@@ -43,11 +45,13 @@
 //! This module does not: detect contacts itself (it calls `contact`), choose end
 //! criteria of a phase (the scene does), or clip the dashpot (see `law::md`).
 
-use crate::contact::{ContactPoint, ContactSet, Detector, PointState, narrow, pair_of_key};
+use crate::contact::{
+    ContactPoint, ContactSet, Detector, PointState, narrow, pair_of_key, point_key,
+};
 use crate::effect::{EffectMask, Effects};
 use crate::law::md::{Tangential, contact_time, dashpot, normal_force, tangential_force};
-use crate::math::{Real, Vec2, cross, cross_scalar, perp};
-use crate::shape::{Family, Geometry};
+use crate::math::{Real, Vec2, cross, cross_scalar, perp, rotate_cs};
+use crate::shape::{Family, Geometry, Shape, trimer_lobe_centres};
 use crate::solver::StepReport;
 use crate::world::{Drive, Side, WALL_BASE, World, is_wall};
 use rayon::prelude::*;
@@ -78,8 +82,9 @@ pub const DEFAULT_TANGENTIAL_RATIO: Real = 1.0 / 3.0;
 pub const DEFAULT_TIME_STEP_FRACTION: Real = 1.0 / 20.0;
 
 /// Default Verlet skin in units of the mean diameter ⟨d⟩. **(choice)** 0.05: with
-/// overlaps of 10⁻⁴ ⟨d⟩ and quasi-static motion the list lasts hundreds of steps while
-/// holding only ≈ 1.5 times as many pairs as there are contacts.
+/// 5 000 disks still moving after a partial compaction, the list lasted ≈ 120 steps
+/// while holding ≈ 1.7 times as many pairs as there were contact points; a larger skin
+/// lists more pairs to test every step, a smaller one rebuilds more often.
 pub const DEFAULT_SKIN_RATIO: Real = 0.05;
 
 /// How the time step is chosen.
@@ -184,6 +189,8 @@ struct Workspace {
     lever: Vec<Real>,
     /// Radius of each disk, or a negative value for other families (fast path).
     disk_radius: Vec<Real>,
+    /// Each body's circles this step (disks and trimer lobes), for the direct path.
+    circles: Vec<Circles>,
     /// True if every particle is a disk (cached with `disk_radius`).
     all_disks: bool,
 }
@@ -556,11 +563,15 @@ impl MdSolver {
     /// Exact contact points (alert 0) of the listed pairs, state carried over by key.
     fn narrow(&mut self, world: &World, contacts: &mut ContactSet) {
         let ws = &mut self.ws;
-        let disk_radius = &ws.disk_radius;
+        let b = &world.bodies;
+        ws.circles.clear();
+        ws.circles
+            .extend((0..b.len()).map(|i| circles_of(&b.shape[i], b.position[i], b.angle[i])));
+        let circles = &ws.circles;
         ws.fresh.clear();
         if rayon::current_num_threads() == 1 {
             // Same points in the same order as the chunked path, without the copy.
-            narrow_pairs(world, disk_radius, &ws.pairs, &mut ws.fresh);
+            narrow_pairs(world, circles, &ws.pairs, &mut ws.fresh);
         } else {
             let nchunks = ws.pairs.len().div_ceil(PAIR_CHUNK);
             ws.chunks.resize_with(nchunks, Vec::new);
@@ -569,7 +580,7 @@ impl MdSolver {
                 .zip(ws.chunks.par_iter_mut())
                 .for_each(|(pairs, out)| {
                     out.clear();
-                    narrow_pairs(world, disk_radius, pairs, out);
+                    narrow_pairs(world, circles, pairs, out);
                 });
             for c in &ws.chunks[..nchunks] {
                 ws.fresh.extend_from_slice(c);
@@ -579,44 +590,99 @@ impl MdSolver {
     }
 }
 
-/// The contact points (gap < 0) of `pairs`, in order. Disk–disk pairs take a direct
-/// circle–circle path; every other pair goes through the narrow-phase dispatcher.
+/// Up to three circles of a body in world coordinates (a disk, a trimer's lobes);
+/// `count == 0` for the other families.
+#[derive(Clone, Copy, Debug)]
+struct Circles {
+    centre: [Vec2; 3],
+    radius: Real,
+    count: u8,
+}
+
+/// The same circles, in the same order, as the narrow phase's circle-based routines.
+fn circles_of(shape: &Shape, pos: Vec2, angle: Real) -> Circles {
+    match *shape.geometry() {
+        Geometry::Disk { radius } => Circles {
+            centre: [pos; 3],
+            radius,
+            count: 1,
+        },
+        Geometry::Trimer {
+            lobe_radius,
+            lobe_offset,
+        } => {
+            let (s, c) = angle.sin_cos();
+            let l = trimer_lobe_centres(lobe_offset);
+            Circles {
+                centre: l.map(|v| pos + rotate_cs(v, c, s)),
+                radius: lobe_radius,
+                count: 3,
+            }
+        }
+        _ => Circles {
+            centre: [pos; 3],
+            radius: 0.0,
+            count: 0,
+        },
+    }
+}
+
+/// The contact points (gap < 0) of `pairs`, in order. Disks and trimers take a direct
+/// path on circles computed once per body and step (the same points, features and
+/// order as `contact::narrow`); every other pair goes through the narrow-phase
+/// dispatcher.
 fn narrow_pairs(
     world: &World,
-    disk_radius: &[Real],
+    circles: &[Circles],
     pairs: &[(u32, u32)],
     out: &mut Vec<ContactPoint>,
 ) {
     let b = &world.bodies;
     for &(i, j) in pairs {
         let a = i as usize;
+        let ca = &circles[a];
         if j >= WALL_BASE {
-            narrow::collide_wall(
-                &b.shape[a],
-                b.position[a],
-                b.angle[a],
-                &world.walls[(j - WALL_BASE) as usize],
-                i,
-                0.0,
-                out,
-            );
+            let wall = &world.walls[(j - WALL_BASE) as usize];
+            if ca.count == 0 {
+                narrow::collide_wall(&b.shape[a], b.position[a], b.angle[a], wall, i, 0.0, out);
+                continue;
+            }
+            let m = wall.side.inward_normal();
+            let ax = wall.side.axis();
+            for k in 0..ca.count as usize {
+                let gap = (ca.centre[k][ax] - wall.coordinate) * m[ax] - ca.radius;
+                if gap < 0.0 {
+                    out.push(ContactPoint {
+                        a: i,
+                        b: j,
+                        key: point_key(i, j, k as u32, 0),
+                        normal: -m,
+                        point: ca.centre[k] - m * (ca.radius + 0.5 * gap),
+                        gap,
+                    });
+                }
+            }
             continue;
         }
         let c = j as usize;
-        let (ra, rc) = (disk_radius[a], disk_radius[c]);
-        if ra > 0.0 && rc > 0.0 {
-            narrow::contact_circle_circle(
-                b.position[a],
-                ra,
-                b.position[c],
-                rc,
-                i,
-                j,
-                0,
-                0,
-                0.0,
-                out,
-            );
+        let cb = &circles[c];
+        if ca.count > 0 && cb.count > 0 {
+            for k in 0..ca.count as usize {
+                for l in 0..cb.count as usize {
+                    narrow::contact_circle_circle(
+                        ca.centre[k],
+                        ca.radius,
+                        cb.centre[l],
+                        cb.radius,
+                        i,
+                        j,
+                        k as u32,
+                        l as u32,
+                        0.0,
+                        out,
+                    );
+                }
+            }
         } else {
             narrow::collide(
                 &b.shape[a],
@@ -743,6 +809,29 @@ mod tests {
         let d = deposit(&r, default_width(&r)).unwrap();
         let p: Packing = inscribe(&d, Family::Disk, 0.0, 1).unwrap();
         World::from_packing(&p, 1.0, 1)
+    }
+
+    #[test]
+    fn the_direct_circle_path_gives_the_narrow_phase_points() {
+        for family in [Family::Disk, Family::Trimer] {
+            let r = sample_radii(40, DEFAULT_RMIN, 2).unwrap();
+            let d = deposit(&r, default_width(&r)).unwrap();
+            let eta = if family == Family::Disk { 0.0 } else { 0.4 };
+            let p = inscribe(&d, family, eta, 2).unwrap();
+            let mut w = World::from_packing(&p, 1.0, 1);
+            // Squeeze the packing so that particles and walls overlap.
+            for x in &mut w.bodies.position {
+                *x *= 0.98;
+            }
+            let mut solver = MdSolver::new(MdParams::default(), &w, 1.0).unwrap();
+            let (mut mine, mut reference) = (ContactSet::default(), ContactSet::default());
+            let mut det = Detector::new();
+            solver.update_neighbours(&w, &mut det);
+            solver.narrow(&w, &mut mine);
+            det.detect(&w, 0.0, &mut reference);
+            assert!(mine.len() > 10);
+            assert_eq!(mine.points, reference.points);
+        }
     }
 
     #[test]
