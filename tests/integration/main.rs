@@ -1,4 +1,5 @@
 mod cli;
+mod md;
 mod packing;
 mod render;
 mod shape;
