@@ -15,6 +15,7 @@ pub mod measure;
 pub mod packing;
 pub mod render;
 pub mod scene;
+pub mod session;
 pub mod shape;
 pub mod sim;
 pub mod solver;

@@ -1,0 +1,274 @@
+//! `manifest.json`: what a session is (scene, seed, method, platform, parent), written
+//! atomically and validated when read.
+
+use super::{MANIFEST_FILE, SessionError, io_err, sync_dir};
+use crate::scene::{Method, Scene};
+use crate::sim::Action;
+use serde::{Deserialize, Serialize};
+use std::io::Write;
+use std::path::Path;
+
+/// The session format version this program writes and reads.
+pub const FORMAT_VERSION: u32 = 1;
+
+/// Where a session was recorded: determinism is promised for the same build and the
+/// same thread count.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Platform {
+    /// Operating system (`std::env::consts::OS`, e.g. "linux").
+    pub os: String,
+    /// CPU architecture (`std::env::consts::ARCH`, e.g. "x86_64").
+    pub arch: String,
+    /// Worker threads the simulation used.
+    pub threads: usize,
+}
+
+impl Platform {
+    /// This machine, with the simulation running on `threads` threads.
+    pub fn current(threads: usize) -> Platform {
+        Platform {
+            os: std::env::consts::OS.to_string(),
+            arch: std::env::consts::ARCH.to_string(),
+            threads,
+        }
+    }
+}
+
+/// The session a branch was made from.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Parent {
+    /// The parent session's folder, as given when branching.
+    pub session: String,
+    /// Index of the parent's frame the branch starts from.
+    pub frame_index: usize,
+    /// That frame's step.
+    pub step: u64,
+    /// That frame's state hash.
+    pub state_hash: u64,
+    /// The actions applied at the branch point (the changed parameters).
+    pub changes: Vec<Action>,
+}
+
+/// The contents of `manifest.json`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    /// Session format version ([`FORMAT_VERSION`]).
+    pub format_version: u32,
+    /// Version of the program that recorded the session.
+    pub program_version: String,
+    /// The full validated scene.
+    pub scene: Scene,
+    /// The scene's seed (equal to `scene.seed`, repeated for people reading the file).
+    pub seed: u64,
+    /// The method and its parameters at the start of the session; later changes are
+    /// actions in the log.
+    pub method: Method,
+    /// Where it was recorded.
+    pub platform: Platform,
+    /// Creation time, seconds since 1970-01-01 UTC.
+    pub created_unix: u64,
+    /// Creation time as `YYYY-MM-DDThh:mm:ssZ`.
+    pub created_utc: String,
+    /// For a branch, where it came from; `None` for a root session.
+    #[serde(default)]
+    pub parent: Option<Parent>,
+}
+
+impl Manifest {
+    /// The manifest of a new root session of `scene`, created now, by this program,
+    /// with the simulation on `threads` threads.
+    pub fn new(scene: &Scene, threads: usize) -> Manifest {
+        let now = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_secs())
+            .unwrap_or(0);
+        Manifest {
+            format_version: FORMAT_VERSION,
+            program_version: env!("CARGO_PKG_VERSION").to_string(),
+            scene: scene.clone(),
+            seed: scene.seed,
+            method: scene.method,
+            platform: Platform::current(threads),
+            created_unix: now,
+            created_utc: utc_string(now),
+            parent: None,
+        }
+    }
+
+    /// The manifest as pretty JSON (floats exact), ending with a newline.
+    pub fn to_json(&self) -> String {
+        // Plain data with finite floats (the scene is validated): serde_json cannot fail.
+        let mut s = serde_json::to_string_pretty(self).unwrap_or_default();
+        s.push('\n');
+        s
+    }
+
+    /// Parses and validates manifest text; `file` names it in errors. Checks the format
+    /// version first (so a newer file says so rather than listing keys it lacks), then
+    /// every key and type, then the values.
+    pub fn from_json(text: &str, file: &Path) -> Result<Manifest, SessionError> {
+        let syntax = |message: String| SessionError::ManifestSyntax {
+            file: file.to_path_buf(),
+            message,
+        };
+        let value: serde_json::Value =
+            serde_json::from_str(text).map_err(|e| syntax(describe(&e, text)))?;
+        let Some(object) = value.as_object() else {
+            return Err(syntax(format!(
+                "must be a JSON object, found {}",
+                kind_of(&value)
+            )));
+        };
+        match object.get("format_version") {
+            None => return Err(syntax("missing key `format_version`".into())),
+            Some(v) if v.as_u64() == Some(FORMAT_VERSION as u64) => {}
+            Some(v) if v.is_u64() || v.is_i64() => {
+                return Err(SessionError::UnsupportedVersion {
+                    file: file.to_path_buf(),
+                    found: v.to_string(),
+                    supported: FORMAT_VERSION,
+                });
+            }
+            Some(v) => {
+                return Err(syntax(format!(
+                    "key `format_version` must be an integer, found {} {v}",
+                    kind_of(v)
+                )));
+            }
+        }
+        let m: Manifest = serde_json::from_str(text).map_err(|e| syntax(describe(&e, text)))?;
+        let bad = |key: &str, value: String, allowed: &str| SessionError::ManifestValue {
+            file: file.to_path_buf(),
+            key: key.to_string(),
+            value,
+            allowed: allowed.to_string(),
+        };
+        if m.program_version.trim().is_empty() {
+            return Err(bad("program_version", "\"\"".into(), "a non-empty version"));
+        }
+        if m.seed != m.scene.seed {
+            return Err(bad(
+                "seed",
+                m.seed.to_string(),
+                &format!("the scene's seed, scene.seed = {}", m.scene.seed),
+            ));
+        }
+        if m.platform.threads == 0 {
+            return Err(bad("platform.threads", "0".into(), "1 or more"));
+        }
+        if m.scene.n == 0 {
+            return Err(bad("scene.n", "0".into(), "1 or more particles"));
+        }
+        Ok(m)
+    }
+
+    /// Reads and validates `dir/manifest.json`.
+    pub fn read(dir: &Path) -> Result<Manifest, SessionError> {
+        let file = dir.join(MANIFEST_FILE);
+        let text = match std::fs::read_to_string(&file) {
+            Ok(t) => t,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+                return Err(SessionError::Missing { file });
+            }
+            Err(e) => return Err(io_err(&file, "read")(e)),
+        };
+        Manifest::from_json(&text, &file)
+    }
+
+    /// Writes `dir/manifest.json` crash-safely: to a temporary file, synced, renamed
+    /// over the manifest, then the folder synced.
+    pub fn write(&self, dir: &Path) -> Result<(), SessionError> {
+        let file = dir.join(MANIFEST_FILE);
+        let tmp = dir.join(format!("{MANIFEST_FILE}.tmp"));
+        let mut f = std::fs::File::create(&tmp).map_err(io_err(&tmp, "create"))?;
+        f.write_all(self.to_json().as_bytes())
+            .map_err(io_err(&tmp, "write"))?;
+        f.sync_all().map_err(io_err(&tmp, "sync"))?;
+        drop(f);
+        std::fs::rename(&tmp, &file).map_err(io_err(&file, "rename the temporary manifest to"))?;
+        sync_dir(dir)
+    }
+}
+
+/// A JSON value's kind, for messages.
+fn kind_of(v: &serde_json::Value) -> &'static str {
+    match v {
+        serde_json::Value::Null => "null",
+        serde_json::Value::Bool(_) => "a boolean",
+        serde_json::Value::Number(_) => "a number",
+        serde_json::Value::String(_) => "a string",
+        serde_json::Value::Array(_) => "an array",
+        serde_json::Value::Object(_) => "an object",
+    }
+}
+
+/// serde_json's message, plus the key at the error's position when it can be found
+/// (serde_json names a missing key but not the key of a value of the wrong type).
+fn describe(e: &serde_json::Error, text: &str) -> String {
+    let msg = e.to_string();
+    if e.is_data()
+        && !msg.starts_with("missing field")
+        && let Some(key) = key_at(text, e.line(), e.column())
+    {
+        return format!("key `{key}`: {msg}");
+    }
+    msg
+}
+
+/// The last `"key":` on `line` (1-based) before `column` (1-based), if any.
+fn key_at(text: &str, line: usize, column: usize) -> Option<String> {
+    let l = text.lines().nth(line.checked_sub(1)?)?;
+    let end = l.char_indices().nth(column).map_or(l.len(), |(i, _)| i);
+    let prefix = &l[..end];
+    let colon = prefix.rfind("\":")?;
+    let open = prefix[..colon].rfind('"')?;
+    Some(prefix[open + 1..colon].to_string())
+}
+
+/// `YYYY-MM-DDThh:mm:ssZ` for seconds since the Unix epoch (proleptic Gregorian).
+pub(crate) fn utc_string(secs: u64) -> String {
+    let days = (secs / 86_400) as i64;
+    let rem = secs % 86_400;
+    // Days to civil date (H. Hinnant's algorithm).
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!(
+        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn utc_dates() {
+        assert_eq!(utc_string(0), "1970-01-01T00:00:00Z");
+        assert_eq!(utc_string(951_782_400), "2000-02-29T00:00:00Z");
+        assert_eq!(utc_string(1_700_000_000), "2023-11-14T22:13:20Z");
+    }
+
+    #[test]
+    fn key_of_a_bad_value() {
+        let text = "{\n  \"a\": 1,\n  \"seed\": \"x\"\n}";
+        assert_eq!(key_at(text, 3, 13).as_deref(), Some("seed"));
+    }
+
+    #[test]
+    fn manifest_round_trips_exactly() {
+        let scene = Scene::builtin("demo").unwrap();
+        let m = Manifest::new(&scene, 1);
+        let back = Manifest::from_json(&m.to_json(), Path::new("m.json")).unwrap();
+        assert_eq!(back, m);
+    }
+}

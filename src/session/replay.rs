@@ -1,0 +1,259 @@
+//! Replay, verification, resumption and branching, generic over any simulation that
+//! implements [`Replayable`].
+
+use super::reader::Entry;
+use super::{LogWarning, Manifest, Parent, Platform, Recorder, SessionError, SessionReader};
+use crate::contact::ContactSet;
+use crate::sim::{Action, ActivePhase};
+use crate::world::World;
+use std::path::Path;
+
+/// What a simulation must offer to be replayed from a session.
+///
+/// The contract: with the same build and thread count, a simulation built from the
+/// manifest's scene, given the same actions at the same steps, goes through the same
+/// states (equal [`Replayable::state_hash`]es) as when it was recorded.
+pub trait Replayable {
+    /// Applies a user action now (between steps), as during recording.
+    fn apply(&mut self, action: &Action) -> Result<(), String>;
+    /// Advances one time step; [`Replayable::current_step`] must grow by one.
+    fn step(&mut self);
+    /// Steps done.
+    fn current_step(&self) -> u64;
+    /// [`super::state_hash`] of the current world and contacts.
+    fn state_hash(&self) -> u64;
+    /// Replaces the state by a recorded one (the step count is the world's).
+    fn restore(&mut self, world: World, contacts: ContactSet, phase: Option<ActivePhase>);
+}
+
+/// Where a verification found the first difference.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Divergence {
+    /// Index of the frame (among the log's frames).
+    pub frame_index: usize,
+    /// Its step.
+    pub step: u64,
+    /// Recorded hash.
+    pub expected: u64,
+    /// Hash of the re-simulated state.
+    pub found: u64,
+}
+
+/// The outcome of [`verify`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct VerifyReport {
+    /// Frames whose hash was compared (including the divergent one).
+    pub frames_checked: usize,
+    /// Step of the first frame whose re-simulated state differs, if any.
+    pub first_divergence: Option<u64>,
+    /// Details of that frame.
+    pub divergence: Option<Divergence>,
+    /// Step the re-simulation started from (0, or a branch's first frame).
+    pub start_step: u64,
+    /// Steps re-simulated.
+    pub steps_simulated: u64,
+    /// The log's warning, if it was read only up to a bad record.
+    pub log_warning: Option<LogWarning>,
+    /// Set when the recording platform (OS, architecture) differs from this one: bit
+    /// identity is then not promised, so a divergence may not be a bug.
+    pub platform_note: Option<String>,
+}
+
+impl VerifyReport {
+    /// True if every checked frame matched.
+    pub fn ok(&self) -> bool {
+        self.first_divergence.is_none()
+    }
+}
+
+/// Re-simulates a session and compares the state hash at every logged frame.
+///
+/// `sim` must be freshly built from `reader.manifest().scene` (same build and thread
+/// count as the recording). A root session is re-simulated from there; a branch is
+/// resumed from its first frame ([`resume_from`]) and re-simulated after it. Actions
+/// are applied at their steps, in log order. Stops at the first divergent frame.
+pub fn verify<S: Replayable>(
+    reader: &SessionReader,
+    sim: &mut S,
+) -> Result<VerifyReport, SessionError> {
+    let mut report = VerifyReport {
+        frames_checked: 0,
+        first_divergence: None,
+        divergence: None,
+        start_step: sim.current_step(),
+        steps_simulated: 0,
+        log_warning: reader.warning().cloned(),
+        platform_note: platform_note(reader.manifest()),
+    };
+    let entries = reader.entries();
+    let start = if reader.manifest().parent.is_some() && !reader.frames().is_empty() {
+        resume_from(reader, 0, sim)?;
+        report.start_step = sim.current_step();
+        entry_position(reader, 0)
+    } else {
+        0
+    };
+    for entry in &entries[start..] {
+        report.steps_simulated += advance(reader, sim, entry)?;
+        match entry {
+            Entry::Action {
+                step,
+                action,
+                offset,
+            } => apply(reader, sim, *step, action, *offset)?,
+            Entry::Frame(f) => {
+                report.frames_checked += 1;
+                let found = sim.state_hash();
+                if found != f.state_hash {
+                    report.first_divergence = Some(f.step);
+                    report.divergence = Some(Divergence {
+                        frame_index: f.index,
+                        step: f.step,
+                        expected: f.state_hash,
+                        found,
+                    });
+                    break;
+                }
+            }
+        }
+    }
+    Ok(report)
+}
+
+/// Brings a fresh simulation (built from the manifest's scene) to frame `frame_index`:
+/// applies every action logged before that frame, in order — they set what the state
+/// does not hold (method, knobs, reference packing) — then restores the frame's state.
+/// Returns the frame's step.
+pub fn resume_from<S: Replayable>(
+    reader: &SessionReader,
+    frame_index: usize,
+    sim: &mut S,
+) -> Result<u64, SessionError> {
+    let frame = reader.frame(frame_index)?;
+    for entry in &reader.entries()[..entry_position(reader, frame_index)] {
+        if let Entry::Action {
+            step,
+            action,
+            offset,
+        } = entry
+        {
+            apply(reader, sim, *step, action, *offset)?;
+        }
+    }
+    sim.restore(frame.world, frame.contacts, frame.phase);
+    Ok(frame.step)
+}
+
+/// Starts a new session in `new_dir` from frame `frame_index` of `reader`'s session,
+/// with `changes` (e.g. `SetKnob`, `SetMethod`) applied there.
+///
+/// The new log holds the parent's actions before the frame, a copy of the frame, then
+/// the changes at the frame's step, so it can be resumed and verified on its own; its
+/// manifest names the parent. `sim` (fresh, built from the manifest's scene) is brought
+/// to the branch point with the changes applied, ready to step; the returned recorder
+/// continues the new session.
+pub fn branch<S: Replayable>(
+    reader: &SessionReader,
+    frame_index: usize,
+    new_dir: &Path,
+    changes: &[Action],
+    sim: &mut S,
+) -> Result<Recorder, SessionError> {
+    let frame = reader.frame(frame_index)?;
+    let parent = reader.manifest();
+    let mut manifest = Manifest::new(&parent.scene, parent.platform.threads);
+    manifest.method = parent.method;
+    manifest.parent = Some(Parent {
+        session: reader.dir().display().to_string(),
+        frame_index,
+        step: frame.step,
+        state_hash: frame.state_hash,
+        changes: changes.to_vec(),
+    });
+    let mut rec = Recorder::create(new_dir, &manifest)?;
+    for entry in &reader.entries()[..entry_position(reader, frame_index)] {
+        if let Entry::Action { step, action, .. } = entry {
+            rec.record_action(*step, action)?;
+        }
+    }
+    rec.record_frame(
+        frame.step,
+        &frame.world,
+        &frame.contacts,
+        frame.phase.as_ref(),
+    )?;
+    for c in changes {
+        rec.record_action(frame.step, c)?;
+    }
+    resume_from(reader, frame_index, sim)?;
+    for c in changes {
+        apply(reader, sim, frame.step, c, 0)?;
+    }
+    Ok(rec)
+}
+
+/// Position in `reader.entries()` of frame `frame_index` (which exists).
+fn entry_position(reader: &SessionReader, frame_index: usize) -> usize {
+    reader
+        .entries()
+        .iter()
+        .position(|e| matches!(e, Entry::Frame(f) if f.index == frame_index))
+        .unwrap_or(reader.entries().len())
+}
+
+/// Steps `sim` up to the entry's step; returns the steps done.
+fn advance<S: Replayable>(
+    reader: &SessionReader,
+    sim: &mut S,
+    entry: &Entry,
+) -> Result<u64, SessionError> {
+    let target = entry.step();
+    let mut done = 0;
+    loop {
+        let now = sim.current_step();
+        if now == target {
+            return Ok(done);
+        }
+        if now > target {
+            return Err(SessionError::OutOfOrder {
+                file: reader.log_path().to_path_buf(),
+                offset: entry.offset(),
+                step: target,
+                current: now,
+            });
+        }
+        sim.step();
+        done += 1;
+        if sim.current_step() <= now {
+            return Err(SessionError::Stalled {
+                file: reader.log_path().to_path_buf(),
+                step: now,
+            });
+        }
+    }
+}
+
+fn apply<S: Replayable>(
+    reader: &SessionReader,
+    sim: &mut S,
+    step: u64,
+    action: &Action,
+    offset: u64,
+) -> Result<(), SessionError> {
+    sim.apply(action).map_err(|reason| SessionError::Replay {
+        file: reader.log_path().to_path_buf(),
+        offset,
+        step,
+        reason,
+    })
+}
+
+fn platform_note(m: &Manifest) -> Option<String> {
+    let here = Platform::current(m.platform.threads);
+    (here.os != m.platform.os || here.arch != m.platform.arch).then(|| {
+        format!(
+            "recorded on {}/{}, verified on {}/{}: bit identity is promised on the same platform only",
+            m.platform.os, m.platform.arch, here.os, here.arch
+        )
+    })
+}
