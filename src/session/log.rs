@@ -1,7 +1,7 @@
 //! The record log (`log.bin`): framing, encoding and a scanner that never panics.
 //!
 //! A record is `[magic u32][len u32][crc32 u32][payload]` (little-endian), the payload
-//! being the raw-DEFLATE-compressed postcard encoding of a [`Record`]. [`encode`] builds
+//! being the raw-DEFLATE-compressed postcard encoding of a [`Record`]. `encode` builds
 //! the bytes of one record; [`scan`] walks a log from any reader, checking every record,
 //! and stops at the first bad one with a [`LogWarning`]. Nothing here touches the file
 //! system: the recorder and the session reader do.

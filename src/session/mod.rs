@@ -3,7 +3,7 @@
 //!
 //! What it does: writes and reads the session format below; computes the deterministic
 //! [`state_hash`] of a state; drives any simulation that implements [`Replayable`]
-//! through a recorded log ([`verify`], [`resume_from`], [`branch`]).
+//! through a recorded log ([`replay`], [`verify`], [`resume_from`], [`branch`]).
 //! What it does not do: it runs no physics and knows no concrete simulation type (the
 //! simulation implements [`Replayable`]); it computes no gauges (it stores the rows it
 //! is given); it prints nothing (a torn log is reported as a [`LogWarning`] value for
@@ -101,7 +101,9 @@ pub use log::{LogProblem, LogWarning, Record};
 pub use manifest::{FORMAT_VERSION, Manifest, Parent, Platform};
 pub use reader::{Entry, Frame, FrameInfo, SessionReader};
 pub use recorder::{GAUGES_HEADER, Recorder};
-pub use replay::{Divergence, Replayable, VerifyReport, branch, resume_from, verify};
+pub use replay::{
+    Divergence, Played, Replayable, VerifyReport, branch, replay, resume_from, verify,
+};
 
 use std::path::PathBuf;
 

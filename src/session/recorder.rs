@@ -2,7 +2,9 @@
 //! records to the log (synced at every frame) and gauge rows to the table.
 
 use super::log::{RecordRef, encode};
-use super::{GAUGES_FILE, LOG_FILE, Manifest, SessionError, io_err, state_hash, sync_dir};
+use super::{
+    GAUGES_FILE, LOG_FILE, Manifest, Replayable, SessionError, io_err, state_hash, sync_dir,
+};
 use crate::contact::ContactSet;
 use crate::math::Real;
 use crate::measure::{Gauges, Strains};
@@ -118,6 +120,12 @@ impl Recorder {
         self.frames += 1;
         self.sync()?;
         Ok(hash)
+    }
+
+    /// Appends the state of `sim` at its current step as a frame (see
+    /// [`Recorder::record_frame`]).
+    pub fn record_state<S: Replayable>(&mut self, sim: &S) -> Result<u64, SessionError> {
+        self.record_frame(sim.current_step(), sim.world(), sim.contacts(), sim.phase())
     }
 
     /// Appends one gauge row (`time` in t0, strains since the phase started). Rows are

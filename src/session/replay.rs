@@ -1,14 +1,17 @@
 //! Replay, verification, resumption and branching, generic over any simulation that
 //! implements [`Replayable`].
 
-use super::reader::Entry;
-use super::{LogWarning, Manifest, Parent, Platform, Recorder, SessionError, SessionReader};
+use super::reader::{Entry, FrameInfo};
+use super::{
+    LogWarning, Manifest, Parent, Platform, Recorder, SessionError, SessionReader, state_hash,
+};
 use crate::contact::ContactSet;
 use crate::sim::{Action, ActivePhase};
 use crate::world::World;
+use std::ops::ControlFlow;
 use std::path::Path;
 
-/// What a simulation must offer to be replayed from a session.
+/// What a simulation must offer to be recorded and replayed from a session.
 ///
 /// The contract: with the same build and thread count, a simulation built from the
 /// manifest's scene, given the same actions at the same steps, goes through the same
@@ -18,12 +21,22 @@ pub trait Replayable {
     fn apply(&mut self, action: &Action) -> Result<(), String>;
     /// Advances one time step; [`Replayable::current_step`] must grow by one.
     fn step(&mut self);
-    /// Steps done.
-    fn current_step(&self) -> u64;
-    /// [`super::state_hash`] of the current world and contacts.
-    fn state_hash(&self) -> u64;
+    /// The current world.
+    fn world(&self) -> &World;
+    /// The current contact set with its persistent state.
+    fn contacts(&self) -> &ContactSet;
+    /// The phase in progress, if any.
+    fn phase(&self) -> Option<&ActivePhase>;
     /// Replaces the state by a recorded one (the step count is the world's).
     fn restore(&mut self, world: World, contacts: ContactSet, phase: Option<ActivePhase>);
+    /// Steps done: the world's step count unless the simulation counts otherwise.
+    fn current_step(&self) -> u64 {
+        self.world().step
+    }
+    /// [`state_hash`] of the current world and contacts (what frames record).
+    fn state_hash(&self) -> u64 {
+        state_hash(self.world(), self.contacts())
+    }
 }
 
 /// Where a verification found the first difference.
@@ -80,21 +93,66 @@ pub fn verify<S: Replayable>(
         frames_checked: 0,
         first_divergence: None,
         divergence: None,
-        start_step: sim.current_step(),
+        start_step: 0,
         steps_simulated: 0,
         log_warning: reader.warning().cloned(),
         platform_note: platform_note(reader.manifest()),
     };
+    let played = replay(reader, sim, |sim, f| {
+        report.frames_checked += 1;
+        let found = sim.state_hash();
+        if found == f.state_hash {
+            return ControlFlow::Continue(());
+        }
+        report.first_divergence = Some(f.step);
+        report.divergence = Some(Divergence {
+            frame_index: f.index,
+            step: f.step,
+            expected: f.state_hash,
+            found,
+        });
+        ControlFlow::Break(())
+    })?;
+    report.start_step = played.start_step;
+    report.steps_simulated = played.steps_simulated;
+    Ok(report)
+}
+
+/// How far a [`replay`] went.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Played {
+    /// Step the re-simulation started from (0, or a branch's first frame).
+    pub start_step: u64,
+    /// Steps simulated.
+    pub steps_simulated: u64,
+    /// Step the simulation is at when the replay ended.
+    pub end_step: u64,
+}
+
+/// Re-plays a session on `sim` (fresh, built from the manifest's scene): a root
+/// session from the start, a branch from its first frame. Applies each logged action
+/// at its step; at each logged frame, once the simulation has reached its step, calls
+/// `on_frame` with the simulation and the frame, which may stop the replay. This is
+/// what a `replay` command or a viewer drives; [`verify`] is built on it.
+pub fn replay<S: Replayable>(
+    reader: &SessionReader,
+    sim: &mut S,
+    mut on_frame: impl FnMut(&S, &FrameInfo) -> ControlFlow<()>,
+) -> Result<Played, SessionError> {
     let entries = reader.entries();
     let start = if reader.manifest().parent.is_some() && !reader.frames().is_empty() {
         resume_from(reader, 0, sim)?;
-        report.start_step = sim.current_step();
         entry_position(reader, 0)
     } else {
         0
     };
+    let mut played = Played {
+        start_step: sim.current_step(),
+        steps_simulated: 0,
+        end_step: sim.current_step(),
+    };
     for entry in &entries[start..] {
-        report.steps_simulated += advance(reader, sim, entry)?;
+        played.steps_simulated += advance(reader, sim, entry)?;
         match entry {
             Entry::Action {
                 step,
@@ -102,22 +160,14 @@ pub fn verify<S: Replayable>(
                 offset,
             } => apply(reader, sim, *step, action, *offset)?,
             Entry::Frame(f) => {
-                report.frames_checked += 1;
-                let found = sim.state_hash();
-                if found != f.state_hash {
-                    report.first_divergence = Some(f.step);
-                    report.divergence = Some(Divergence {
-                        frame_index: f.index,
-                        step: f.step,
-                        expected: f.state_hash,
-                        found,
-                    });
+                if on_frame(sim, f).is_break() {
                     break;
                 }
             }
         }
     }
-    Ok(report)
+    played.end_step = sim.current_step();
+    Ok(played)
 }
 
 /// Brings a fresh simulation (built from the manifest's scene) to frame `frame_index`:

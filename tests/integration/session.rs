@@ -9,13 +9,14 @@ use grains::scene::Scene;
 use grains::session::log::{self, Record};
 use grains::session::{
     GAUGES_FILE, LOG_FILE, LogProblem, MANIFEST_FILE, Manifest, Recorder, Replayable, SessionError,
-    SessionReader, branch, resume_from, state_hash, verify,
+    SessionReader, branch, replay, resume_from, state_hash, verify,
 };
 use grains::shape::{Family, Shape};
 use grains::sim::{Action, ActivePhase};
 use grains::solver::Knob;
 use grains::world::World;
 use rand::{Rng, RngCore, SeedableRng};
+use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 
 // ------------------------------------------------------------------ the test double
@@ -147,12 +148,16 @@ impl Replayable for Toy {
         }
     }
 
-    fn current_step(&self) -> u64 {
-        self.world.step
+    fn world(&self) -> &World {
+        &self.world
     }
 
-    fn state_hash(&self) -> u64 {
-        state_hash(&self.world, &self.contacts)
+    fn contacts(&self) -> &ContactSet {
+        &self.contacts
+    }
+
+    fn phase(&self) -> Option<&ActivePhase> {
+        self.phase.as_ref()
     }
 
     fn restore(&mut self, world: World, contacts: ContactSet, phase: Option<ActivePhase>) {
@@ -314,6 +319,27 @@ fn verify_reports_the_first_divergent_frame() {
 }
 
 #[test]
+fn replay_visits_every_frame_and_can_stop() {
+    let dir = temp_dir("replay");
+    let recorded = record(&dir, 40, 5);
+    let r = SessionReader::open(&dir).unwrap();
+    let mut seen = Vec::new();
+    let played = replay(&r, &mut Toy::new(&scene()), |sim, f| {
+        seen.push((f.step, sim.state_hash()));
+        if f.step == 30 {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
+    })
+    .unwrap();
+    assert_eq!((played.start_step, played.end_step), (0, 30));
+    let expected: Vec<(u64, u64)> = recorded.frames[..7].iter().map(|f| (f.0, f.1)).collect();
+    assert_eq!(seen, expected);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn verify_reports_an_action_the_simulation_refuses() {
     let dir = temp_dir("verify-refused");
     let scene = scene();
@@ -392,9 +418,7 @@ fn branch_writes_a_session_that_names_its_parent_and_verifies() {
     assert_eq!(sim.dt, 0.001);
     for _ in 0..10 {
         sim.step();
-        let s = sim.current_step();
-        rec.record_frame(s, &sim.world, &sim.contacts, sim.phase.as_ref())
-            .unwrap();
+        rec.record_state(&sim).unwrap();
     }
     rec.finish().unwrap();
 
