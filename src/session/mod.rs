@@ -55,9 +55,11 @@
 //!   phase: Option<ActivePhase> }`: the full exact state after `step` steps, including
 //!   contact history (warm-start impulses, tangential springs) and the RNG state.
 //!
-//! Records are in the order things happened; their steps never decrease. The log is
-//! synced to disk (`sync_data`) after every frame, so after a crash (or `kill -9`) it
-//! reads up to at least the last complete frame. A reader stops at the first record
+//! Records are in the order things happened; their steps never decrease. Each record
+//! is appended with one write, and the log is synced to disk (`sync_data`) after every
+//! frame, so after a crash (or `kill -9`) it reads up to at least the last complete
+//! frame; actions written after that frame survive a killed process but may be lost
+//! if the machine itself stops. A reader stops at the first record
 //! that is torn (shorter than its header says), has a wrong magic or CRC, does not
 //! decode, or whose frame does not match its own `state_hash`; it keeps everything
 //! before it and reports a warning naming the file and the byte offset.
@@ -78,7 +80,8 @@
 //!
 //! ## Replay, verify, resume, branch
 //!
-//! *Verify* re-runs a session: from a fresh simulation of the manifest's scene (or, for
+//! *Replay* ([`replay`]) drives a simulation through a session, handing each frame to
+//! the caller once the simulation reaches it. *Verify* re-runs a session: from a fresh simulation of the manifest's scene (or, for
 //! a branch, from its first frame), it applies each logged action at its step and, at
 //! each logged frame, compares the simulation's `state_hash` with the recorded one; it
 //! reports the number of frames checked and the first step where they differ.
