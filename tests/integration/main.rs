@@ -2,4 +2,5 @@ mod cli;
 mod md;
 mod packing;
 mod render;
+mod session;
 mod shape;
