@@ -23,6 +23,8 @@ pub struct Grid {
     cell_start: Vec<u32>,
     items: Vec<u32>,
     cell_of: Vec<u32>,
+    fill: Vec<u32>,
+    radius: Vec<Real>,
 }
 
 impl Grid {
@@ -54,10 +56,11 @@ impl Grid {
         }
         self.items.clear();
         self.items.resize(positions.len(), 0);
-        let mut fill: Vec<u32> = self.cell_start[..nx * ny].to_vec();
+        self.fill.clear();
+        self.fill.extend_from_slice(&self.cell_start[..nx * ny]);
         for (i, &c) in self.cell_of.iter().enumerate() {
-            self.items[fill[c as usize] as usize] = i as u32;
-            fill[c as usize] += 1;
+            self.items[self.fill[c as usize] as usize] = i as u32;
+            self.fill[c as usize] += 1;
         }
     }
 
@@ -103,7 +106,8 @@ impl Grid {
 }
 
 /// Fills `out` with every particle pair `(i, j)`, `i < j`, whose circumscribed circles
-/// are closer than `alert`, in a deterministic order.
+/// are closer than `alert`, in a deterministic order (cells row by row, then particle
+/// order within cells). Reuses the grid's buffers: no allocation in steady state.
 pub fn candidates(world: &World, alert: Real, grid: &mut Grid, out: &mut Vec<(u32, u32)>) {
     out.clear();
     let b = &world.bodies;
@@ -121,7 +125,9 @@ pub fn candidates(world: &World, alert: Real, grid: &mut Grid, out: &mut Vec<(u3
         max = max.sup(p);
     }
     grid.rebuild(&b.position, min, max + Vec2::new(1e-9, 1e-9), cell);
-    let radius: Vec<Real> = b.shape.iter().map(|s| s.circumradius()).collect();
+    let mut radius = std::mem::take(&mut grid.radius);
+    radius.clear();
+    radius.extend(b.shape.iter().map(|s| s.circumradius()));
     grid.for_each_pair(|i, j| {
         let (iu, ju) = (i as usize, j as usize);
         let reach = radius[iu] + radius[ju] + alert;
@@ -129,4 +135,5 @@ pub fn candidates(world: &World, alert: Real, grid: &mut Grid, out: &mut Vec<(u3
             out.push((i, j));
         }
     });
+    grid.radius = radius;
 }

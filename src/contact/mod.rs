@@ -193,11 +193,13 @@ impl ContactSet {
     }
 }
 
-/// Scratch space of the detection, never saved: the grid and candidate buffers.
+/// Scratch space of the detection, never saved: the grid, the candidate buffers and
+/// the bodies placed in world coordinates for this step.
 #[derive(Debug, Default)]
 pub struct Detector {
     grid: broad::Grid,
     candidates: Vec<(u32, u32)>,
+    placed: Vec<narrow::Prim>,
     fresh: Vec<ContactPoint>,
     old_state: Vec<PointState>,
 }
@@ -212,37 +214,52 @@ impl Detector {
     /// carrying over the state of persisting points.
     ///
     /// `alert` (length) is the anticipation distance: CD needs points that may close
-    /// within a step; MD uses 0 plus a small margin.
+    /// within a step; MD uses 0 plus a small margin. The points `set` holds on entry
+    /// (the previous step's) drive the side-to-side hysteresis (see [`narrow`]).
+    /// After the first calls, no allocation happens unless the number of bodies or
+    /// contacts grows.
     pub fn detect(&mut self, world: &World, alert: Real, set: &mut ContactSet) {
         self.fresh.clear();
         broad::candidates(world, alert, &mut self.grid, &mut self.candidates);
         let b = &world.bodies;
+        self.placed.clear();
+        self.placed.extend((0..b.len()).map(|i| {
+            let (s, c) = if b.shape[i].family() == Family::Disk {
+                (0.0, 1.0)
+            } else {
+                b.angle[i].sin_cos()
+            };
+            narrow::prim_of(&b.shape[i], b.position[i], c, s)
+        }));
+        let hist = narrow::History::new(&set.points);
         for &(i, j) in &self.candidates {
-            let (i, j) = (i as usize, j as usize);
-            narrow::collide(
-                &b.shape[i],
-                b.position[i],
-                b.angle[i],
-                &b.shape[j],
-                b.position[j],
-                b.angle[j],
+            narrow::collide_prims(
+                &self.placed[i as usize],
+                &self.placed[j as usize],
                 i as BodyId,
                 j as BodyId,
                 alert,
+                hist,
                 &mut self.fresh,
             );
         }
-        for i in 0..b.len() {
-            for w in &world.walls {
-                narrow::collide_wall(
-                    &b.shape[i],
-                    b.position[i],
-                    b.angle[i],
-                    w,
-                    i as BodyId,
-                    alert,
-                    &mut self.fresh,
-                );
+        // Walls: four half-planes; a particle is tested against a wall only when its
+        // circumscribed circle comes within `alert` of the wall line.
+        for w in &world.walls {
+            let m = w.side.inward_normal();
+            let ax = w.side.axis();
+            for i in 0..b.len() {
+                let s = (b.position[i][ax] - w.coordinate) * m[ax];
+                if s - b.shape[i].circumradius() < alert {
+                    narrow::collide_wall_prim(
+                        &self.placed[i],
+                        w,
+                        i as BodyId,
+                        alert,
+                        hist,
+                        &mut self.fresh,
+                    );
+                }
             }
         }
         set.update(&mut self.fresh, &mut self.old_state);
