@@ -1,1 +1,2 @@
 mod x {}
+mod contact;
