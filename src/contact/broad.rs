@@ -6,6 +6,9 @@
 //! every candidate pair appears once. The order of candidates is fixed by the cell
 //! order and the particle indices, never by hashing: detection is deterministic.
 //!
+//! Positions and bounding radii are copied in cell order during the rebuild so the
+//! pair walk reads contiguous memory; the candidates are then sorted by `(i, j)`.
+//!
 //! With 3:1 polydispersity a cell holds up to ~9 small grains; a hierarchy of grids
 //! would prune more pairs, but the bounding-circle test that follows costs a few
 //! nanoseconds and the narrow phase dominates (see `benches/contact.rs`).
@@ -25,12 +28,23 @@ pub struct Grid {
     cell_of: Vec<u32>,
     fill: Vec<u32>,
     radius: Vec<Real>,
+    /// Positions and bounding radii copied in cell order, so that the pair walk reads
+    /// contiguous memory instead of jumping through the body arrays.
+    pos: Vec<Vec2>,
+    rad: Vec<Real>,
 }
 
 impl Grid {
-    /// Rebuilds the grid over `positions`, cell side `cell`, covering `[min, max]`
-    /// (positions outside are put in the border cells).
-    pub fn rebuild(&mut self, positions: &[Vec2], min: Vec2, max: Vec2, cell: Real) {
+    /// Rebuilds the grid over `positions` (with bounding radii `radii`), cell side
+    /// `cell`, covering `[min, max]` (positions outside are put in the border cells).
+    pub fn rebuild(
+        &mut self,
+        positions: &[Vec2],
+        radii: &[Real],
+        min: Vec2,
+        max: Vec2,
+        cell: Real,
+    ) {
         let size = max - min;
         self.origin = min;
         self.cell = cell;
@@ -62,29 +76,44 @@ impl Grid {
             self.items[self.fill[c as usize] as usize] = i as u32;
             self.fill[c as usize] += 1;
         }
+        self.pos.clear();
+        self.pos
+            .extend(self.items.iter().map(|&i| positions[i as usize]));
+        self.rad.clear();
+        self.rad
+            .extend(self.items.iter().map(|&i| radii[i as usize]));
     }
 
-    fn cell(&self, ix: usize, iy: usize) -> &[u32] {
+    fn cell(&self, ix: usize, iy: usize) -> std::ops::Range<usize> {
         let k = iy * self.nx + ix;
-        &self.items[self.cell_start[k] as usize..self.cell_start[k + 1] as usize]
+        self.cell_start[k] as usize..self.cell_start[k + 1] as usize
     }
 
-    /// Calls `f(i, j)` with `i < j` for every pair in the same or adjacent cells, each
-    /// pair once, in a fixed order.
-    pub fn for_each_pair(&self, mut f: impl FnMut(u32, u32)) {
+    /// Calls `f(i, j)` with `i < j` for every pair in the same or adjacent cells whose
+    /// bounding circles come within `alert`, each pair once, in a fixed order.
+    pub fn for_each_pair(&self, alert: Real, mut f: impl FnMut(u32, u32)) {
         let (nx, ny) = (self.nx, self.ny);
+        let (pos, rad, items) = (&self.pos, &self.rad, &self.items);
+        let mut test = |k: usize, l: usize| {
+            let reach = rad[k] + rad[l] + alert;
+            if (pos[k] - pos[l]).norm_squared() < reach * reach {
+                let (i, j) = (items[k], items[l]);
+                f(i.min(j), i.max(j));
+            }
+        };
         for iy in 0..ny {
             for ix in 0..nx {
                 let here = self.cell(ix, iy);
-                for (k, &i) in here.iter().enumerate() {
-                    for &j in &here[k + 1..] {
-                        f(i.min(j), i.max(j));
+                for k in here.clone() {
+                    for l in k + 1..here.end {
+                        test(k, l);
                     }
                 }
                 let mut visit = |jx: usize, jy: usize| {
-                    for &i in here {
-                        for &j in self.cell(jx, jy) {
-                            f(i.min(j), i.max(j));
+                    let there = self.cell(jx, jy);
+                    for k in here.clone() {
+                        for l in there.clone() {
+                            test(k, l);
                         }
                     }
                 };
@@ -106,15 +135,20 @@ impl Grid {
 }
 
 /// Fills `out` with every particle pair `(i, j)`, `i < j`, whose circumscribed circles
-/// are closer than `alert`, in a deterministic order (cells row by row, then particle
-/// order within cells). Reuses the grid's buffers: no allocation in steady state.
+/// are closer than `alert`, sorted by `(i, j)`: the narrow phase then walks the bodies
+/// in index order (which, for a deposited packing, is spatially coherent) and emits
+/// points almost in key order, so the contact set's sort is nearly free. Reuses the
+/// grid's buffers: no allocation in steady state.
 pub fn candidates(world: &World, alert: Real, grid: &mut Grid, out: &mut Vec<(u32, u32)>) {
     out.clear();
     let b = &world.bodies;
     if b.len() < 2 {
         return;
     }
-    let rmax = world.max_radius();
+    let mut radius = std::mem::take(&mut grid.radius);
+    radius.clear();
+    radius.extend(b.shape.iter().map(|s| s.circumradius()));
+    let rmax = radius.iter().copied().fold(0.0, Real::max);
     let cell = 2.0 * rmax + alert;
     let (mut min, mut max) = (
         Vec2::new(Real::INFINITY, Real::INFINITY),
@@ -124,16 +158,8 @@ pub fn candidates(world: &World, alert: Real, grid: &mut Grid, out: &mut Vec<(u3
         min = min.inf(p);
         max = max.sup(p);
     }
-    grid.rebuild(&b.position, min, max + Vec2::new(1e-9, 1e-9), cell);
-    let mut radius = std::mem::take(&mut grid.radius);
-    radius.clear();
-    radius.extend(b.shape.iter().map(|s| s.circumradius()));
-    grid.for_each_pair(|i, j| {
-        let (iu, ju) = (i as usize, j as usize);
-        let reach = radius[iu] + radius[ju] + alert;
-        if (b.position[iu] - b.position[ju]).norm_squared() < reach * reach {
-            out.push((i, j));
-        }
-    });
+    grid.rebuild(&b.position, &radius, min, max + Vec2::new(1e-9, 1e-9), cell);
     grid.radius = radius;
+    grid.for_each_pair(alert, |i, j| out.push((i, j)));
+    out.sort_unstable();
 }

@@ -1,7 +1,8 @@
 //! Contact detection and the persistent contact set.
 //!
-//! * [`broad`]: a uniform grid over the frame; candidate particle pairs and
-//!   particle–wall candidates in a deterministic order.
+//! * [`broad`]: a uniform grid over the particles; candidate particle pairs in a
+//!   deterministic order. The walls are four half-planes tested against each
+//!   particle's circumscribed circle in [`Detector::detect`].
 //! * [`narrow`]: one dispatcher over every pair of families and particle–wall, giving
 //!   contact points (`contact_<a>_<b>` routines).
 //! * [`ContactSet`]: the contact points of the current step, sorted by a stable

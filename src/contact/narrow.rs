@@ -751,6 +751,8 @@ fn max_separation(p: &Poly, q: &Poly, alert: Real) -> (Real, usize) {
 /// `(distance², point on r, point on inc)`. Only features within `alert` of the
 /// separating band can hold a closest pair closer than `alert`; beyond, the result is
 /// only an upper bound ≥ alert, which the caller rejects anyway.
+// Indices, not iterators: each loop also reads the next vertex of the same polygon.
+#[allow(clippy::needless_range_loop)]
 fn separated_closest(
     r: &Poly,
     inc: &Poly,
