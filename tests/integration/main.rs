@@ -1,4 +1,5 @@
 mod cli;
+mod contact;
 mod md;
 mod packing;
 mod render;
