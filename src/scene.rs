@@ -303,23 +303,24 @@ impl Default for CdSettings {
 /// MD settings, in scene units.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct MdSettings {
-    /// kn / p0 (default 1e4: overlaps of 1e-4 ⟨d⟩ under p0, rigid for the benchmark).
+    /// kn / p0 (default 1e4: overlaps of 1e-4 ⟨d⟩ under p0, near the rigid limit).
     pub stiffness: Real,
-    /// Normal damping as a fraction of critical (default 0.95: restitution ≈ 0).
+    /// Normal damping as a fraction of critical (default 0.9: restitution ≈ 1.5e-3).
     pub damping: Real,
-    /// kt / kn (default 0.5).
+    /// kt / kn (default 1/3: tangential and normal periods equal for a disk contact).
     pub tangential_ratio: Real,
-    /// Time step as a fraction of π √(m_min / kn) (default 0.05).
+    /// Time step as a fraction of π √(m_min / kn) (default 1/20).
     pub time_step_fraction: Real,
 }
 
 impl Default for MdSettings {
     fn default() -> Self {
+        use crate::solver::md;
         MdSettings {
-            stiffness: 1e4,
-            damping: 0.95,
-            tangential_ratio: 0.5,
-            time_step_fraction: 0.05,
+            stiffness: md::DEFAULT_STIFFNESS_RATIO,
+            damping: md::DEFAULT_DAMPING_RATIO,
+            tangential_ratio: md::DEFAULT_TANGENTIAL_RATIO,
+            time_step_fraction: md::DEFAULT_TIME_STEP_FRACTION,
         }
     }
 }

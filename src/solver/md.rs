@@ -212,6 +212,14 @@ pub struct MdSolver {
     contact_time: Real,
     stability_limit: Real,
     skin: Real,
+    /// Reference pressure (force / length).
+    p0: Real,
+    /// Lightest particle mass (mass).
+    m_min: Real,
+    /// Largest contact inverse mass `1/m + R²/I` over the bodies (1 / mass).
+    inv_mass_max: Real,
+    /// Mean diameter (length), for the skin.
+    mean_diameter: Real,
     ws: Workspace,
 }
 
@@ -229,7 +237,39 @@ impl MdSolver {
     /// `T_c = π √(m_min / kn)` of the lightest particle, and the time step. Refuses a
     /// time step beyond [`MdSolver::stability_limit`], with the limit in the error.
     pub fn new(params: MdParams, world: &World, p0: Real) -> Result<MdSolver, MdError> {
+        let b = &world.bodies;
+        if b.is_empty() {
+            return Err(MdError::NoParticles);
+        }
+        let m_min = b.mass.iter().cloned().fold(Real::INFINITY, Real::min);
+        // Single-contact bound: the stiffest spring between two of the most mobile
+        // bodies, each contact point having inverse mass at most 1/m + R²/I (lever R).
+        let inv_mass_max = (0..b.len())
+            .map(|i| 1.0 / b.mass[i] + b.shape[i].circumradius().powi(2) / b.inertia[i])
+            .fold(0.0, Real::max);
+        let mut solver = MdSolver {
+            params,
+            kn: 0.0,
+            kt: 0.0,
+            dt: 0.0,
+            contact_time: 0.0,
+            stability_limit: 0.0,
+            skin: 0.0,
+            p0,
+            m_min,
+            inv_mass_max,
+            mean_diameter: world.mean_diameter(),
+            ws: Workspace::default(),
+        };
+        solver.retune(params)?;
+        Ok(solver)
+    }
+
+    /// Changes the parameters of a running solver (the explorer's knobs), keeping its
+    /// workspace; refuses them, unchanged, exactly as [`MdSolver::new`] would.
+    pub fn retune(&mut self, params: MdParams) -> Result<(), MdError> {
         let p = params;
+        let p0 = self.p0;
         check("p0", p0, p0 > 0.0, "> 0 (force / length)")?;
         check(
             "stiffness_ratio",
@@ -255,20 +295,10 @@ impl MdSolver {
             p.skin_ratio > 0.0,
             "> 0 (skin / <d>)",
         )?;
-        let b = &world.bodies;
-        if b.is_empty() {
-            return Err(MdError::NoParticles);
-        }
         let kn = p.stiffness_ratio * p0;
         let kt = p.tangential_ratio * kn;
-        let m_min = b.mass.iter().cloned().fold(Real::INFINITY, Real::min);
-        let contact_time = contact_time(m_min, kn);
-        // Single-contact bound: the stiffest spring between two of the most mobile
-        // bodies, each contact point having inverse mass at most 1/m + R²/I (lever R).
-        let inv_mass = (0..b.len())
-            .map(|i| 1.0 / b.mass[i] + b.shape[i].circumradius().powi(2) / b.inertia[i])
-            .fold(0.0, Real::max);
-        let omega = (2.0 * kn.max(kt) * inv_mass).sqrt();
+        let contact_time = contact_time(self.m_min, kn);
+        let omega = (2.0 * kn.max(kt) * self.inv_mass_max).sqrt();
         let z = p.damping_ratio;
         let stability_limit = 2.0 * ((1.0 + z * z).sqrt() - z) / omega;
         let dt = match p.time_step {
@@ -289,16 +319,18 @@ impl MdSolver {
                 contact_time,
             });
         }
-        Ok(MdSolver {
-            params,
-            kn,
-            kt,
-            dt,
-            contact_time,
-            stability_limit,
-            skin: p.skin_ratio * world.mean_diameter(),
-            ws: Workspace::default(),
-        })
+        let new_skin = p.skin_ratio * self.mean_diameter;
+        if new_skin != self.skin {
+            self.ws.valid = false;
+        }
+        self.params = params;
+        self.kn = kn;
+        self.kt = kt;
+        self.dt = dt;
+        self.contact_time = contact_time;
+        self.stability_limit = stability_limit;
+        self.skin = new_skin;
+        Ok(())
     }
 
     /// The parameters.

@@ -90,3 +90,81 @@ pub trait Integrator: Send {
     /// the stability limit) and what is allowed.
     fn set_knob(&mut self, knob: Knob, value: Real) -> Result<(), String>;
 }
+
+/// Contact forces from the impulses a solver left in the contact state: both solvers
+/// store, per point, the impulse of the last step (CD: the NLGS solution; MD: force ×
+/// dt), so the force is impulse / dt.
+pub fn forces_from_impulses(
+    contacts: &crate::contact::ContactSet,
+    dt: Real,
+    out: &mut Vec<crate::contact::ContactForce>,
+) {
+    out.clear();
+    out.extend(contacts.state.iter().map(|s| crate::contact::ContactForce {
+        normal: s.normal_impulse / dt,
+        tangent: s.tangent_impulse / dt,
+    }));
+}
+
+impl Integrator for md::MdSolver {
+    fn step(
+        &mut self,
+        world: &mut crate::world::World,
+        contacts: &mut crate::contact::ContactSet,
+        detector: &mut crate::contact::Detector,
+        effects: &crate::effect::Effects,
+    ) -> StepReport {
+        md::MdSolver::step(self, world, contacts, detector, effects)
+    }
+
+    fn contact_forces(
+        &self,
+        _world: &crate::world::World,
+        contacts: &crate::contact::ContactSet,
+        out: &mut Vec<crate::contact::ContactForce>,
+    ) {
+        forces_from_impulses(contacts, self.dt(), out);
+    }
+
+    fn time_step(&self) -> Real {
+        self.dt()
+    }
+
+    fn name(&self) -> &'static str {
+        "md"
+    }
+
+    fn knob(&self, knob: Knob) -> Option<Real> {
+        match knob {
+            Knob::Tolerance => None,
+            Knob::TimeStep => Some(self.dt() / self.contact_time()),
+            Knob::Stiffness => Some(self.params().stiffness_ratio),
+        }
+    }
+
+    fn set_knob(&mut self, knob: Knob, value: Real) -> Result<(), String> {
+        let mut p = *self.params();
+        match knob {
+            Knob::Tolerance => {
+                return Err(
+                    "MD has no solver tolerance (it is explicit): tighten its time step instead"
+                        .into(),
+                );
+            }
+            Knob::TimeStep => p.time_step = md::TimeStep::FractionOfContactTime(value),
+            Knob::Stiffness => p.stiffness_ratio = value,
+        }
+        self.retune(p).map_err(|e| e.to_string())
+    }
+}
+
+/// MD parameters from a scene's settings.
+pub fn md_params(s: &crate::scene::MdSettings) -> md::MdParams {
+    md::MdParams {
+        stiffness_ratio: s.stiffness,
+        damping_ratio: s.damping,
+        tangential_ratio: s.tangential_ratio,
+        time_step: md::TimeStep::FractionOfContactTime(s.time_step_fraction),
+        ..Default::default()
+    }
+}
