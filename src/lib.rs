@@ -1,9 +1,9 @@
 //! grains: how particle shape controls the packing and strength of 2D granular media.
 //!
 //! The library behind the `grains` program. Layers, each importing only those before
-//! it: [`math`] ← [`shape`] ← [`packing`]; [`shape`] ← [`world`] ← [`contact`] ←
-//! [`effect`] ← [`solver`]; [`shape`] ← [`draw`] ← [`render`]; [`sim`], [`render`] ← [`app`] (the
-//! explorer's model, no terminal types) ← [`ui`] (ratatui); [`cli`] on top.
+//! it: [`math`] ← [`shape`] ← [`packing`]; [`shape`] ← [`world`] ← [`contact`] ← [`law`] ←
+//! [`effect`] ← [`solver`]; [`shape`] ← [`draw`] ← [`render`]; [`sim`], [`render`] ←
+//! [`app`] (the explorer's model, no terminal types) ← [`ui`] (ratatui); [`cli`] on top.
 
 #![warn(missing_docs)]
 
@@ -12,11 +12,13 @@ pub mod cli;
 pub mod contact;
 pub mod draw;
 pub mod effect;
+pub mod law;
 pub mod math;
 pub mod measure;
 pub mod packing;
 pub mod render;
 pub mod scene;
+pub mod session;
 pub mod shape;
 pub mod sim;
 pub mod solver;

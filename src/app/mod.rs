@@ -16,9 +16,10 @@ pub mod worker;
 pub use engine::{Engine, EngineError, build};
 pub use worker::{Command, Note, Worker, WorkerSettings, WorkerUpdate};
 
-use crate::draw::PackingView;
+use crate::draw::{Caption, Overlay, PackingView};
 use crate::math::Real;
 use crate::measure::Gauges;
+use crate::render::{RenderOptions, render_packing};
 use crate::scene::{Method, Scene};
 use crate::shape::Family;
 use crate::sim::{Action, MethodKind, Snapshot};
@@ -523,8 +524,25 @@ pub fn write_png(m: &Model, dir: &Path) -> Result<PathBuf, String> {
         frame_min: s.frame_min,
         frame_max: s.frame_max,
     };
+    let g = &l.gauges;
+    let options = RenderOptions {
+        width_px: PNG_WIDTH,
+        caption: Some(Caption {
+            family: Some(s.family),
+            eta: Some(s.eta),
+            particles: Some(s.shapes.len()),
+            method: Some(s.method.to_uppercase()),
+            phase: Some(s.phase.to_string()),
+            strain: (s.phase == "shear").then_some(s.strains.yy),
+            sin_phi: Some(g.sin_phi),
+            rho: Some(g.packing_fraction),
+            z: Some(g.z),
+            note: Some(format!("step {}", s.step)),
+        }),
+        ..RenderOptions::default()
+    };
     let path = dir.join(format!("snapshot-{}.png", s.step));
-    crate::render::render_packing(&view, PNG_WIDTH)
+    render_packing(&view, &Overlay::default(), &options)
         .and_then(|p| p.save_png(&path))
         .map_err(|e| e.to_string())?;
     Ok(path)

@@ -1,12 +1,12 @@
-//! The packing in the terminal: the shared painter (`render::SkiaPainter` walked by
-//! `draw::paint_packing`, the same code as the PNG) renders into pixels at
-//! (columns × 2·rows), and each cell shows two of them as `▀`, foreground = upper
+//! The packing in the terminal: the shared renderer (`render::render_rgba`, i.e.
+//! `render::SkiaPainter` walked by `draw::paint_packing`, the same code as the PNG)
+//! renders into pixels at (columns × 2·rows), and each cell shows two of them as `▀`, foreground = upper
 //! pixel, background = lower pixel, in true colour. A terminal cell is about twice as
 //! tall as wide, so the pixels come out nearly square and the shapes undistorted.
 //! This module draws only; it decides nothing about what is shown.
 
-use crate::draw::{BACKGROUND, PackingView, paint_packing};
-use crate::render::{Camera, SkiaPainter};
+use crate::draw::{BACKGROUND, Overlay, PackingView};
+use crate::render::{RenderOptions, render_rgba};
 use crate::sim::Snapshot;
 use ratatui::buffer::Buffer;
 use ratatui::layout::Rect;
@@ -30,25 +30,27 @@ impl Widget for PackingWidget<'_> {
             frame_min: s.frame_min,
             frame_max: s.frame_max,
         };
-        let (min, max) = view.bounds();
-        let camera = Camera::fit(min, max, w, h);
-        // The painter refuses pictures under 16 pixels a side: too small to show.
-        let Ok(mut painter) = SkiaPainter::new(w, h, camera) else {
+        let options = RenderOptions {
+            width_px: w,
+            height_px: Some(h),
+            caption: None,
+            legend: false,
+            ..RenderOptions::default()
+        };
+        // The renderer refuses pictures under 16 pixels a side: too small to show.
+        // Its pixels come demultiplied (straight alpha), as a terminal wants them.
+        let Ok(img) = render_rgba(&view, &Overlay::default(), &options) else {
             return;
         };
-        paint_packing(&mut painter, &view, Default::default());
-        let px = painter.pixmap.pixels();
-        // tiny-skia stores premultiplied alpha: demultiply before showing.
-        let colour = |i: usize| {
-            let c = px[i].demultiply();
-            Color::Rgb(c.red(), c.green(), c.blue())
+        let colour = |x: u32, y: u32| {
+            let c = img.pixel(x, y);
+            Color::Rgb(c.r, c.g, c.b)
         };
         let bg = Color::Rgb(BACKGROUND.r, BACKGROUND.g, BACKGROUND.b);
         for row in 0..area.height {
             for col in 0..area.width {
-                let i = 2 * row as usize * w as usize + col as usize;
-                let upper = colour(i);
-                let lower = colour(i + w as usize);
+                let upper = colour(col as u32, 2 * row as u32);
+                let lower = colour(col as u32, 2 * row as u32 + 1);
                 if let Some(cell) = buf.cell_mut((area.x + col, area.y + row)) {
                     if upper == bg && lower == bg {
                         cell.set_char(' ').set_bg(bg);

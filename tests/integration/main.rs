@@ -1,2 +1,8 @@
 mod app;
-mod x {}
+mod cli;
+mod contact;
+mod md;
+mod packing;
+mod render;
+mod session;
+mod shape;
