@@ -10,6 +10,7 @@ pub mod cli;
 pub mod contact;
 pub mod draw;
 pub mod effect;
+pub mod law;
 pub mod math;
 pub mod packing;
 pub mod render;

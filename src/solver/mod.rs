@@ -32,3 +32,5 @@ pub struct StepReport {
     /// Effects that were computed during the step.
     pub effects: EffectMask,
 }
+
+pub mod cd;
