@@ -29,7 +29,7 @@
 //! imposed on
 //!
 //! ```text
-//! U_n = u_n⁺ + (max(g*, 0) + β min(g*, 0)) / dt,      0 ≤ r_n ⊥ U_n ≥ 0
+//! U_n = u_n⁺ + (max(g*, 0) + β min(g* + δ, 0)) / dt,      0 ≤ r_n ⊥ U_n ≥ 0
 //! ```
 //!
 //! * open point (`g* > 0`): `U_n ≥ 0` lets it close at most by `g*` over the whole
@@ -37,9 +37,11 @@
 //!   move `(1 − θ) dt u_n⁺` is included, so penetration is **not created** by the
 //!   θ-method's lag (dividing by `θ dt` instead would let the next step's explicit part
 //!   push it in by `(1 − θ)/θ` of the gap);
-//! * closed point (`g* ≤ 0`): `u_n⁺ ≥ −β g*/dt`, i.e. restitution 0 plus a removal of a
-//!   fraction β ([`CdParams::overlap_correction`]) of an existing overlap per step, so
-//!   penetration left by drift (linearised rotations, curved surfaces) is **corrected**.
+//! * closed point (`g* ≤ 0`): `u_n⁺ ≥ 0` (restitution 0), and when the overlap exceeds
+//!   the slop δ ([`CdParams::overlap_slop`]) `u_n⁺ ≥ −β (g* + δ)/dt`: a fraction β
+//!   ([`CdParams::overlap_correction`]) of the excess is removed per step, so
+//!   penetration left by drift (linearised rotations, curved surfaces, points found
+//!   late) is **corrected** down to δ.
 //!
 //! Without an overlap the law is the exact Moreau velocity Signorini condition
 //! `0 ≤ r_n ⊥ u_n⁺ ≥ 0`; the tangential law is exact Coulomb on `u_t⁺`. No restitution.
@@ -109,10 +111,17 @@ pub struct CdParams {
     /// Start each step from the previous step's impulses (default true). Without it
     /// every step starts from zero and needs far more sweeps.
     pub warm_start: bool,
-    /// Fraction β of an existing overlap removed per step (dimensionless, 0..=1,
-    /// default 0.2). It only acts on overlaps already there (drift), never creates a
-    /// separation velocity otherwise; 0 gives the pure velocity Signorini law.
+    /// Fraction β of the part of an existing overlap beyond [`CdParams::overlap_slop`]
+    /// removed per step (dimensionless, 0..=1, default 0.2). It only acts on overlaps
+    /// already there (drift), never on open points; 0 gives the pure velocity Signorini
+    /// law.
     pub overlap_correction: Real,
+    /// Overlap left alone by the correction (length, default 1e-5 ⟨d⟩). Correcting every
+    /// tiny overlap injects a separation velocity β δ / dt each step, which keeps a
+    /// static packing agitated (measured: a resting pile then misses its weight balance
+    /// by 0.4 % at the default tolerance); overlaps below the slop are far below the
+    /// 1e-3 ⟨d⟩ budget and are simply not allowed to grow.
+    pub overlap_slop: Real,
 }
 
 impl Default for CdParams {
@@ -125,6 +134,7 @@ impl Default for CdParams {
             alert: 0.02,
             warm_start: true,
             overlap_correction: 0.2,
+            overlap_slop: 1e-5,
         }
     }
 }
@@ -362,7 +372,7 @@ impl CdSolver {
 
         // Rows.
         let rot = kernel != Kernel::FrictionlessDisks;
-        let (theta, beta) = (p.theta, p.overlap_correction);
+        let (theta, beta, slop) = (p.theta, p.overlap_correction, p.overlap_slop);
         ws.rows.clear();
         ws.un0.clear();
         ws.gap.clear();
@@ -417,7 +427,7 @@ impl CdSolver {
                 un0 += cb_n * vb.w - ca_n * va.w;
             }
             let gs = c.gap + (1.0 - theta) * dt * un0;
-            let bias = (gs.max(0.0) + beta * gs.min(0.0)) / dt;
+            let bias = (gs.max(0.0) + beta * (gs + slop).min(0.0)) / dt;
             let (rn, rt) = if p.warm_start {
                 (
                     st.normal_impulse,

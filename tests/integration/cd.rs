@@ -1,0 +1,636 @@
+//! Contact dynamics: laws and limits (tilted plane, equilibrium of a column and a pile,
+//! isostaticity of frictionless packings, interpenetration, determinism).
+//!
+//! Force-bearing contact (used by the coordination counts): a contact point whose normal
+//! force exceeds `FORCE_BEARING` × the mean normal force of all points with a positive
+//! force. Rattlers: removed recursively while a particle has fewer than 2 force-bearing
+//! neighbours (particles or walls).
+
+use grains::contact::{ContactSet, Detector};
+use grains::effect::{Damping, Effects, Friction, Gravity};
+use grains::math::{Real, Vec2};
+use grains::packing::{DEFAULT_RMIN, Packing, default_width, deposit, inscribe, sample_radii};
+use grains::shape::{Family, Geometry, Shape};
+use grains::solver::StepReport;
+use grains::solver::cd::{CdParams, CdSolver};
+use grains::world::{Drive, Side, World, is_wall};
+
+/// Relative threshold of a force-bearing contact (of the mean positive normal force).
+/// With converged frictionless packings the forces that should vanish come out below
+/// 1e-8 of the mean while the weakest real ones are above 1e-4.
+const FORCE_BEARING: Real = 1e-6;
+
+struct Sim {
+    world: World,
+    contacts: ContactSet,
+    detector: Detector,
+    solver: CdSolver,
+    effects: Effects,
+}
+
+impl Sim {
+    fn new(world: World, params: CdParams, effects: Effects) -> Sim {
+        Sim {
+            world,
+            contacts: ContactSet::default(),
+            detector: Detector::new(),
+            solver: CdSolver::new(params),
+            effects,
+        }
+    }
+    fn step(&mut self) -> StepReport {
+        self.solver.step(
+            &mut self.world,
+            &mut self.contacts,
+            &mut self.detector,
+            &self.effects,
+        )
+    }
+    fn kinetic_energy(&self) -> Real {
+        let b = &self.world.bodies;
+        (0..b.len())
+            .map(|i| {
+                0.5 * b.mass[i] * b.velocity[i].norm_squared()
+                    + 0.5 * b.inertia[i] * b.spin[i] * b.spin[i]
+            })
+            .sum()
+    }
+    /// Largest overlap of the current configuration, from a fresh detection.
+    fn overlap_now(&self) -> Real {
+        let mut set = ContactSet::default();
+        Detector::new().detect(&self.world, 0.0, &mut set);
+        set.points.iter().map(|p| -p.gap).fold(0.0, Real::max)
+    }
+}
+
+fn one_body_world(shape: Shape, pos: Vec2, angle: Real) -> World {
+    let p = Packing {
+        shapes: vec![shape],
+        centres: vec![pos],
+        angles: vec![angle],
+        width: 1.0,
+        height: 1.0,
+    };
+    let mut w = World::from_packing(&p, 1.0, 1);
+    w.walls[Side::Bottom as usize].coordinate = 0.0;
+    w.walls[Side::Left as usize].coordinate = -1e3;
+    w.walls[Side::Right as usize].coordinate = 1e3;
+    w.walls[Side::Top as usize].coordinate = 1e3;
+    w
+}
+
+fn disk_packing(n: usize, family: Family, eta: Real, seed: u64) -> World {
+    let radii = sample_radii(n, DEFAULT_RMIN, seed).unwrap();
+    let dp = deposit(&radii, default_width(&radii)).unwrap();
+    let p = inscribe(&dp, family, eta, seed).unwrap();
+    World::from_packing(&p, 1.0, seed)
+}
+
+// ---------------------------------------------------------------- tilted plane
+
+/// A body resting on the bottom wall (orientation `angle`, centre at `height`) under
+/// gravity tilted by α (tan α = `tan_alpha`), friction μ with the wall. Returns the
+/// measured and the expected velocity along the plane after time `t`.
+fn tilted_plane(shape: Shape, angle: Real, height: Real, mu: Real, tan_alpha: Real) {
+    let alpha = tan_alpha.atan();
+    let g = 1.0;
+    let world = one_body_world(shape, Vec2::new(0.0, height), angle);
+    let effects = Effects {
+        gravity: Some(Gravity {
+            acceleration: Vec2::new(g * alpha.sin(), -g * alpha.cos()),
+        }),
+        friction: Some(Friction {
+            particle: mu,
+            wall: mu,
+        }),
+        wall_drives: false,
+        damping: None,
+    };
+    let params = CdParams {
+        tolerance: 1e-8,
+        ..CdParams::default()
+    };
+    let mut sim = Sim::new(world, params, effects);
+    let steps = 500;
+    for _ in 0..steps {
+        let r = sim.step();
+        assert!(!r.non_finite && r.converged, "{r:?}");
+        assert!(r.contacts >= 2, "the body must rest on two points: {r:?}");
+    }
+    let t = sim.world.time;
+    let expected = if tan_alpha < mu {
+        0.0
+    } else {
+        g * (alpha.sin() - mu * alpha.cos())
+    } * t;
+    let b = &sim.world.bodies;
+    let v = b.velocity[0];
+    assert!(
+        (v.x - expected).abs() < 1e-6 * g * t,
+        "{:?} tan α = {tan_alpha}, μ = {mu}: v = {}, expected {expected}",
+        shape.family(),
+        v.x
+    );
+    assert!(
+        v.y.abs() < 1e-9 && b.spin[0].abs() < 1e-9,
+        "{v:?} {}",
+        b.spin[0]
+    );
+    assert!((b.position[0].y - height).abs() < 1e-6, "left the floor");
+    assert!((b.angle[0] - angle).abs() < 1e-6, "tipped");
+}
+
+fn both_sides_of_mu(shape: Shape, angle: Real, height: Real) {
+    let mu = 0.3;
+    for tan_alpha in [0.0, 0.1, 0.25, 0.29] {
+        tilted_plane(shape, angle, height, mu, tan_alpha);
+    }
+    for tan_alpha in [0.31, 0.4, 0.45] {
+        tilted_plane(shape, angle, height, mu, tan_alpha);
+    }
+}
+
+#[test]
+fn a_trimer_on_two_lobes_sticks_below_mu_and_slides_above() {
+    // η = 0.5: resting on two lobes it does not tip before tan α ≈ 0.58.
+    let s = Shape::new(Family::Trimer, 0.5, 1.0).unwrap();
+    let Geometry::Trimer {
+        lobe_radius,
+        lobe_offset,
+    } = *s.geometry()
+    else {
+        unreachable!()
+    };
+    // Lobes at 90°, 210°, 330°: two of them touch the floor.
+    both_sides_of_mu(
+        s,
+        std::f64::consts::FRAC_PI_2,
+        0.5 * lobe_offset + lobe_radius,
+    );
+}
+
+#[test]
+#[ignore = "needs polygon contacts"]
+fn a_rounded_rectangle_on_its_flank_sticks_below_mu_and_slides_above() {
+    let s = Shape::new(Family::RoundedRectangle, 0.5, 1.0).unwrap();
+    both_sides_of_mu(s, 0.0, s.inradius());
+}
+
+#[test]
+#[ignore = "needs polygon contacts"]
+fn a_truncated_triangle_on_a_long_side_sticks_below_mu_and_slides_above() {
+    // At angle 0 the side with outward normal at 270° lies at y = −s R.
+    let s = Shape::new(Family::TruncatedTriangle, 0.3, 1.0).unwrap();
+    both_sides_of_mu(s, 0.0, s.inradius());
+}
+
+#[test]
+#[ignore = "needs polygon contacts"]
+fn an_elongated_hexagon_on_a_long_side_sticks_below_mu_and_slides_above() {
+    let s = Shape::new(Family::ElongatedHexagon, 0.5, 1.0).unwrap();
+    both_sides_of_mu(s, 0.0, s.inradius());
+}
+
+// ---------------------------------------------------------------- equilibrium
+
+#[test]
+fn a_column_of_disks_carries_the_weight_above_each_contact() {
+    let n = 10;
+    let r = 0.5;
+    let shape = Shape::new(Family::Disk, 0.0, r).unwrap();
+    let p = Packing {
+        shapes: vec![shape; n],
+        centres: (0..n)
+            .map(|k| Vec2::new(r * 1.001, r + 2.0 * r * k as Real + 1e-4 * k as Real))
+            .collect(),
+        angles: vec![0.0; n],
+        width: 2.0 * r * 1.002,
+        height: 2.0 * r * n as Real + 1.0,
+    };
+    let world = World::from_packing(&p, 1.0, 1);
+    let effects = Effects {
+        gravity: Some(Gravity {
+            acceleration: Vec2::new(0.0, -1.0),
+        }),
+        ..Effects::default()
+    };
+    let params = CdParams {
+        tolerance: 1e-8,
+        ..CdParams::default()
+    };
+    let mut sim = Sim::new(world, params, effects);
+    for _ in 0..400 {
+        let rep = sim.step();
+        assert!(!rep.non_finite && rep.converged);
+    }
+    let m = shape.mass(1.0);
+    let dt = sim.solver.params.dt;
+    let weight = n as Real * m;
+    let bottom = sim.world.wall(Side::Bottom).reaction;
+    assert!(
+        (bottom + weight).abs() < 1e-6 * weight,
+        "bottom {bottom}, weight {weight}"
+    );
+    // The contact between disk k and k+1 carries the weight of the n − 1 − k disks above.
+    for (c, st) in sim.contacts.points.iter().zip(&sim.contacts.state) {
+        let f = st.normal_impulse / dt;
+        let expected = if is_wall(c.b) {
+            if c.b == Side::Bottom.id() {
+                weight
+            } else {
+                0.0
+            }
+        } else {
+            (n - 1 - c.a as usize) as Real * m
+        };
+        assert!(
+            (f - expected).abs() < 1e-6 * weight,
+            "{}–{}: {f} vs {expected}",
+            c.a,
+            c.b
+        );
+    }
+}
+
+#[test]
+fn a_frictional_pile_settles_and_the_walls_carry_its_weight() {
+    let world = disk_packing(150, Family::Disk, 0.0, 11);
+    let weight: Real = world.bodies.mass.iter().sum();
+    let effects = Effects {
+        gravity: Some(Gravity {
+            acceleration: Vec2::new(0.0, -1.0),
+        }),
+        // Frictionless walls (the benchmark's): with wall friction the side walls
+        // would carry part of the weight by friction (Janssen), which `Wall::reaction`
+        // (the force along the wall's axis) does not include.
+        friction: Some(Friction {
+            particle: 0.5,
+            wall: 0.0,
+        }),
+        ..Effects::default()
+    };
+    let beta: Real = std::env::var("BETA")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(0.2);
+    let tol: Real = std::env::var("TOL")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(1.666e-4);
+    let params = CdParams {
+        overlap_correction: beta,
+        tolerance: tol,
+        ..CdParams::default()
+    };
+    let mut sim = Sim::new(world, params, effects);
+    let mut last = StepReport::default();
+    for _ in 0..2000 {
+        last = sim.step();
+        assert!(!last.non_finite);
+    }
+    let ke = sim.kinetic_energy();
+    let w = &sim.world;
+    let (bottom, left, right, top) = (
+        w.wall(Side::Bottom).reaction,
+        w.wall(Side::Left).reaction,
+        w.wall(Side::Right).reaction,
+        w.wall(Side::Top).reaction,
+    );
+    eprintln!(
+        "pile: KE {ke:.3e}, bottom {bottom:.6} (weight {weight:.6}), left {left:.3e}, right {right:.3e}, top {top:.1e}, last {last:?}"
+    );
+    assert!(ke < 1e-8 * weight, "not at rest: KE {ke}");
+    assert!(
+        (bottom + weight).abs() < 1e-4 * weight,
+        "bottom {bottom} vs weight {weight}"
+    );
+    assert!((left + right).abs() < 1e-4 * weight, "sides {left} {right}");
+    assert_eq!(top, 0.0);
+}
+
+// ---------------------------------------------------------------- isostaticity
+
+/// Coordination of the force network, after recursive rattler removal.
+#[derive(Debug)]
+struct Coordination {
+    particles: usize,
+    non_rattlers: usize,
+    /// Force-bearing contact points among non-rattlers, particle–particle.
+    points_pp: usize,
+    /// Force-bearing contact points of non-rattlers with walls.
+    points_pw: usize,
+    /// Force-bearing particle pairs among non-rattlers.
+    pairs_pp: usize,
+    /// Force-bearing particle–wall pairs.
+    pairs_pw: usize,
+}
+
+impl Coordination {
+    fn of(world: &World, contacts: &ContactSet) -> Coordination {
+        let n = world.bodies.len();
+        let forces: Vec<Real> = contacts.state.iter().map(|s| s.normal_impulse).collect();
+        let positive: Vec<Real> = forces.iter().copied().filter(|f| *f > 0.0).collect();
+        let mean = positive.iter().sum::<Real>() / positive.len().max(1) as Real;
+        let bearing: Vec<bool> = forces.iter().map(|f| *f > FORCE_BEARING * mean).collect();
+        // Pairs (distinct bodies), in key order.
+        let pairs = contacts.pairs(world);
+        let pair_bearing: Vec<(u32, u32, usize)> = pairs
+            .iter()
+            .map(|p| {
+                let k = (p.first..p.first + p.count).filter(|&i| bearing[i]).count();
+                (p.a, p.b, k)
+            })
+            .filter(|p| p.2 > 0)
+            .collect();
+        let mut alive = vec![true; n];
+        loop {
+            let mut neighbours = vec![0usize; n];
+            for &(a, b, _) in &pair_bearing {
+                let a_alive = alive[a as usize];
+                let b_alive = is_wall(b) || alive[b as usize];
+                if a_alive && b_alive {
+                    neighbours[a as usize] += 1;
+                    if !is_wall(b) {
+                        neighbours[b as usize] += 1;
+                    }
+                }
+            }
+            let mut changed = false;
+            for i in 0..n {
+                if alive[i] && neighbours[i] < 2 {
+                    alive[i] = false;
+                    changed = true;
+                }
+            }
+            if !changed {
+                break;
+            }
+        }
+        let mut c = Coordination {
+            particles: n,
+            non_rattlers: alive.iter().filter(|a| **a).count(),
+            points_pp: 0,
+            points_pw: 0,
+            pairs_pp: 0,
+            pairs_pw: 0,
+        };
+        for &(a, b, k) in &pair_bearing {
+            if !alive[a as usize] || (!is_wall(b) && !alive[b as usize]) {
+                continue;
+            }
+            if is_wall(b) {
+                c.points_pw += k;
+                c.pairs_pw += 1;
+            } else {
+                c.points_pp += k;
+                c.pairs_pp += 1;
+            }
+        }
+        c
+    }
+    /// Z: force-bearing neighbours per non-rattler (walls counted or not).
+    fn z(&self, walls: bool) -> Real {
+        let ends = 2 * self.pairs_pp + if walls { self.pairs_pw } else { 0 };
+        ends as Real / self.non_rattlers as Real
+    }
+    /// Zc: force-bearing contact points per non-rattler.
+    fn zc(&self, walls: bool) -> Real {
+        let ends = 2 * self.points_pp + if walls { self.points_pw } else { 0 };
+        ends as Real / self.non_rattlers as Real
+    }
+}
+
+/// Compacts a packing by pressure p0 = 1 on the top and right walls (bottom and left
+/// fixed), without gravity or friction, until it is at rest: first at the default
+/// tolerance (cheap sweeps, warm started) until the kinetic energy per unit mass is
+/// below 1e-9 and the walls' speeds below 1e-5, then at `tolerance` until they are below
+/// 1e-15 and 1e-7. Returns the simulation, the
+/// steps and the largest overlap met.
+fn compact(world: World, tolerance: Real, max_steps: usize) -> (Sim, usize, Real) {
+    let mut world = world;
+    world.walls[Side::Top as usize].drive = Drive::Pressure(1.0);
+    world.walls[Side::Right as usize].drive = Drive::Pressure(1.0);
+    // Viscous damping (a declared effect, rate 5 per inertial time) only speeds up the
+    // settling: the end state is a static equilibrium, where damping does no work.
+    let effects = Effects {
+        wall_drives: true,
+        damping: Some(Damping { rate: 5.0 }),
+        ..Effects::default()
+    };
+    let params = CdParams {
+        dt: 1e-2,
+        ..CdParams::default()
+    };
+    let mut sim = Sim::new(world, params, effects);
+    let mut max_overlap: Real = 0.0;
+    let mut steps = 0;
+    let mut iterations = 0u64;
+    let mass: Real = sim.world.bodies.mass.iter().sum();
+    let mut tight = false;
+    while steps < max_steps {
+        let r = sim.step();
+        assert!(!r.non_finite);
+        max_overlap = max_overlap.max(r.max_overlap);
+        iterations += r.iterations as u64;
+        steps += 1;
+        let ke = sim.kinetic_energy() / mass;
+        let wv =
+            sim.world.wall(Side::Top).velocity.abs() + sim.world.wall(Side::Right).velocity.abs();
+        if steps % 2000 == 0 {
+            eprintln!(
+                "step {steps}: ke/m {ke:.3e}, walls {wv:.3e}, {:.1} sweeps/step, last {} sweeps, ε {:.1e}",
+                iterations as Real / steps as Real,
+                r.iterations,
+                r.residual
+            );
+        }
+        if !tight && ke < 1e-9 && wv < 1e-5 {
+            tight = true;
+            sim.solver.params.tolerance = tolerance;
+            eprintln!("step {steps}: tolerance {tolerance:.0e}");
+        }
+        if tight && ke < 1e-15 && wv < 1e-7 && r.converged {
+            break;
+        }
+    }
+    eprintln!(
+        "compaction: {steps} steps, {:.1} sweeps/step, max overlap {max_overlap:.2e}",
+        iterations as Real / steps as Real
+    );
+    (sim, steps, max_overlap)
+}
+
+/// Compacts N = 500 frictionless particles of `family` at `eta` and checks that the
+/// force-bearing contact points (particle–particle plus particle–wall) of the
+/// non-rattlers equal their degrees of freedom within 2 %. Returns the coordination.
+fn isostatic(family: Family, eta: Real, dof_per_particle: usize) -> Coordination {
+    let world = disk_packing(500, family, eta, 5);
+    let (sim, steps, overlap) = compact(world, 1e-8, 30_000);
+    let c = Coordination::of(&sim.world, &sim.contacts);
+    let contacts = c.points_pp + c.points_pw;
+    let dof = dof_per_particle * c.non_rattlers;
+    eprintln!(
+        "{family:?} η = {eta}: {c:?} after {steps} steps: Z = {:.4} (with walls {:.4}), Zc = {:.4} (with walls {:.4}), contacts {contacts}, dof {dof}, max overlap {overlap:.2e}",
+        c.z(false),
+        c.z(true),
+        c.zc(false),
+        c.zc(true),
+    );
+    assert!(
+        (contacts as Real - dof as Real).abs() <= 0.02 * dof as Real,
+        "contacts {contacts} vs dof {dof}"
+    );
+    assert!(overlap < 1e-3, "overlap {overlap}");
+    assert!(c.non_rattlers > c.particles / 2);
+    c
+}
+
+#[test]
+fn frictionless_disks_compacted_by_pressure_are_isostatic() {
+    let c = isostatic(Family::Disk, 0.0, 2);
+    // Disks touch at one point per pair.
+    assert_eq!(c.points_pp, c.pairs_pp);
+}
+
+#[test]
+#[ignore = "needs polygon contacts"]
+fn frictionless_rounded_rectangles_are_isostatic_with_three_dof() {
+    let c = isostatic(Family::RoundedRectangle, 0.3, 3);
+    assert!(c.z(true) < 5.0, "Z = {}", c.z(true));
+}
+
+#[test]
+#[ignore = "needs polygon contacts"]
+fn frictionless_truncated_triangles_are_isostatic_with_three_dof() {
+    let c = isostatic(Family::TruncatedTriangle, 0.3, 3);
+    assert!(c.z(true) < 5.0, "Z = {}", c.z(true));
+}
+
+// ---------------------------------------------------------------- interpenetration
+
+/// Compaction (5 000 steps at p0 = 1) then biaxial shear with friction 0.5 (5 000 steps,
+/// top wall at constant velocity, inertial number 1e-3): the largest overlap stays below
+/// 1e-3 ⟨d⟩ throughout, by the solver's report and by a fresh detection at the end.
+fn overlap_over_compaction_and_shear(family: Family, eta: Real) {
+    let mut world = disk_packing(120, family, eta, 3);
+    world.walls[Side::Top as usize].drive = Drive::Pressure(1.0);
+    world.walls[Side::Right as usize].drive = Drive::Pressure(1.0);
+    let params = CdParams {
+        dt: 1e-2,
+        ..CdParams::default()
+    };
+    let mut sim = Sim::new(
+        world,
+        params,
+        Effects {
+            wall_drives: true,
+            damping: Some(Damping { rate: 5.0 }),
+            ..Effects::default()
+        },
+    );
+    let mut worst: Real = 0.0;
+    let mut sweeps = 0u64;
+    for _ in 0..5000 {
+        let r = sim.step();
+        assert!(!r.non_finite);
+        worst = worst.max(r.max_overlap);
+        sweeps += r.iterations as u64;
+    }
+    let compaction = worst;
+    let h = sim.world.frame_height();
+    sim.world.walls[Side::Top as usize].drive = Drive::Velocity(-1e-3 * h);
+    sim.world.walls[Side::Left as usize].drive = Drive::Pressure(1.0);
+    sim.effects = Effects {
+        friction: Some(Friction {
+            particle: 0.5,
+            wall: 0.0,
+        }),
+        wall_drives: true,
+        ..Effects::default()
+    };
+    for _ in 0..5000 {
+        let r = sim.step();
+        assert!(!r.non_finite);
+        worst = worst.max(r.max_overlap);
+        sweeps += r.iterations as u64;
+    }
+    let end = sim.overlap_now();
+    eprintln!(
+        "{family:?}: max overlap compaction {compaction:.2e}, shear {worst:.2e}, at the end {end:.2e}; {:.1} sweeps/step; strain {:.3}",
+        sweeps as Real / 1e4,
+        1.0 - sim.world.frame_height() / h
+    );
+    assert!(worst < 1e-3 && end < 1e-3, "{worst} {end}");
+}
+
+#[test]
+fn disks_interpenetrate_less_than_a_thousandth_over_compaction_and_shear() {
+    overlap_over_compaction_and_shear(Family::Disk, 0.0);
+}
+
+#[test]
+fn trimers_interpenetrate_less_than_a_thousandth_over_compaction_and_shear() {
+    overlap_over_compaction_and_shear(Family::Trimer, 0.3);
+}
+
+// ---------------------------------------------------------------- determinism
+
+fn run_trimers(steps: usize) -> (World, ContactSet) {
+    let world = disk_packing(150, Family::Trimer, 0.4, 9);
+    let mut sim = Sim::new(
+        world,
+        CdParams::default(),
+        Effects {
+            gravity: Some(Gravity {
+                acceleration: Vec2::new(0.0, -1.0),
+            }),
+            friction: Some(Friction {
+                particle: 0.5,
+                wall: 0.3,
+            }),
+            wall_drives: true,
+            damping: None,
+        },
+    );
+    sim.world.walls[Side::Top as usize].drive = Drive::Pressure(0.5);
+    for _ in 0..steps {
+        sim.step();
+    }
+    (sim.world, sim.contacts)
+}
+
+#[test]
+fn two_runs_are_bit_identical() {
+    let (w1, c1) = run_trimers(400);
+    let (w2, c2) = run_trimers(400);
+    let bits = |w: &World| -> Vec<u64> {
+        let b = &w.bodies;
+        (0..b.len())
+            .flat_map(|i| {
+                [
+                    b.position[i].x,
+                    b.position[i].y,
+                    b.angle[i],
+                    b.velocity[i].x,
+                    b.velocity[i].y,
+                    b.spin[i],
+                ]
+            })
+            .chain(
+                w.walls
+                    .iter()
+                    .flat_map(|w| [w.coordinate, w.velocity, w.reaction]),
+            )
+            .map(Real::to_bits)
+            .collect()
+    };
+    assert_eq!(bits(&w1), bits(&w2));
+    let imp = |c: &ContactSet| -> Vec<u64> {
+        c.state
+            .iter()
+            .flat_map(|s| [s.normal_impulse.to_bits(), s.tangent_impulse.to_bits()])
+            .collect()
+    };
+    assert_eq!(imp(&c1), imp(&c2));
+    assert!(w1.bodies.velocity.iter().any(|v| v.norm() > 0.0));
+}
