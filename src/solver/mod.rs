@@ -8,6 +8,7 @@
 //! Inside a step nothing returns `Result`: numerical trouble is reported in the
 //! [`StepReport`] and the caller stops the run with a clear message.
 
+pub mod cd;
 pub mod md;
 
 use crate::effect::EffectMask;

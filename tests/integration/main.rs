@@ -1,4 +1,5 @@
 mod app;
+mod cd;
 mod cli;
 mod contact;
 mod md;
