@@ -7,12 +7,15 @@
 //! session replays change a running simulation; applied at the same steps they give
 //! the same trajectory. This module does not draw, read files or know about terminals.
 
+use crate::contact::{ContactForce, ContactSet, Detector};
 use crate::effect::Effects;
 use crate::math::{Real, Vec2};
-use crate::measure::Strains;
-use crate::scene::{EndCriteria, PhaseKind};
+use crate::measure::{Gauges, NetworkOptions, Strains, inertial_number, packing_fraction, strains};
+use crate::packing::{DiskPacking, default_width, deposit, inscribe, sample_radii};
+use crate::scene::{CdSettings, EndCriteria, MdSettings, Method, Phase, PhaseKind, Scene};
 use crate::shape::{Family, Shape};
-use crate::solver::{Knob, StepReport};
+use crate::solver::{Integrator, Knob, StepReport};
+use crate::world::{Drive, Side, World};
 use serde::{Deserialize, Serialize};
 
 /// Why a simulation could not be built or changed.
@@ -127,4 +130,393 @@ pub struct Snapshot {
     pub time_step: Real,
     /// Knob values of the current method.
     pub knobs: Vec<(Knob, Real)>,
+}
+
+/// Builds the integrator for a method.
+pub fn build_integrator(
+    method: &Method,
+    world: &World,
+    pressure: Real,
+) -> Result<Box<dyn Integrator>, SimError> {
+    crate::solver::build(method, world, pressure).map_err(SimError::Solver)
+}
+
+/// A running simulation.
+pub struct Simulation {
+    scene: Scene,
+    reference: DiskPacking,
+    family: Family,
+    eta: Real,
+    world: World,
+    contacts: ContactSet,
+    detector: Detector,
+    integrator: Box<dyn Integrator>,
+    method: Method,
+    phase: Option<ActivePhase>,
+    report: StepReport,
+    forces: Vec<ContactForce>,
+    /// Options of the force network used by the gauges.
+    pub network: NetworkOptions,
+}
+
+impl Simulation {
+    /// Prepares the scene's packing (deposit + inscription) and the method; no phase
+    /// runs yet.
+    pub fn new(scene: &Scene) -> Result<Simulation, SimError> {
+        let radii = sample_radii(scene.n, scene.rmin, scene.seed)?;
+        let reference = deposit(&radii, default_width(&radii))?;
+        let packing = inscribe(&reference, scene.family, scene.eta, scene.seed)?;
+        let world = World::from_packing(&packing, scene.density, scene.seed);
+        let integrator = build_integrator(&scene.method, &world, scene.pressure)?;
+        Ok(Simulation {
+            scene: scene.clone(),
+            reference,
+            family: scene.family,
+            eta: scene.eta,
+            world,
+            contacts: ContactSet::default(),
+            detector: Detector::new(),
+            integrator,
+            method: scene.method,
+            phase: None,
+            report: StepReport::default(),
+            forces: Vec::new(),
+            network: NetworkOptions::default(),
+        })
+    }
+
+    /// The scene this simulation was built from.
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+    /// The state.
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+    /// The contact set.
+    pub fn contacts(&self) -> &ContactSet {
+        &self.contacts
+    }
+    /// The current phase, if any.
+    pub fn phase(&self) -> Option<&ActivePhase> {
+        self.phase.as_ref()
+    }
+    /// The last step's report.
+    pub fn report(&self) -> &StepReport {
+        &self.report
+    }
+    /// Current family.
+    pub fn family(&self) -> Family {
+        self.family
+    }
+    /// Current η.
+    pub fn eta(&self) -> Real {
+        self.eta
+    }
+    /// The integrator.
+    pub fn integrator(&self) -> &dyn Integrator {
+        self.integrator.as_ref()
+    }
+
+    /// Replaces the state (resuming a session frame). The integrator keeps its
+    /// parameters; scratch space is rebuilt on the next step.
+    pub fn restore(&mut self, world: World, contacts: ContactSet, phase: Option<ActivePhase>) {
+        self.family = world
+            .bodies
+            .shape
+            .first()
+            .map(|s| s.family())
+            .unwrap_or(self.family);
+        self.eta = world
+            .bodies
+            .shape
+            .first()
+            .map(|s| s.eta())
+            .unwrap_or(self.eta);
+        self.world = world;
+        self.contacts = contacts;
+        self.phase = phase;
+    }
+
+    /// The scene's phase of a kind, or a default one (frictionless compaction; shear
+    /// at μ = 0.5, I = 1e-3).
+    fn phase_of(&self, compaction: bool) -> Phase {
+        let found = self
+            .scene
+            .phases
+            .iter()
+            .find(|p| matches!(p.kind, PhaseKind::Compaction) == compaction);
+        match found {
+            Some(p) => *p,
+            None if compaction => Phase {
+                kind: PhaseKind::Compaction,
+                effects: Effects {
+                    wall_drives: true,
+                    ..Default::default()
+                },
+                end: EndCriteria::default(),
+            },
+            None => Phase {
+                kind: PhaseKind::Shear {
+                    inertial_number: 1e-3,
+                },
+                effects: Effects {
+                    friction: Some(crate::effect::Friction {
+                        particle: 0.5,
+                        wall: 0.0,
+                    }),
+                    wall_drives: true,
+                    ..Default::default()
+                },
+                end: EndCriteria::default(),
+            },
+        }
+    }
+
+    /// Imposed vertical strain rate of a shear phase (1 / t0).
+    pub fn shear_rate(&self, inertial_number: Real) -> Real {
+        inertial_number
+            / (self.world.mean_diameter() * (self.world.density / self.scene.pressure).sqrt())
+    }
+
+    /// Starts a phase from the current state: sets the wall drives (see
+    /// [`PhaseKind`]) and the strain reference.
+    pub fn start_phase(&mut self, phase: Phase) {
+        let p0 = self.scene.pressure;
+        let w = &mut self.world.walls;
+        for wall in w.iter_mut() {
+            wall.velocity = 0.0;
+        }
+        w[Side::Bottom as usize].drive = Drive::Fixed;
+        w[Side::Left as usize].drive = Drive::Fixed;
+        w[Side::Right as usize].drive = Drive::Pressure(p0);
+        match phase.kind {
+            PhaseKind::Compaction => {
+                w[Side::Top as usize].drive = Drive::Pressure(p0);
+            }
+            PhaseKind::Shear { inertial_number } => {
+                let v = -self.shear_rate(inertial_number) * self.world.frame_height();
+                let w = &mut self.world.walls;
+                w[Side::Top as usize].drive = Drive::Velocity(v);
+                w[Side::Top as usize].velocity = v;
+            }
+        }
+        self.phase = Some(ActivePhase {
+            kind: phase.kind,
+            effects: phase.effects,
+            end: phase.end,
+            start_step: self.world.step,
+            reference: (self.world.frame_width(), self.world.frame_height()),
+            last_rho: packing_fraction(&self.world),
+            last_check: self.world.time,
+            done: false,
+            capped: false,
+        });
+    }
+
+    /// Starts the scene's compaction phase.
+    pub fn start_compaction(&mut self) {
+        let p = self.phase_of(true);
+        self.start_phase(p);
+    }
+
+    /// Starts the scene's shear phase.
+    pub fn start_shear(&mut self) {
+        let p = self.phase_of(false);
+        self.start_phase(p);
+    }
+
+    /// Advances one step of the current phase (without a phase: walls fixed, no
+    /// effects) and updates the phase's end criterion.
+    pub fn step(&mut self) -> StepReport {
+        let effects = self.phase.map(|p| p.effects).unwrap_or_default();
+        self.report = self.integrator.step(
+            &mut self.world,
+            &mut self.contacts,
+            &mut self.detector,
+            &effects,
+        );
+        self.check_end();
+        self.report
+    }
+
+    fn check_end(&mut self) {
+        let Some(ph) = self.phase.as_mut() else {
+            return;
+        };
+        if ph.done {
+            return;
+        }
+        if self.world.step - ph.start_step >= ph.end.max_steps {
+            ph.done = true;
+            ph.capped = true;
+            return;
+        }
+        match ph.kind {
+            PhaseKind::Compaction => {
+                if self.world.time - ph.last_check >= ph.end.window {
+                    let rho = packing_fraction(&self.world);
+                    let n = self.world.bodies.len().max(1) as Real;
+                    let d = self.world.mean_diameter();
+                    let ek = crate::measure::kinetic_energy(&self.world)
+                        / (n * self.scene.pressure * d * d);
+                    let drho = ((rho - ph.last_rho) / rho).abs();
+                    if ek < ph.end.kinetic_energy && drho < ph.end.packing_fraction_change {
+                        ph.done = true;
+                    }
+                    ph.last_rho = rho;
+                    ph.last_check = self.world.time;
+                }
+            }
+            PhaseKind::Shear { .. } => {
+                let s = strains(&self.world, ph.reference);
+                if s.yy >= ph.end.vertical_strain {
+                    ph.done = true;
+                }
+            }
+        }
+    }
+
+    /// The contact forces after the last step (read-only), into a reused buffer.
+    pub fn contact_forces(&mut self) -> &[ContactForce] {
+        let mut f = std::mem::take(&mut self.forces);
+        self.integrator
+            .contact_forces(&self.world, &self.contacts, &mut f);
+        self.forces = f;
+        &self.forces
+    }
+
+    /// All gauges of the current state (read-only with respect to the trajectory).
+    pub fn gauges(&mut self) -> Gauges {
+        let mu = self
+            .phase
+            .and_then(|p| p.effects.friction)
+            .map(|f| f.particle)
+            .unwrap_or(0.0);
+        let opts = self.network;
+        let mut f = std::mem::take(&mut self.forces);
+        self.integrator
+            .contact_forces(&self.world, &self.contacts, &mut f);
+        let g = Gauges::compute(&self.world, &self.contacts, &f, mu, &opts);
+        self.forces = f;
+        g
+    }
+
+    /// Strains since the current phase started (zero without a phase).
+    pub fn strains(&self) -> Strains {
+        self.phase
+            .map(|p| strains(&self.world, p.reference))
+            .unwrap_or_default()
+    }
+
+    /// Inertial number of the current shear, from the top wall's speed over the current
+    /// height: `I = (|v_top| / H) ⟨d⟩ √(ρs / p0)` (0 outside shear).
+    pub fn inertial_number(&self) -> Real {
+        match self.phase.map(|p| p.kind) {
+            Some(PhaseKind::Shear { .. }) => {
+                let rate = self.world.wall(Side::Top).velocity.abs() / self.world.frame_height();
+                inertial_number(
+                    rate,
+                    self.world.mean_diameter(),
+                    self.world.density,
+                    self.scene.pressure,
+                )
+            }
+            _ => 0.0,
+        }
+    }
+
+    /// A copy of what a viewer needs.
+    pub fn snapshot(&self) -> Snapshot {
+        let w = &self.world;
+        let knobs = [Knob::Tolerance, Knob::TimeStep, Knob::Stiffness]
+            .into_iter()
+            .filter_map(|k| self.integrator.knob(k).map(|v| (k, v)))
+            .collect();
+        Snapshot {
+            step: w.step,
+            time: w.time,
+            family: self.family,
+            eta: self.eta,
+            method: self.integrator.name(),
+            phase: self.phase.map(|p| p.kind.name()).unwrap_or("idle"),
+            phase_done: self.phase.map(|p| p.done).unwrap_or(false),
+            shapes: w.bodies.shape.clone(),
+            positions: w.bodies.position.clone(),
+            angles: w.bodies.angle.clone(),
+            frame_min: Vec2::new(
+                w.wall(Side::Left).coordinate,
+                w.wall(Side::Bottom).coordinate,
+            ),
+            frame_max: Vec2::new(w.wall(Side::Right).coordinate, w.wall(Side::Top).coordinate),
+            report: self.report,
+            strains: self.strains(),
+            inertial_number: self.inertial_number(),
+            time_step: self.integrator.time_step(),
+            knobs,
+        }
+    }
+
+    /// Re-inscribes the reference packing with a family and η (same orientations seed),
+    /// resets the state and starts compaction.
+    pub fn reinscribe(&mut self, family: Family, eta: Real) -> Result<(), SimError> {
+        Shape::new(family, eta, 1.0)?;
+        let packing = inscribe(&self.reference, family, eta, self.scene.seed)?;
+        let (step, time) = (self.world.step, self.world.time);
+        self.world = World::from_packing(&packing, self.scene.density, self.scene.seed);
+        // Step and time keep counting, so a session's log stays in step order.
+        self.world.step = step;
+        self.world.time = time;
+        self.contacts = ContactSet::default();
+        self.family = family;
+        self.eta = eta;
+        self.integrator = build_integrator(&self.method, &self.world, self.scene.pressure)?;
+        self.start_compaction();
+        Ok(())
+    }
+
+    /// Applies a user action.
+    pub fn apply(&mut self, action: Action) -> Result<(), SimError> {
+        match action {
+            Action::SetEta(eta) => self.reinscribe(self.family, eta),
+            Action::SetFamily(f) => {
+                let eta = if f.accepts(self.eta) {
+                    self.eta
+                } else {
+                    f.default_eta()
+                };
+                self.reinscribe(f, eta)
+            }
+            Action::Compact => {
+                self.start_compaction();
+                Ok(())
+            }
+            Action::Shear => {
+                self.start_shear();
+                Ok(())
+            }
+            Action::SetMethod(kind) => {
+                let method = match (kind, self.method) {
+                    (MethodKind::Cd, Method::Cd(_)) | (MethodKind::Md, Method::Md(_)) => {
+                        return Ok(());
+                    }
+                    (MethodKind::Cd, _) => Method::Cd(match self.scene.method {
+                        Method::Cd(s) => s,
+                        _ => CdSettings::default(),
+                    }),
+                    (MethodKind::Md, _) => Method::Md(match self.scene.method {
+                        Method::Md(s) => s,
+                        _ => MdSettings::default(),
+                    }),
+                };
+                self.integrator = build_integrator(&method, &self.world, self.scene.pressure)?;
+                self.method = method;
+                for s in &mut self.contacts.state {
+                    *s = Default::default();
+                }
+                Ok(())
+            }
+            Action::SetKnob(k, v) => self.integrator.set_knob(k, v).map_err(SimError::Solver),
+        }
+    }
 }

@@ -7,7 +7,7 @@
 
 use crate::measure::Gauges;
 use crate::scene::Scene;
-use crate::sim::{Action, Snapshot};
+use crate::sim::{Action, Simulation, Snapshot};
 use crate::solver::StepReport;
 
 /// A simulation the explorer can drive from its worker thread.
@@ -50,24 +50,33 @@ impl Engine for Box<dyn Engine> {
 /// Why no engine could be built for a scene.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum EngineError {
-    /// This build has no live simulation to drive.
-    #[error(
-        "the live simulation is not part of this build yet, so the explorer cannot run; \
-         `grains pack --png FILE` draws a packing without it"
-    )]
-    Unavailable,
     /// The scene could not be turned into a simulation.
     #[error("cannot start the simulation: {0}")]
     Build(String),
 }
 
+impl Engine for Simulation {
+    fn step(&mut self) -> StepReport {
+        Simulation::step(self)
+    }
+    fn apply(&mut self, a: Action) -> Result<(), String> {
+        Simulation::apply(self, a).map_err(|e| e.to_string())
+    }
+    fn snapshot(&self) -> Snapshot {
+        Simulation::snapshot(self)
+    }
+    fn gauges(&mut self) -> Gauges {
+        Simulation::gauges(self)
+    }
+    fn phase_done(&self) -> bool {
+        self.phase().map(|p| p.done).unwrap_or(false)
+    }
+}
+
 /// The engine for a scene: the simulation prepared (deposit, inscription) and ready
 /// to run its first phase.
-///
-/// Until `sim::Simulation` exists this returns [`EngineError::Unavailable`]; once it
-/// does, the body is `Simulation::new(scene)` boxed, with its error mapped to
-/// [`EngineError::Build`].
 pub fn build(scene: &Scene) -> Result<Box<dyn Engine>, EngineError> {
-    let _ = scene;
-    Err(EngineError::Unavailable)
+    Simulation::new(scene)
+        .map(|s| Box::new(s) as Box<dyn Engine>)
+        .map_err(|e| EngineError::Build(e.to_string()))
 }

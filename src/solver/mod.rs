@@ -169,3 +169,93 @@ pub fn md_params(s: &crate::scene::MdSettings) -> md::MdParams {
         ..Default::default()
     }
 }
+
+impl Integrator for cd::CdSolver {
+    fn step(
+        &mut self,
+        world: &mut crate::world::World,
+        contacts: &mut crate::contact::ContactSet,
+        detector: &mut crate::contact::Detector,
+        effects: &crate::effect::Effects,
+    ) -> StepReport {
+        cd::CdSolver::step(self, world, contacts, detector, effects)
+    }
+
+    fn contact_forces(
+        &self,
+        _world: &crate::world::World,
+        contacts: &crate::contact::ContactSet,
+        out: &mut Vec<crate::contact::ContactForce>,
+    ) {
+        forces_from_impulses(contacts, self.params.dt, out);
+    }
+
+    fn time_step(&self) -> Real {
+        self.params.dt
+    }
+
+    fn name(&self) -> &'static str {
+        "cd"
+    }
+
+    fn knob(&self, knob: Knob) -> Option<Real> {
+        match knob {
+            Knob::Tolerance => Some(self.params.tolerance),
+            Knob::TimeStep => Some(self.params.dt),
+            Knob::Stiffness => None,
+        }
+    }
+
+    fn set_knob(&mut self, knob: Knob, value: Real) -> Result<(), String> {
+        match knob {
+            Knob::Tolerance if value.is_finite() && value > 0.0 && value < 1.0 => {
+                self.params.tolerance = value;
+                Ok(())
+            }
+            Knob::Tolerance => Err(format!(
+                "CD tolerance {value:e} is not allowed: a number in (0, 1)"
+            )),
+            // (choice) CD is unconditionally stable, but a step that moves grains by more
+            // than the alert distance misses contacts: cap dt so that a grain at the
+            // quasi-static speed scale (≈ 1 ⟨d⟩ per t0) moves less than the alert.
+            Knob::TimeStep if value.is_finite() && value > 0.0 && value <= self.params.alert => {
+                self.params.dt = value;
+                Ok(())
+            }
+            Knob::TimeStep => Err(format!(
+                "CD time step {value:e} is not allowed: a number in (0, {:e}] (t0); beyond the alert distance per step contacts would be missed",
+                self.params.alert
+            )),
+            Knob::Stiffness => {
+                Err("CD particles are rigid: stiffness is an MD knob (switch method with m)".into())
+            }
+        }
+    }
+}
+
+/// CD parameters from a scene's settings (the alert distance and the overlap
+/// correction keep the solver's defaults).
+pub fn cd_params(s: &crate::scene::CdSettings) -> cd::CdParams {
+    cd::CdParams {
+        dt: s.time_step,
+        tolerance: s.tolerance,
+        max_iterations: s.max_iterations,
+        warm_start: s.warm_start,
+        ..Default::default()
+    }
+}
+
+/// Builds the integrator a scene's method asks for; `Err` says which parameter is
+/// refused and what is allowed.
+pub fn build(
+    method: &crate::scene::Method,
+    world: &crate::world::World,
+    pressure: Real,
+) -> Result<Box<dyn Integrator>, String> {
+    match method {
+        crate::scene::Method::Cd(s) => Ok(Box::new(cd::CdSolver::new(cd_params(s)))),
+        crate::scene::Method::Md(s) => md::MdSolver::new(md_params(s), world, pressure)
+            .map(|m| Box::new(m) as Box<dyn Integrator>)
+            .map_err(|e| e.to_string()),
+    }
+}
