@@ -122,6 +122,11 @@ pub struct CdParams {
     /// by 0.4 % at the default tolerance); overlaps below the slop are far below the
     /// 1e-3 ⟨d⟩ budget and are simply not allowed to grow.
     pub overlap_slop: Real,
+    /// Symmetric Gauss–Seidel: alternate the sweep direction (forward, backward, ...)
+    /// over the fixed contact order. Still deterministic. Default false: measured on
+    /// 1 000 compacted disks under shear it needed *more* sweeps per step (584 against
+    /// 449 frictionless, 1 181 against 912 with μ = 0.5).
+    pub symmetric: bool,
 }
 
 impl Default for CdParams {
@@ -135,6 +140,7 @@ impl Default for CdParams {
             warm_start: true,
             overlap_correction: 0.2,
             overlap_slop: 1e-5,
+            symmetric: false,
         }
     }
 }
@@ -218,6 +224,7 @@ pub struct CdSolver {
     kernel: Option<Kernel>,
     effects_run: EffectMask,
     local_fallbacks: u64,
+    sweeps: u64,
 }
 
 /// Outcome of an NLGS solve.
@@ -475,13 +482,19 @@ impl CdSolver {
     /// docs). Public for benchmarks.
     pub fn sweep(&mut self) -> Real {
         let ws = &mut self.ws;
+        let back = self.params.symmetric && self.sweeps % 2 == 1;
+        self.sweeps += 1;
         let (dv2, wr2, fallbacks) = match self.kernel {
             Some(Kernel::FrictionlessDisks) => {
-                sweep::<false, false, false>(&mut ws.rows, &mut ws.vel)
+                sweep::<false, false, false>(&mut ws.rows, &mut ws.vel, back)
             }
-            Some(Kernel::Frictionless) => sweep::<false, true, false>(&mut ws.rows, &mut ws.vel),
-            Some(Kernel::FrictionDisks) => sweep::<true, true, false>(&mut ws.rows, &mut ws.vel),
-            Some(Kernel::Friction) => sweep::<true, true, true>(&mut ws.rows, &mut ws.vel),
+            Some(Kernel::Frictionless) => {
+                sweep::<false, true, false>(&mut ws.rows, &mut ws.vel, back)
+            }
+            Some(Kernel::FrictionDisks) => {
+                sweep::<true, true, false>(&mut ws.rows, &mut ws.vel, back)
+            }
+            Some(Kernel::Friction) => sweep::<true, true, true>(&mut ws.rows, &mut ws.vel, back),
             None => (0.0, 0.0, 0),
         };
         self.local_fallbacks += fallbacks;
@@ -648,12 +661,15 @@ fn apply(vel: &mut [Vel], r: &Row, dn: Real, dtg: Real) {
 fn sweep<const FRICTION: bool, const ROT: bool, const COUPLED: bool>(
     rows: &mut [Row],
     vel: &mut [Vel],
+    backward: bool,
 ) -> (Real, Real, u64) {
     let mut dv2 = 0.0;
     let mut wr2 = 0.0;
     let mut fallbacks = 0;
     let nv = vel.len();
-    for r in rows.iter_mut() {
+    let len = rows.len();
+    for k in 0..len {
+        let r = &mut rows[if backward { len - 1 - k } else { k }];
         let (ia, ib) = (r.a as usize, r.b as usize);
         assert!(ia < nv && ib < nv && ia != ib);
         // SAFETY: both indices were checked just above (the check is hoisted out of the

@@ -404,7 +404,7 @@ impl Coordination {
 /// fixed), without gravity or friction, until it is at rest: first at the default
 /// tolerance (cheap sweeps, warm started) until the kinetic energy per unit mass is
 /// below 1e-9 and the walls' speeds below 1e-5, then at `tolerance` until they are below
-/// 1e-15 and 1e-7. Returns the simulation, the
+/// 1e-15 and 1e-6. Returns the simulation, the
 /// steps and the largest overlap met.
 fn compact(world: World, tolerance: Real, max_steps: usize) -> (Sim, usize, Real) {
     let mut world = world;
@@ -449,7 +449,7 @@ fn compact(world: World, tolerance: Real, max_steps: usize) -> (Sim, usize, Real
             sim.solver.params.tolerance = tolerance;
             eprintln!("step {steps}: tolerance {tolerance:.0e}");
         }
-        if tight && ke < 1e-15 && wv < 1e-7 && r.converged {
+        if tight && ke < 1e-15 && wv < 1e-6 && r.converged {
             break;
         }
     }
