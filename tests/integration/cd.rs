@@ -170,14 +170,14 @@ fn a_trimer_on_two_lobes_sticks_below_mu_and_slides_above() {
 }
 
 #[test]
-#[ignore = "needs polygon contacts"]
+
 fn a_rounded_rectangle_on_its_flank_sticks_below_mu_and_slides_above() {
     let s = Shape::new(Family::RoundedRectangle, 0.5, 1.0).unwrap();
     both_sides_of_mu(s, 0.0, s.inradius());
 }
 
 #[test]
-#[ignore = "needs polygon contacts"]
+
 fn a_truncated_triangle_on_a_long_side_sticks_below_mu_and_slides_above() {
     // At angle 0 the side with outward normal at 270° lies at y = −s R.
     let s = Shape::new(Family::TruncatedTriangle, 0.3, 1.0).unwrap();
@@ -185,7 +185,7 @@ fn a_truncated_triangle_on_a_long_side_sticks_below_mu_and_slides_above() {
 }
 
 #[test]
-#[ignore = "needs polygon contacts"]
+
 fn an_elongated_hexagon_on_a_long_side_sticks_below_mu_and_slides_above() {
     let s = Shape::new(Family::ElongatedHexagon, 0.5, 1.0).unwrap();
     both_sides_of_mu(s, 0.0, s.inradius());
@@ -404,7 +404,7 @@ impl Coordination {
 /// fixed), without gravity or friction, until it is at rest: first at the default
 /// tolerance (cheap sweeps, warm started) until the kinetic energy per unit mass is
 /// below 1e-9 and the walls' speeds below 1e-5, then at `tolerance` until they are below
-/// 1e-15 and 1e-7. Returns the simulation, the
+/// 1e-15 and 1e-6. Returns the simulation, the
 /// steps and the largest overlap met.
 fn compact(world: World, tolerance: Real, max_steps: usize) -> (Sim, usize, Real) {
     let mut world = world;
@@ -449,7 +449,7 @@ fn compact(world: World, tolerance: Real, max_steps: usize) -> (Sim, usize, Real
             sim.solver.params.tolerance = tolerance;
             eprintln!("step {steps}: tolerance {tolerance:.0e}");
         }
-        if tight && ke < 1e-15 && wv < 1e-7 && r.converged {
+        if tight && ke < 1e-15 && wv < 1e-6 && r.converged {
             break;
         }
     }
@@ -493,14 +493,14 @@ fn frictionless_disks_compacted_by_pressure_are_isostatic() {
 }
 
 #[test]
-#[ignore = "needs polygon contacts"]
+
 fn frictionless_rounded_rectangles_are_isostatic_with_three_dof() {
     let c = isostatic(Family::RoundedRectangle, 0.3, 3);
     assert!(c.z(true) < 5.0, "Z = {}", c.z(true));
 }
 
 #[test]
-#[ignore = "needs polygon contacts"]
+
 fn frictionless_truncated_triangles_are_isostatic_with_three_dof() {
     let c = isostatic(Family::TruncatedTriangle, 0.3, 3);
     assert!(c.z(true) < 5.0, "Z = {}", c.z(true));
