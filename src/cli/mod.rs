@@ -10,6 +10,7 @@ use clap::{Parser, Subcommand};
 
 pub mod explore;
 pub mod pack;
+pub mod run;
 pub mod shape;
 
 /// grains: particle shape and the packing and strength of 2D granular media.
@@ -30,6 +31,8 @@ pub enum Command {
     Pack(pack::PackArgs),
     /// Open the live terminal explorer on a scene (the default when no command is given).
     Explore(explore::ExploreArgs),
+    /// Run a scene headless: compaction and shear with a progress bar, metrics CSV, summary.
+    Run(run::RunArgs),
 }
 
 /// Why a command failed.
@@ -83,6 +86,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Shape(a) => shape::run(a),
         Command::Pack(a) => pack::run(a),
         Command::Explore(a) => explore::run(a),
+        Command::Run(a) => run::run(a),
     }
 }
 

@@ -1,0 +1,421 @@
+//! `grains run`: a scene headless, phase after phase, with a progress bar on a terminal
+//! (plain progress lines otherwise), a metrics time series as CSV, and a summary.
+//!
+//! The summary's steady-state values (`sin_phi_star`, `m_star`, `z_star`, `zc_star`) are
+//! means over the last third of the shear's vertical strain (the benchmark's window).
+//! Gauges are sampled every `--sample-every` steps; sampling is read-only, so the
+//! trajectory does not depend on it.
+
+use super::{CliError, count_arg, eta_arg, family_arg, positive_arg};
+use crate::measure::Gauges;
+use crate::scene::{Method, PhaseKind, Scene};
+use crate::shape::Family;
+use crate::sim::Simulation;
+use clap::Args;
+use std::io::{IsTerminal, Write};
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Arguments of `grains run`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// A built-in scene: demo, compaction, biaxial (default: biaxial).
+    pub scene_name: Option<String>,
+    /// A scene file (TOML) instead of a built-in scene.
+    #[arg(long, conflicts_with = "scene_name")]
+    pub scene: Option<PathBuf>,
+    /// Override the family.
+    #[arg(long, value_parser = family_arg)]
+    pub family: Option<Family>,
+    /// Override η (a number, or eta0).
+    #[arg(long, value_parser = eta_arg, allow_hyphen_values = true)]
+    pub eta: Option<f64>,
+    /// Override the number of particles.
+    #[arg(short = 'n', long = "particles", value_parser = count_arg)]
+    pub n: Option<usize>,
+    /// Override the seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Override the method: cd or md (with that method's default parameters unless the
+    /// scene gives them).
+    #[arg(long, value_parser = ["cd", "md"])]
+    pub method: Option<String>,
+    /// CD: override the NLGS tolerance.
+    #[arg(long, value_parser = positive_arg)]
+    pub tolerance: Option<f64>,
+    /// Override the time step (CD: in t0; MD: as a fraction of the contact time).
+    #[arg(long, value_parser = positive_arg)]
+    pub dt: Option<f64>,
+    /// Override the final vertical strain of the shear.
+    #[arg(long, value_parser = positive_arg)]
+    pub strain: Option<f64>,
+    /// Directory for `metrics.csv` (created if missing).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Sample the gauges every K steps.
+    #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u64).range(1..))]
+    pub sample_every: u64,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Applies the command-line overrides to a scene, re-validating what they touch.
+pub fn scene_with_overrides(a: &RunArgs) -> Result<Scene, CliError> {
+    let mut scene = match (&a.scene, &a.scene_name) {
+        (Some(path), _) => Scene::from_file(path),
+        (None, Some(name)) => Scene::builtin(name),
+        (None, None) => Scene::builtin("biaxial"),
+    }
+    .map_err(|e| CliError::Input(e.to_string()))?;
+    if let Some(f) = a.family {
+        scene.family = f;
+        if a.eta.is_none() && !f.accepts(scene.eta) {
+            scene.eta = f.default_eta();
+        }
+    }
+    if let Some(eta) = a.eta {
+        scene.eta = eta;
+    }
+    crate::shape::Shape::new(scene.family, scene.eta, 1.0)?;
+    if let Some(n) = a.n {
+        scene.n = n;
+    }
+    if let Some(s) = a.seed {
+        scene.seed = s;
+    }
+    match a.method.as_deref() {
+        Some("cd") if !matches!(scene.method, Method::Cd(_)) => {
+            scene.method = Method::Cd(Default::default())
+        }
+        Some("md") if !matches!(scene.method, Method::Md(_)) => {
+            scene.method = Method::Md(Default::default())
+        }
+        _ => {}
+    }
+    match &mut scene.method {
+        Method::Cd(s) => {
+            if let Some(t) = a.tolerance {
+                if t >= 1.0 {
+                    return Err(CliError::Input(format!(
+                        "--tolerance {t} is not allowed: a number in (0, 1)"
+                    )));
+                }
+                s.tolerance = t;
+            }
+            if let Some(dt) = a.dt {
+                s.time_step = dt;
+            }
+        }
+        Method::Md(s) => {
+            if a.tolerance.is_some() {
+                return Err(CliError::Input(
+                    "--tolerance applies to CD only (MD has no iterative solve): use --method cd"
+                        .into(),
+                ));
+            }
+            if let Some(dt) = a.dt {
+                s.time_step_fraction = dt;
+            }
+        }
+    }
+    if let Some(e) = a.strain {
+        if e >= 0.9 {
+            return Err(CliError::Input(format!(
+                "--strain {e} is not allowed: a strain in (0, 0.9)"
+            )));
+        }
+        for p in &mut scene.phases {
+            p.end.vertical_strain = e;
+        }
+    }
+    Ok(scene)
+}
+
+/// The CSV header of the metrics time series.
+pub const CSV_HEADER: &str = "step,time,phase,eps_xx,eps_yy,eps_q,eps_v,sin_phi,sin_phi_walls,sigma1,sigma2,sigma_xx_walls,sigma_yy_walls,rho,z,z_walls,zc,rattler_fraction,m,kinetic_energy,iterations,residual,converged,max_overlap,contacts,inertial_number";
+
+/// One row of the metrics time series.
+#[derive(Clone, Debug)]
+pub struct Sample {
+    /// Step.
+    pub step: u64,
+    /// Phase name.
+    pub phase: &'static str,
+    /// Vertical strain of the phase.
+    pub eps_yy: f64,
+    /// Gauges.
+    pub gauges: Gauges,
+}
+
+/// The run's summary.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct Summary {
+    /// Scene name.
+    pub scene: String,
+    /// Family.
+    pub family: String,
+    /// η.
+    pub eta: f64,
+    /// N.
+    pub n: usize,
+    /// Method.
+    pub method: String,
+    /// ρ at the end of compaction.
+    pub rho_iso: Option<f64>,
+    /// Z at the end of compaction.
+    pub z_iso: Option<f64>,
+    /// Zc at the end of compaction.
+    pub zc_iso: Option<f64>,
+    /// Peak sin φ during shear.
+    pub sin_phi_peak: Option<f64>,
+    /// Mean sin φ over the last third of the shear strain.
+    pub sin_phi_star: Option<f64>,
+    /// Mean M over the same window.
+    pub m_star: Option<f64>,
+    /// Mean Z over the same window.
+    pub z_star: Option<f64>,
+    /// Mean Zc over the same window.
+    pub zc_star: Option<f64>,
+    /// Mean ρ over the same window.
+    pub rho_star: Option<f64>,
+    /// Steps done.
+    pub steps: u64,
+    /// Wall-clock seconds.
+    pub wall_seconds: f64,
+    /// Phases that stopped at their step cap instead of their criterion.
+    pub capped_phases: Vec<String>,
+    /// The metrics file, if written.
+    pub metrics_csv: Option<String>,
+}
+
+fn csv_row(s: &Sample, sim: &Simulation, time: f64) -> String {
+    let g = &s.gauges;
+    let st = sim.strains();
+    let r = sim.report();
+    format!(
+        "{},{:.6},{},{:.6e},{:.6e},{:.6e},{:.6e},{:.6},{:.6},{:.6e},{:.6e},{:.6e},{:.6e},{:.6},{:.5},{:.5},{:.5},{:.5},{},{:.6e},{},{:.3e},{},{:.3e},{},{:.3e}",
+        s.step,
+        time,
+        s.phase,
+        st.xx,
+        st.yy,
+        st.q,
+        st.v,
+        g.sin_phi,
+        g.sin_phi_walls,
+        g.principal.0,
+        g.principal.1,
+        g.wall_stress.0,
+        g.wall_stress.1,
+        g.packing_fraction,
+        g.z,
+        g.z_with_walls,
+        g.zc,
+        g.rattler_fraction,
+        g.mobilization
+            .map(|m| format!("{m:.5}"))
+            .unwrap_or_default(),
+        g.kinetic_energy,
+        r.iterations,
+        r.residual,
+        r.converged as u8,
+        r.max_overlap,
+        r.contacts,
+        sim.inertial_number(),
+    )
+}
+
+/// Runs `grains run`.
+pub fn run(a: RunArgs) -> Result<(), CliError> {
+    let scene = scene_with_overrides(&a)?;
+    let (summary, _) = run_scene(&scene, a.out.as_deref(), a.sample_every, !a.json)?;
+    if a.json {
+        println!(
+            "{}",
+            serde_json::to_string(&summary).map_err(|e| CliError::Failed(e.to_string()))?
+        );
+    } else {
+        print_summary(&summary);
+    }
+    Ok(())
+}
+
+fn print_summary(s: &Summary) {
+    let f = |v: Option<f64>| v.map(|x| format!("{x:.4}")).unwrap_or_else(|| "—".into());
+    println!(
+        "scene {} — {} ({}) η = {:.4}, N = {}, method {}",
+        s.scene, s.family, s.family, s.eta, s.n, s.method
+    );
+    println!(
+        "  after compaction: ρ_iso = {}  Z = {}  Zc = {}",
+        f(s.rho_iso),
+        f(s.z_iso),
+        f(s.zc_iso)
+    );
+    if s.sin_phi_star.is_some() {
+        println!(
+            "  shear: peak sin φ = {}  sin φ* = {}  M* = {}  Z* = {}  Zc* = {}  ρ* = {}",
+            f(s.sin_phi_peak),
+            f(s.sin_phi_star),
+            f(s.m_star),
+            f(s.z_star),
+            f(s.zc_star),
+            f(s.rho_star)
+        );
+    }
+    println!("  {} steps in {:.1} s", s.steps, s.wall_seconds);
+    for p in &s.capped_phases {
+        println!("  warning: phase {p} stopped at its step cap before its end criterion");
+    }
+    if let Some(m) = &s.metrics_csv {
+        println!("  metrics written to {m}");
+    }
+}
+
+/// Runs every phase of a scene; returns the summary and the samples.
+pub fn run_scene(
+    scene: &Scene,
+    out: Option<&std::path::Path>,
+    sample_every: u64,
+    show_progress: bool,
+) -> Result<(Summary, Vec<Sample>), CliError> {
+    let t0 = Instant::now();
+    let mut sim = Simulation::new(scene).map_err(|e| CliError::Input(e.to_string()))?;
+    let mut csv = match out {
+        Some(dir) => {
+            std::fs::create_dir_all(dir)
+                .map_err(|e| CliError::Failed(format!("cannot create '{}': {e}", dir.display())))?;
+            let path = dir.join("metrics.csv");
+            let f = std::fs::File::create(&path)
+                .map_err(|e| CliError::Failed(format!("cannot write '{}': {e}", path.display())))?;
+            let mut w = std::io::BufWriter::new(f);
+            writeln!(w, "{CSV_HEADER}").map_err(|e| CliError::Failed(e.to_string()))?;
+            Some((w, path))
+        }
+        None => None,
+    };
+    let terminal = show_progress && std::io::stderr().is_terminal();
+    let mut summary = Summary {
+        scene: scene.name.clone(),
+        family: scene.family.name().to_string(),
+        eta: scene.eta,
+        n: scene.n,
+        method: scene.method.name().to_string(),
+        ..Default::default()
+    };
+    let mut samples: Vec<Sample> = Vec::new();
+    for (pi, phase) in scene.phases.iter().enumerate() {
+        sim.start_phase(*phase);
+        let name = phase.kind.name();
+        let bar = if terminal {
+            let b = match phase.kind {
+                PhaseKind::Shear { .. } => indicatif::ProgressBar::new(1000),
+                PhaseKind::Compaction => indicatif::ProgressBar::new_spinner(),
+            };
+            b.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "{spinner} {prefix} [{elapsed_precise}] {wide_bar} {msg}",
+                )
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+            b.set_prefix(format!("phase {}/{} {name}", pi + 1, scene.phases.len()));
+            Some(b)
+        } else {
+            None
+        };
+        let mut last_print = Instant::now();
+        loop {
+            let r = sim.step();
+            if r.non_finite {
+                return Err(CliError::Failed(format!(
+                    "numerical trouble at step {}: a non-finite position, velocity or force appeared (phase {name}); try a smaller time step",
+                    r.step
+                )));
+            }
+            let step = sim.world().step;
+            let done = sim.phase().map(|p| p.done).unwrap_or(true);
+            if step % sample_every == 0 || done {
+                let g = sim.gauges();
+                let s = Sample {
+                    step,
+                    phase: name,
+                    eps_yy: sim.strains().yy,
+                    gauges: g,
+                };
+                if let Some((w, _)) = csv.as_mut() {
+                    writeln!(w, "{}", csv_row(&s, &sim, sim.world().time))
+                        .map_err(|e| CliError::Failed(e.to_string()))?;
+                }
+                let msg = format!(
+                    "step {step}  ε_yy {:.4}  sin φ {:.3}  ρ {:.4}  Z {:.2}  it {}  res {:.1e}",
+                    s.eps_yy,
+                    s.gauges.sin_phi,
+                    s.gauges.packing_fraction,
+                    s.gauges.z,
+                    r.iterations,
+                    r.residual
+                );
+                if let Some(b) = &bar {
+                    if let PhaseKind::Shear { .. } = phase.kind {
+                        b.set_position(
+                            (1000.0 * s.eps_yy / phase.end.vertical_strain).clamp(0.0, 1000.0)
+                                as u64,
+                        );
+                    } else {
+                        b.tick();
+                    }
+                    b.set_message(msg);
+                } else if show_progress && last_print.elapsed().as_secs_f64() > 5.0 {
+                    eprintln!("phase {name}: {msg}");
+                    last_print = Instant::now();
+                }
+                samples.push(s);
+            }
+            if done {
+                break;
+            }
+        }
+        if let Some(b) = bar {
+            b.finish_and_clear();
+        }
+        if sim.phase().map(|p| p.capped).unwrap_or(false) {
+            summary.capped_phases.push(name.to_string());
+        }
+        if let PhaseKind::Compaction = phase.kind
+            && let Some(last) = samples.last()
+        {
+            summary.rho_iso = Some(last.gauges.packing_fraction);
+            summary.z_iso = Some(last.gauges.z);
+            summary.zc_iso = Some(last.gauges.zc);
+        }
+        if let PhaseKind::Shear { .. } = phase.kind {
+            let shear: Vec<&Sample> = samples.iter().filter(|s| s.phase == "shear").collect();
+            let target = shear.last().map(|s| s.eps_yy).unwrap_or(0.0);
+            let window: Vec<&&Sample> = shear
+                .iter()
+                .filter(|s| s.eps_yy >= target * 2.0 / 3.0)
+                .collect();
+            let mean = |f: &dyn Fn(&Sample) -> Option<f64>| {
+                let v: Vec<f64> = window.iter().filter_map(|s| f(s)).collect();
+                (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+            };
+            summary.sin_phi_peak = shear
+                .iter()
+                .map(|s| s.gauges.sin_phi)
+                .fold(None, |m: Option<f64>, x| Some(m.map_or(x, |m| m.max(x))));
+            summary.sin_phi_star = mean(&|s| Some(s.gauges.sin_phi));
+            summary.m_star = mean(&|s| s.gauges.mobilization);
+            summary.z_star = mean(&|s| Some(s.gauges.z));
+            summary.zc_star = mean(&|s| Some(s.gauges.zc));
+            summary.rho_star = mean(&|s| Some(s.gauges.packing_fraction));
+        }
+    }
+    if let Some((mut w, path)) = csv {
+        w.flush().map_err(|e| CliError::Failed(e.to_string()))?;
+        summary.metrics_csv = Some(path.display().to_string());
+    }
+    summary.steps = sim.world().step;
+    summary.wall_seconds = t0.elapsed().as_secs_f64();
+    Ok((summary, samples))
+}
