@@ -492,15 +492,71 @@ fn frictionless_disks_compacted_by_pressure_are_isostatic() {
     assert_eq!(c.points_pp, c.pairs_pp);
 }
 
+/// Status (measured, N = 500, seed 5, η = 0.3): **hypostatic, not isostatic**.
+///
+/// * With damping rate 5 (this setup) the packing needs ≈ 22 000 steps to stop
+///   compacting (ρ 0.691 at step 1 000, 0.8856 at 23 000, 0.8861 at 30 000): the
+///   damping is overdamped for the collective compaction mode. With rate 1 the density
+///   plateaus (ρ ≈ 0.888) by step ≈ 7 000.
+/// * It never comes to rest: past the plateau KE/m stays at 1e-7–1e-6, half of it
+///   rotational, with bursts (1e-5), the top and right walls moving in opposite
+///   directions (vT ≈ −vR ≈ 1e-4–1e-3: a constant-area change of the box's aspect
+///   ratio, on which the pressures do no work), and ρ still creeping (+5e-4 over
+///   20 000 steps). A tighter NLGS tolerance (1e-6, 1 000 steps) does **not** lower it
+///   (KE/m 1e-6 → 2e-6): the NLGS residual is not the source. This is the signature of
+///   floppy modes that no contact blocks at first order.
+/// * The count is insensitive to the force-bearing threshold (1e-10 … 1e-3 of the mean
+///   force give the same network; 84 points carry exactly zero, the next weakest
+///   ≥ 1e-4): contact points 1 366 against 3 × 494 = 1 482 DOF (ratio 0.922; rattler
+///   rule "< 3 neighbours": 1 335 / 1 440 = 0.927), Z = 4.68 (4.85 with walls),
+///   Zc = 5.05 (5.29 with walls), 8 % of the force-bearing pairs side-to-side
+///   (`grains::measure::network`; the test's `Coordination`, the same rule, gives
+///   1 376–1 384 against 1 488–1 491 on nearby states).
+/// * This matches the literature: frictionless 2D spherocylinders (= rounded-cap
+///   rectangles) jam hypostatic for every aspect ratio, z_J < 6, even with
+///   side-to-side contacts treated properly (Marschall & Teitel, PRE 97, 012905, 2018;
+///   VanderWerf et al., PRE 97, 012909, 2018, for circulo-lines: contacts on the caps
+///   have convex constraint curvature and block more than one DOF; the missing
+///   contacts are quartic modes). So `Zc → 6` is **not** the physical limit for B;
+///   only `Zc ≤ 6` (no hyperstaticity of a frictionless rigid packing, Roux 2000) and
+///   `Z < 5` are.
+/// * Also failing: the largest interpenetration reaches 1.06e-3 (3.9e-3 with damping
+///   rate 1), in the first ≈ 200 steps, at one-point contacts of spinning grains
+///   (spin 0.1–0.4 per inertial time) whose overlap grows by ≈ 1.5e-5 per step at
+///   dt = 1e-2: a detection/linearisation issue at this large step, not yet fixed.
+///
+/// Kept ignored until the assertion is rewritten to the physical limit (hypostatic,
+/// `contacts ≤ dof`, `Z < 5`) and the early overlap is fixed.
 #[test]
-#[ignore = "not yet met: after 30 000 steps the packing still creeps (KE/m ≈ 1e-7) and counts 7 % below 3 DOF per particle; under investigation"]
+#[ignore = "B is hypostatic (literature and measurement: contacts/DOF ≈ 0.92, never at rest), not isostatic; and the early overlap exceeds 1e-3; see the doc comment"]
 fn frictionless_rounded_rectangles_are_isostatic_with_three_dof() {
     let c = isostatic(Family::RoundedRectangle, 0.3, 3);
     assert!(c.z(true) < 5.0, "Z = {}", c.z(true));
 }
 
+/// Status (measured, N = 500, seed 5, η = 0.3): **comes to rest and is within about
+/// 3 % of isostatic, on the hyperstatic side** (measured with damping rate 1; rate 5
+/// not measured for C).
+///
+/// * With damping rate 1 instead of 5 the packing is at rest after 10 000 steps
+///   (KE/m 1e-8, walls 1e-5; after 1 000 more steps at tolerance 1e-6, KE/m 8.5e-12).
+/// * Count at rest, nearly insensitive to the force-bearing threshold (1 487 points at
+///   1e-10 … 1e-6 of the mean force, 1 486 at 1e-4, 1 483 at 1e-3; 226 points carry
+///   exactly zero): contact points 1 487 against
+///   3 × 481 = 1 443 DOF (ratio 1.030, Zc = 5.75, 5.97 with walls; Z = 4.06, 4.21 with
+///   walls; 42 % of the force-bearing pairs side-to-side). With the 3-DOF rattler
+///   rule "< 3 neighbours": 1 400 / 1 368 = 1.023. So Zc → 6 and Z < 5 hold, but not
+///   within 2 %. A frictionless rigid packing should not be hyperstatic (Roux 2000);
+///   the excess is likely side-to-side points whose two gaps both sit inside the
+///   overlap slop (1e-5) and are therefore both active — not yet verified.
+/// * The largest interpenetration reaches 7.2e-3 (damping rate 1) in the first
+///   ≈ 100 steps, at side-to-side contacts of fast-spinning grains (spin up to ≈ 1 per
+///   inertial time, dt = 1e-2); the overlap is then removed by the β correction
+///   (×0.8 per step). With θ = 1/2 the explicit half step `(1 − θ) dt u_n⁻` of a point
+///   that enters the set while approaching fast is committed before the solve, so it
+///   cannot be prevented at this large step.
 #[test]
-#[ignore = "not yet met: after 30 000 steps the packing still creeps (KE/m ≈ 1e-7) and counts 7 % below 3 DOF per particle; under investigation"]
+#[ignore = "C at rest is 3 % hyperstatic (1 487 points vs 1 443 DOF, measured with damping rate 1) and the early overlap reaches 7e-3 at dt = 1e-2; see the doc comment"]
 fn frictionless_truncated_triangles_are_isostatic_with_three_dof() {
     let c = isostatic(Family::TruncatedTriangle, 0.3, 3);
     assert!(c.z(true) < 5.0, "Z = {}", c.z(true));
