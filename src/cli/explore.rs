@@ -144,6 +144,8 @@ pub fn run_engine(scene: &Scene, engine: impl Engine, a: &ExploreArgs) -> Result
     app::worker::quiet_worker_panics();
     let result = {
         let worker = Worker::spawn(engine, settings);
+        // The explorer starts by compacting the prepared packing, as any run does.
+        worker.send(app::worker::Command::Apply(crate::sim::Action::Compact));
         ui::run(
             &mut terminal,
             &mut model,
