@@ -344,7 +344,9 @@ pub fn run_scene(
                     gauges: g,
                 };
                 if let Some((w, _)) = csv.as_mut() {
+                    // Flushed at every sample: a run that is stopped keeps its series.
                     writeln!(w, "{}", csv_row(&s, &sim, sim.world().time))
+                        .and_then(|_| w.flush())
                         .map_err(|e| CliError::Failed(e.to_string()))?;
                 }
                 let msg = format!(

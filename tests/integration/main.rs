@@ -3,6 +3,7 @@ mod cd;
 mod cli;
 mod contact;
 mod md;
+mod methods;
 mod packing;
 mod render;
 mod session;

@@ -1,0 +1,56 @@
+//! CD against MD: the same scene run with both methods must give the same packing.
+
+use grains::scene::{MdSettings, Method, Scene};
+use grains::sim::Simulation;
+
+/// Compacts frictionless disks with the benchmark scene's compaction phase (CD time
+/// step 2e-2, default tolerance) with N particles and the given method until its end
+/// criterion; returns (ρ, Z, Z with walls, steps).
+fn compact(n: usize, method: Method) -> (f64, f64, f64, u64) {
+    let mut scene = Scene::builtin("biaxial").unwrap();
+    scene.phases.truncate(1);
+    scene.n = n;
+    scene.method = method;
+    let mut sim = Simulation::new(&scene).unwrap();
+    sim.start_compaction();
+    loop {
+        let r = sim.step();
+        assert!(
+            !r.non_finite,
+            "non-finite state with {}",
+            scene.method.name()
+        );
+        if sim.phase().unwrap().done {
+            break;
+        }
+    }
+    assert!(!sim.phase().unwrap().capped, "compaction hit its step cap");
+    let g = sim.gauges();
+    (g.packing_fraction, g.z, g.z_with_walls, sim.world().step)
+}
+
+/// PROTOCOL §5 and issue 5: the same frictionless compaction (N = 500) with CD and with
+/// MD at kn/p0 = 1e4 gives packing fractions within 0.01 and Z within 0.3. MD's grains
+/// overlap by ~p0/kn = 1e-4 ⟨d⟩, so the two packings differ only by that softness and
+/// by the dynamics that led to them.
+#[test]
+fn cd_and_md_compactions_agree_on_rho_and_z() {
+    let cd = compact(500, Scene::builtin("biaxial").unwrap().method);
+    let md = compact(
+        500,
+        Method::Md(MdSettings {
+            stiffness: 1e4,
+            ..Default::default()
+        }),
+    );
+    eprintln!(
+        "CD: ρ {:.4} Z {:.3} (walls {:.3}) in {} steps",
+        cd.0, cd.1, cd.2, cd.3
+    );
+    eprintln!(
+        "MD: ρ {:.4} Z {:.3} (walls {:.3}) in {} steps",
+        md.0, md.1, md.2, md.3
+    );
+    assert!((cd.0 - md.0).abs() < 0.01, "ρ: CD {} vs MD {}", cd.0, md.0);
+    assert!((cd.1 - md.1).abs() < 0.3, "Z: CD {} vs MD {}", cd.1, md.1);
+}
