@@ -6,6 +6,7 @@
 use super::keys::KEYMAP;
 use super::packing::PackingWidget;
 use crate::app::{Latest, Level, Model};
+use crate::sim::MethodKind;
 use crate::solver::Knob;
 use ratatui::Frame;
 use ratatui::layout::{Constraint, Layout, Rect};
@@ -197,11 +198,13 @@ fn chart_panel(m: &Model, f: &mut Frame, area: Rect) {
     f.render_widget(chart, area);
 }
 
-fn knob_text(k: Knob, v: f64) -> String {
-    match k {
-        Knob::Tolerance => format!("tol {v:.1e}"),
-        Knob::TimeStep => format!("dt {v:.1e}"),
-        Knob::Stiffness => format!("kn/p0 {v:.1e}"),
+fn knob_text(method: MethodKind, k: Knob, v: f64) -> String {
+    match (k, method) {
+        (Knob::Tolerance, _) => format!("tol {v:.1e}"),
+        (Knob::TimeStep, MethodKind::Cd) => format!("dt {v:.1e}"),
+        // MD's time-step knob is the fraction of the contact time π√(m_min/kn).
+        (Knob::TimeStep, MethodKind::Md) => format!("dt/Tc {v:.3}"),
+        (Knob::Stiffness, _) => format!("kn/p0 {v:.1e}"),
     }
 }
 
@@ -258,7 +261,7 @@ fn status_line(m: &Model, f: &mut Frame, area: Rect) {
         None => spans.push(Span::styled("starting", DIM)),
     }
     spans.push(sep.clone());
-    let knobs: Vec<String> = m.knobs.iter().map(|(k, v)| knob_text(*k, *v)).collect();
+    let knobs: Vec<String> = m.knobs.iter().map(|(k, v)| knob_text(m.method, *k, *v)).collect();
     spans.push(Span::raw(knobs.join(" ")));
     spans.push(sep);
     spans.push(Span::raw(format!("×{} steps/frame", m.speed)));
