@@ -93,6 +93,7 @@
 //! frame's step); its manifest names the parent.
 
 mod hash;
+mod live;
 pub mod log;
 mod manifest;
 mod reader;
@@ -100,6 +101,7 @@ mod recorder;
 mod replay;
 
 pub use hash::{Fnv1a, state_hash};
+pub use live::{RecordPolicy, Recording};
 pub use log::{LogProblem, LogWarning, Record};
 pub use manifest::{FORMAT_VERSION, Manifest, Parent, Platform};
 pub use reader::{Entry, Frame, FrameInfo, SessionReader};
@@ -278,4 +280,37 @@ fn sync_dir(dir: &std::path::Path) -> Result<(), SessionError> {
     #[cfg(not(unix))]
     let _ = dir;
     Ok(())
+}
+
+/// A folder for a new session of the scene `scene` under `root`:
+/// `<root>/<scene>-<YYYYMMDD>-<hhmmss>` (UTC, now), with `-2`, `-3`… appended if that
+/// folder already exists. The scene name is kept to letters, digits, `-` and `_`.
+pub fn new_session_dir(root: &std::path::Path, scene: &str) -> PathBuf {
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs())
+        .unwrap_or(0);
+    let stamp: String = manifest::utc_string(now)
+        .chars()
+        .filter(|c| c.is_ascii_digit() || *c == 'T')
+        .map(|c| if c == 'T' { '-' } else { c })
+        .collect();
+    let name: String = scene
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    let base = format!("{}-{stamp}", if name.is_empty() { "session" } else { &name });
+    let mut dir = root.join(&base);
+    let mut k = 2;
+    while dir.exists() {
+        dir = root.join(format!("{base}-{k}"));
+        k += 1;
+    }
+    dir
 }

@@ -5,5 +5,6 @@ mod contact;
 mod md;
 mod packing;
 mod render;
+mod replay;
 mod session;
 mod shape;
