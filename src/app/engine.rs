@@ -8,7 +8,9 @@
 use crate::measure::Gauges;
 use crate::scene::Scene;
 use crate::sim::{Action, Simulation, Snapshot};
+use crate::session::{RecordPolicy, Recording};
 use crate::solver::StepReport;
+use std::path::{Path, PathBuf};
 
 /// A simulation the explorer can drive from its worker thread.
 ///
@@ -27,6 +29,17 @@ pub trait Engine: Send + 'static {
     fn gauges(&mut self) -> Gauges;
     /// True once the current phase has met its end criterion (nothing left to step).
     fn phase_done(&self) -> bool;
+    /// Brings the session being recorded up to date on disk (a frame of the current
+    /// state, everything synced) and returns its folder; `Err` says why not (e.g. this
+    /// engine does not record).
+    fn save(&mut self) -> Result<PathBuf, String> {
+        Err("this run is not being recorded".into())
+    }
+    /// Something the user must be told that is not the answer to an action (e.g. the
+    /// recording stopped because the disk is full); taken once.
+    fn take_notice(&mut self) -> Option<String> {
+        None
+    }
 }
 
 impl Engine for Box<dyn Engine> {
@@ -44,6 +57,12 @@ impl Engine for Box<dyn Engine> {
     }
     fn phase_done(&self) -> bool {
         (**self).phase_done()
+    }
+    fn save(&mut self) -> Result<PathBuf, String> {
+        (**self).save()
+    }
+    fn take_notice(&mut self) -> Option<String> {
+        (**self).take_notice()
     }
 }
 
@@ -79,4 +98,103 @@ pub fn build(scene: &Scene) -> Result<Box<dyn Engine>, EngineError> {
     Simulation::new(scene)
         .map(|s| Box::new(s) as Box<dyn Engine>)
         .map_err(|e| EngineError::Build(e.to_string()))
+}
+
+/// The live simulation recording its session as it runs (see [`Recording`]): each
+/// accepted action is logged at its step, a frame is written every
+/// [`RecordPolicy::frame_every`] steps and at each phase end, gauge rows every
+/// [`RecordPolicy::gauges_every`] steps. If writing fails (disk full, folder
+/// removed), the simulation goes on unrecorded and the failure is told once.
+pub struct RecordedSimulation {
+    sim: Simulation,
+    recording: Option<Recording>,
+    dir: PathBuf,
+    failure: Option<String>,
+    notice: Option<String>,
+}
+
+impl RecordedSimulation {
+    /// Starts recording `sim` (freshly built, nothing applied yet) into the new
+    /// session folder `dir`; the first frame is written at once.
+    pub fn start(
+        mut sim: Simulation,
+        dir: &Path,
+        policy: RecordPolicy,
+    ) -> Result<RecordedSimulation, crate::session::SessionError> {
+        let recording = Recording::create(dir, &mut sim, rayon::current_num_threads(), policy)?;
+        Ok(RecordedSimulation {
+            sim,
+            recording: Some(recording),
+            dir: dir.to_path_buf(),
+            failure: None,
+            notice: None,
+        })
+    }
+
+    /// The session folder.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    fn check(&mut self, r: Result<(), crate::session::SessionError>) {
+        if let Err(e) = r {
+            let why = format!("recording stopped: {e}");
+            self.recording = None;
+            self.notice = Some(why.clone());
+            self.failure = Some(why);
+        }
+    }
+}
+
+impl Drop for RecordedSimulation {
+    fn drop(&mut self) {
+        // Leaving the explorer closes the session with a last frame.
+        if let Some(r) = self.recording.take() {
+            let _ = r.finish(&mut self.sim);
+        }
+    }
+}
+
+impl Engine for RecordedSimulation {
+    fn step(&mut self) -> StepReport {
+        let report = Simulation::step(&mut self.sim);
+        if let Some(r) = self.recording.as_mut() {
+            let res = r.after_step(&mut self.sim);
+            self.check(res);
+        }
+        report
+    }
+    fn apply(&mut self, a: Action) -> Result<(), String> {
+        Simulation::apply(&mut self.sim, a).map_err(|e| e.to_string())?;
+        if let Some(r) = self.recording.as_mut() {
+            let res = r.action(&self.sim, &a);
+            self.check(res);
+        }
+        Ok(())
+    }
+    fn snapshot(&self) -> Snapshot {
+        self.sim.snapshot()
+    }
+    fn gauges(&mut self) -> Gauges {
+        self.sim.gauges()
+    }
+    fn phase_done(&self) -> bool {
+        Engine::phase_done(&self.sim)
+    }
+    fn save(&mut self) -> Result<PathBuf, String> {
+        if let Some(why) = &self.failure {
+            return Err(why.clone());
+        }
+        if let Some(r) = self.recording.as_mut() {
+            let res = r.sync(&mut self.sim);
+            self.check(res);
+        }
+        match &self.failure {
+            Some(why) => Err(why.clone()),
+            None => Ok(self.dir.clone()),
+        }
+    }
+    fn take_notice(&mut self) -> Option<String> {
+        self.notice.take()
+    }
 }

@@ -2,10 +2,19 @@
 //! that change it, and [`update`], the only function that changes it.
 //!
 //! `update` is pure with respect to the world outside: what must happen out there
-//! (a command to the simulation thread, a PNG to write, a session to save) is queued
+//! (a command to the simulation thread, a PNG to write) is queued
 //! as an [`Effect`] in [`Model::outbox`] and carried out by [`perform`], which feeds
 //! the result back as a message. The simulation itself runs on the [`worker`] thread,
 //! which owns the [`Engine`]; the model only ever holds copies of its state.
+//!
+//! # Recording
+//!
+//! The explorer records its session as it runs ([`engine::RecordedSimulation`]), into a
+//! new folder `sessions/<scene>-<date>-<time>/` made at start: a scientist expects
+//! what they explored to be there after a crash, and writing as it goes is cheap
+//! (frames are compressed and written every 500 steps, at each phase end and on `w`;
+//! the log is synced at each frame). The `w` key syncs a frame of the current state
+//! and says where the session is.
 //!
 //! This module does not draw and imports no terminal crate: the views, the key map
 //! and the event loop are in `ui`, which turns keys into these messages.
@@ -13,7 +22,7 @@
 pub mod engine;
 pub mod worker;
 
-pub use engine::{Engine, EngineError, build};
+pub use engine::{Engine, EngineError, RecordedSimulation, build};
 pub use worker::{Command, Note, Worker, WorkerSettings, WorkerUpdate};
 
 use crate::draw::{Caption, Overlay, PackingView};
@@ -78,7 +87,8 @@ pub enum Message {
     SpeedDown,
     /// Write the current frame as `snapshot-<step>.png`.
     SavePng,
-    /// Save the session.
+    /// Bring the recorded session up to date on disk and say where it is (the run is
+    /// recorded as it goes; this syncs a frame of the current state).
     SaveSession,
     /// Show or hide the help overlay.
     ToggleHelp,
@@ -92,8 +102,6 @@ pub enum Message {
     WorkerDied(String),
     /// A PNG was written (its path) or could not be (why).
     PngWritten(Result<PathBuf, String>),
-    /// A session was saved (its path) or could not be (why).
-    SessionSaved(Result<PathBuf, String>),
 }
 
 /// Something `update` wants done outside the model.
@@ -103,8 +111,6 @@ pub enum Effect {
     Send(Command),
     /// Write the current frame as a PNG in the working directory.
     WritePng,
-    /// Save the session.
-    SaveSession,
 }
 
 /// How much a status message matters.
@@ -179,6 +185,8 @@ pub struct Model {
     pub commands_sent: u64,
     /// Updates received so far.
     pub updates: u64,
+    /// The folder the session is recorded in, if it is.
+    pub session: Option<PathBuf>,
 }
 
 impl Model {
@@ -221,7 +229,22 @@ impl Model {
             outbox: Vec::new(),
             commands_sent: 0,
             updates: 0,
+            session: None,
         }
+    }
+
+    /// The model at start for a run recorded into the session folder `dir`.
+    pub fn recording(scene: &Scene, settings: &WorkerSettings, dir: &Path) -> Model {
+        let mut m = Model::new(scene, settings);
+        m.session = Some(dir.to_path_buf());
+        m.say(
+            Level::Info,
+            format!(
+                "preparing the packing… recording to {} — press ? for the keys",
+                dir.display()
+            ),
+        );
+        m
     }
 
     /// The value of a knob as the model knows it.
@@ -384,6 +407,15 @@ fn note_text(n: &Note) -> (Level, String) {
         Note::Applied(Action::SetKnob(k, v)) => (Level::Info, format!("{} = {v:.3e}", k.name())),
         Note::Refused(_, why) => (Level::Error, format!("refused: {why}")),
         Note::Trouble(why) => (Level::Error, why.clone()),
+        Note::Saved(Ok(dir)) => (
+            Level::Info,
+            format!(
+                "session saved in {} (recorded as it runs; replay it with `grains replay {}`)",
+                dir.display(),
+                dir.display()
+            ),
+        ),
+        Note::Saved(Err(why)) => (Level::Warning, format!("session not saved: {why}")),
     }
 }
 
@@ -410,7 +442,13 @@ fn receive(m: &mut Model, up: WorkerUpdate) {
         m.say(level, text);
     }
     if m.updates == 1 && up.notes.is_empty() {
-        m.say(Level::Info, "running — press ? for the keys");
+        match &m.session {
+            Some(dir) => {
+                let text = format!("running, recording to {} — press ? for the keys", dir.display());
+                m.say(Level::Info, text)
+            }
+            None => m.say(Level::Info, "running — press ? for the keys"),
+        }
     }
     let was_done = m.latest.as_ref().is_some_and(|l| l.phase_done);
     if up.phase_done && !was_done {
@@ -487,7 +525,10 @@ pub fn update(m: &mut Model, msg: Message) {
                 m.say(Level::Warning, "nothing to draw yet");
             }
         }
-        Message::SaveSession => m.outbox.push(Effect::SaveSession),
+        Message::SaveSession => {
+            m.send(Command::SaveSession);
+            m.say(Level::Info, "saving the session…");
+        }
         Message::ToggleHelp => m.help = !m.help,
         Message::CloseHelp => m.help = false,
         Message::Quit => {
@@ -501,10 +542,6 @@ pub fn update(m: &mut Model, msg: Message) {
         }
         Message::PngWritten(Ok(p)) => m.say(Level::Info, format!("wrote {}", p.display())),
         Message::PngWritten(Err(e)) => m.say(Level::Error, e),
-        Message::SessionSaved(Ok(p)) => {
-            m.say(Level::Info, format!("session saved to {}", p.display()))
-        }
-        Message::SessionSaved(Err(e)) => m.say(Level::Warning, e),
     }
 }
 
@@ -548,13 +585,6 @@ pub fn write_png(m: &Model, dir: &Path) -> Result<PathBuf, String> {
     Ok(path)
 }
 
-/// Saves the session. Session recording is not part of this build yet, so this says
-/// so rather than pretending.
-pub fn save_session(m: &Model) -> Result<PathBuf, String> {
-    let _ = m;
-    Err("session saving is not available yet".into())
-}
-
 /// Carries out the model's queued effects: commands go to the worker, files are
 /// written in `dir`, and each result comes back through [`update`].
 pub fn perform(m: &mut Model, worker: &Worker, dir: &Path) {
@@ -566,10 +596,6 @@ pub fn perform(m: &mut Model, worker: &Worker, dir: &Path) {
                 Effect::WritePng => {
                     let r = write_png(m, dir);
                     update(m, Message::PngWritten(r));
-                }
-                Effect::SaveSession => {
-                    let r = save_session(m);
-                    update(m, Message::SessionSaved(r));
                 }
             }
         }

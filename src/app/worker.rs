@@ -27,6 +27,8 @@ pub enum Command {
     Pause(bool),
     /// Steps per frame period.
     Speed(u32),
+    /// Bring the recorded session up to date on disk ([`Engine::save`]).
+    SaveSession,
     /// Stop the thread.
     Quit,
 }
@@ -38,8 +40,10 @@ pub enum Note {
     Applied(Action),
     /// The engine refused the action, saying why.
     Refused(Action, String),
-    /// Stepping stopped because of numerical trouble.
+    /// Stepping stopped because of numerical trouble, or the recording failed.
     Trouble(String),
+    /// The session was brought up to date on disk: its folder, or why not.
+    Saved(Result<std::path::PathBuf, String>),
 }
 
 /// The worker's newest state, as the UI receives it.
@@ -254,6 +258,10 @@ impl<E: Engine> Loop<E> {
             Command::Quit => return false,
             Command::Pause(p) => self.running = !p,
             Command::Speed(s) => self.settings.speed = s.max(1),
+            Command::SaveSession => {
+                let r = self.engine.save();
+                self.notes.push(Note::Saved(r));
+            }
             Command::Apply(a) => {
                 match self.engine.apply(a) {
                     Ok(()) => {
@@ -290,6 +298,9 @@ impl<E: Engine> Loop<E> {
     }
 
     fn publish(&mut self, ms_per_step: f64, batch_steps: u32) {
+        if let Some(n) = self.engine.take_notice() {
+            self.notes.push(Note::Trouble(n));
+        }
         let snapshot = self.engine.snapshot();
         let gauges = self.engine.gauges();
         let phase_done = self.engine.phase_done();

@@ -6,7 +6,8 @@
 //! on every way out (a panic included, by ratatui's panic hook).
 
 use super::{CliError, count_arg, eta_arg, family_arg};
-use crate::app::{self, Engine, EngineError, Model, Worker, WorkerSettings};
+use crate::app::{self, Engine, EngineError, Model, RecordedSimulation, Worker, WorkerSettings};
+use crate::session::RecordPolicy;
 use crate::scene::{CdSettings, MdSettings, Method, Scene};
 use crate::shape::{Family, Shape};
 use crate::sim::MethodKind;
@@ -51,6 +52,13 @@ pub struct ExploreArgs {
     /// Start paused.
     #[arg(long)]
     pub paused: bool,
+    /// Do not record the session (by default it is recorded as it runs into a new
+    /// folder `<sessions>/<scene>-<date>-<time>/`).
+    #[arg(long)]
+    pub no_record: bool,
+    /// Folder under which sessions are recorded (default: `sessions`).
+    #[arg(long, value_name = "DIR", default_value = "sessions")]
+    pub sessions: PathBuf,
 }
 
 /// clap value parser for a method.
@@ -113,8 +121,20 @@ pub const NOT_A_TERMINAL: &str = "grains explore needs an interactive terminal, 
 pub fn run(a: ExploreArgs) -> Result<(), CliError> {
     let scene = scene_of(&a)?;
     require_terminal()?;
-    let engine = app::build(&scene).map_err(|e: EngineError| CliError::Failed(e.to_string()))?;
-    run_engine(&scene, engine, &a)
+    if a.no_record {
+        let engine =
+            app::build(&scene).map_err(|e: EngineError| CliError::Failed(e.to_string()))?;
+        return run_engine(&scene, engine, &a, None);
+    }
+    let sim = crate::sim::Simulation::new(&scene)
+        .map_err(|e| CliError::Failed(format!("cannot start the simulation: {e}")))?;
+    let dir = crate::session::new_session_dir(&a.sessions, &scene.name);
+    let engine = RecordedSimulation::start(sim, &dir, RecordPolicy::default()).map_err(|e| {
+        CliError::Failed(format!(
+            "cannot record the session: {e} (use --sessions DIR for another folder, or --no-record)"
+        ))
+    })?;
+    run_engine(&scene, engine, &a, Some(&dir))
 }
 
 /// `Err` with [`NOT_A_TERMINAL`] (exit code 2) unless standard input and output are
@@ -129,14 +149,23 @@ pub fn require_terminal() -> Result<(), CliError> {
 
 /// Runs the explorer on an engine already built for `scene`, in the real terminal,
 /// and restores the terminal on the way out (ratatui's panic hook does it on a panic).
-pub fn run_engine(scene: &Scene, engine: impl Engine, a: &ExploreArgs) -> Result<(), CliError> {
+/// `session` is the folder the engine records into, if it does.
+pub fn run_engine(
+    scene: &Scene,
+    engine: impl Engine,
+    a: &ExploreArgs,
+    session: Option<&std::path::Path>,
+) -> Result<(), CliError> {
     require_terminal()?;
     let settings = WorkerSettings {
         speed: a.speed.unwrap_or(WorkerSettings::default().speed),
         paused: a.paused,
         ..WorkerSettings::default()
     };
-    let mut model = Model::new(scene, &settings);
+    let mut model = match session {
+        Some(dir) => Model::recording(scene, &settings, dir),
+        None => Model::new(scene, &settings),
+    };
     let mut terminal = ratatui::try_init()
         .map_err(|e| CliError::Failed(format!("cannot set up the terminal: {e}")))?;
     // After ratatui's hook: a panic in the simulation is reported by the UI, which

@@ -166,7 +166,7 @@ pub static KEYMAP: &[Binding] = &[
         keys: &[Key::Char('w')],
         label: "w",
         message: Message::SaveSession,
-        description: "save the session",
+        description: "save the session (sync it to disk, say where)",
     },
     Binding {
         keys: &[Key::Char('?')],

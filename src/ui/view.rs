@@ -262,6 +262,10 @@ fn status_line(m: &Model, f: &mut Frame, area: Rect) {
     spans.push(Span::raw(knobs.join(" ")));
     spans.push(sep);
     spans.push(Span::raw(format!("×{} steps/frame", m.speed)));
+    if m.session.is_some() {
+        spans.push(Span::styled(" │ ", DIM));
+        spans.push(Span::styled("● rec", Style::new().fg(Color::Red)));
+    }
     f.render_widget(
         Paragraph::new(Line::from(spans)).wrap(Wrap { trim: true }),
         area,

@@ -478,7 +478,7 @@ fn help_toggles_and_quit_quits() {
 }
 
 #[test]
-fn png_key_writes_the_current_frame_and_session_key_says_it_is_not_available() {
+fn png_key_writes_the_current_frame_and_session_key_says_when_nothing_is_recorded() {
     let mut m = demo_model();
     let mut e = TestEngine::new(200, Family::Trimer, 0.3);
     for _ in 0..7 {
@@ -499,11 +499,17 @@ fn png_key_writes_the_current_frame_and_session_key_says_it_is_not_available() {
     let png = dir.join("snapshot-7.png");
     assert!(png.exists(), "{:?}", m.status);
     assert!(m.status.as_ref().unwrap().text.contains("snapshot-7.png"));
+    // An engine that does not record says so when asked to save.
     press(&mut m, ch('w'));
     app::perform(&mut m, &w, &dir);
+    let t = Instant::now();
+    while !m.status.as_ref().unwrap().text.contains("not saved") {
+        wait_update(&mut m, &w);
+        assert!(t.elapsed() < Duration::from_secs(10), "{:?}", m.status);
+    }
     assert_eq!(
         m.status.as_ref().unwrap().text,
-        "session saving is not available yet"
+        "session not saved: this run is not being recorded"
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
