@@ -33,6 +33,7 @@ pub enum SimError {
 }
 
 /// A user action on a running simulation; recorded in sessions with its step.
+// Variants are only ever appended: a session log stores the variant index.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub enum Action {
     /// Re-inscribe the reference packing with this η and compact again.
@@ -48,6 +49,10 @@ pub enum Action {
     SetMethod(MethodKind),
     /// Set a knob of the current method.
     SetKnob(Knob, Real),
+    /// Start this phase from the current state (what a headless run does for each
+    /// phase of its scene, in order; `Compact` and `Shear` start the scene's first
+    /// phase of that kind).
+    StartPhase(Phase),
 }
 
 /// CD or MD.
@@ -517,6 +522,10 @@ impl Simulation {
                 Ok(())
             }
             Action::SetKnob(k, v) => self.integrator.set_knob(k, v).map_err(SimError::Solver),
+            Action::StartPhase(p) => {
+                self.start_phase(p);
+                Ok(())
+            }
         }
     }
 }

@@ -7,8 +7,8 @@
 
 use crate::measure::Gauges;
 use crate::scene::Scene;
-use crate::sim::{Action, Simulation, Snapshot};
 use crate::session::{RecordPolicy, Recording};
+use crate::sim::{Action, Simulation, Snapshot};
 use crate::solver::StepReport;
 use std::path::{Path, PathBuf};
 

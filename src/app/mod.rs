@@ -397,6 +397,7 @@ fn note_text(n: &Note) -> (Level, String) {
         ),
         Note::Applied(Action::Compact) => (Level::Info, "compaction started".into()),
         Note::Applied(Action::Shear) => (Level::Info, "biaxial shear started".into()),
+        Note::Applied(Action::StartPhase(p)) => (Level::Info, format!("{} started", p.kind.name())),
         Note::Applied(Action::SetMethod(k)) => (
             Level::Info,
             format!(
@@ -444,7 +445,10 @@ fn receive(m: &mut Model, up: WorkerUpdate) {
     if m.updates == 1 && up.notes.is_empty() {
         match &m.session {
             Some(dir) => {
-                let text = format!("running, recording to {} — press ? for the keys", dir.display());
+                let text = format!(
+                    "running, recording to {} — press ? for the keys",
+                    dir.display()
+                );
                 m.say(Level::Info, text)
             }
             None => m.say(Level::Info, "running — press ? for the keys"),

@@ -7,8 +7,8 @@
 
 use super::{CliError, count_arg, eta_arg, family_arg};
 use crate::app::{self, Engine, EngineError, Model, RecordedSimulation, Worker, WorkerSettings};
-use crate::session::RecordPolicy;
 use crate::scene::{CdSettings, MdSettings, Method, Scene};
+use crate::session::RecordPolicy;
 use crate::shape::{Family, Shape};
 use crate::sim::MethodKind;
 use crate::ui::{self, RunOptions, TerminalEvents};

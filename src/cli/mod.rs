@@ -10,6 +10,7 @@ use clap::{Parser, Subcommand};
 
 pub mod explore;
 pub mod pack;
+pub mod replay;
 pub mod run;
 pub mod shape;
 
@@ -33,6 +34,8 @@ pub enum Command {
     Explore(explore::ExploreArgs),
     /// Run a scene headless: compaction and shear with a progress bar, metrics CSV, summary.
     Run(run::RunArgs),
+    /// Inspect a recorded session; verify it, branch it from a frame, or export a GIF.
+    Replay(replay::ReplayArgs),
 }
 
 /// Why a command failed.
@@ -87,6 +90,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Pack(a) => pack::run(a),
         Command::Explore(a) => explore::run(a),
         Command::Run(a) => run::run(a),
+        Command::Replay(a) => replay::run(a),
     }
 }
 

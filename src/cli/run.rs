@@ -9,8 +9,9 @@
 use super::{CliError, count_arg, eta_arg, family_arg, positive_arg};
 use crate::measure::Gauges;
 use crate::scene::{Method, PhaseKind, Scene};
+use crate::session::{RecordPolicy, Recording};
 use crate::shape::Family;
-use crate::sim::Simulation;
+use crate::sim::{Action, Simulation};
 use clap::Args;
 use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
@@ -58,6 +59,14 @@ pub struct RunArgs {
     /// Print the summary as JSON.
     #[arg(long)]
     pub json: bool,
+    /// Record the run as a session in this folder (must not exist or be empty): a
+    /// frame every 500 steps and at each phase end, gauge rows every --sample-every
+    /// steps; replay it with `grains replay DIR`.
+    #[arg(long, value_name = "DIR")]
+    pub record: Option<PathBuf>,
+    /// With --record: a frame (the full state) every K steps.
+    #[arg(long, value_name = "K", default_value_t = 500, requires = "record", value_parser = clap::value_parser!(u64).range(1..))]
+    pub frame_every: u64,
 }
 
 /// Applies the command-line overrides to a scene, re-validating what they touch.
@@ -187,6 +196,8 @@ pub struct Summary {
     pub capped_phases: Vec<String>,
     /// The metrics file, if written.
     pub metrics_csv: Option<String>,
+    /// The session folder, if the run was recorded.
+    pub session: Option<String>,
 }
 
 fn csv_row(s: &Sample, sim: &Simulation, time: f64) -> String {
@@ -229,7 +240,13 @@ fn csv_row(s: &Sample, sim: &Simulation, time: f64) -> String {
 /// Runs `grains run`.
 pub fn run(a: RunArgs) -> Result<(), CliError> {
     let scene = scene_with_overrides(&a)?;
-    let (summary, _) = run_scene(&scene, a.out.as_deref(), a.sample_every, !a.json)?;
+    let (summary, _) = run_scene_recorded(
+        &scene,
+        a.out.as_deref(),
+        a.sample_every,
+        !a.json,
+        a.record.as_deref().map(|d| (d, a.frame_every)),
+    )?;
     if a.json {
         println!(
             "{}",
@@ -271,6 +288,9 @@ fn print_summary(s: &Summary) {
     if let Some(m) = &s.metrics_csv {
         println!("  metrics written to {m}");
     }
+    if let Some(d) = &s.session {
+        println!("  session recorded in {d} (grains replay {d} --verify)");
+    }
 }
 
 /// Runs every phase of a scene; returns the summary and the samples.
@@ -280,8 +300,40 @@ pub fn run_scene(
     sample_every: u64,
     show_progress: bool,
 ) -> Result<(Summary, Vec<Sample>), CliError> {
+    run_scene_recorded(scene, out, sample_every, show_progress, None)
+}
+
+/// [`run_scene`], recording the run as a session in `record = (folder, frame every K
+/// steps)` if given (each phase is
+/// started by an [`Action::StartPhase`], so the session replays the run exactly).
+pub fn run_scene_recorded(
+    scene: &Scene,
+    out: Option<&std::path::Path>,
+    sample_every: u64,
+    show_progress: bool,
+    record: Option<(&std::path::Path, u64)>,
+) -> Result<(Summary, Vec<Sample>), CliError> {
     let t0 = Instant::now();
     let mut sim = Simulation::new(scene).map_err(|e| CliError::Input(e.to_string()))?;
+    let session_err = |e: crate::session::SessionError| match e {
+        crate::session::SessionError::Exists(_) => CliError::Input(e.to_string()),
+        _ => CliError::Failed(e.to_string()),
+    };
+    let mut rec = match record {
+        Some((dir, frame_every)) => Some(
+            Recording::create(
+                dir,
+                &mut sim,
+                rayon::current_num_threads(),
+                RecordPolicy {
+                    gauges_every: sample_every,
+                    frame_every,
+                },
+            )
+            .map_err(session_err)?,
+        ),
+        None => None,
+    };
     let mut csv = match out {
         Some(dir) => {
             std::fs::create_dir_all(dir)
@@ -306,7 +358,12 @@ pub fn run_scene(
     };
     let mut samples: Vec<Sample> = Vec::new();
     for (pi, phase) in scene.phases.iter().enumerate() {
-        sim.start_phase(*phase);
+        let start = Action::StartPhase(*phase);
+        sim.apply(start)
+            .map_err(|e| CliError::Failed(e.to_string()))?;
+        if let Some(r) = rec.as_mut() {
+            r.action(&sim, &start).map_err(session_err)?;
+        }
         let name = phase.kind.name();
         let bar = if terminal {
             let b = match phase.kind {
@@ -332,6 +389,9 @@ pub fn run_scene(
                     "numerical trouble at step {}: a non-finite position, velocity or force appeared (phase {name}); try a smaller time step",
                     r.step
                 )));
+            }
+            if let Some(r) = rec.as_mut() {
+                r.after_step(&mut sim).map_err(session_err)?;
             }
             let step = sim.world().step;
             let done = sim.phase().map(|p| p.done).unwrap_or(true);
@@ -414,6 +474,10 @@ pub fn run_scene(
     if let Some((mut w, path)) = csv {
         w.flush().map_err(|e| CliError::Failed(e.to_string()))?;
         summary.metrics_csv = Some(path.display().to_string());
+    }
+    if let Some(r) = rec {
+        summary.session = Some(r.dir().display().to_string());
+        r.finish(&mut sim).map_err(session_err)?;
     }
     summary.steps = sim.world().step;
     summary.wall_seconds = t0.elapsed().as_secs_f64();

@@ -135,10 +135,10 @@ impl Recording {
         let done = sim.phase().is_some_and(|p| p.done);
         let phase_ended = done && !self.phase_done;
         self.phase_done = done;
-        if step % self.policy.gauges_every == 0 || phase_ended {
+        if step.is_multiple_of(self.policy.gauges_every) || phase_ended {
             self.gauges(sim)?;
         }
-        if step % self.policy.frame_every == 0 || phase_ended {
+        if step.is_multiple_of(self.policy.frame_every) || phase_ended {
             self.frame(sim)?;
         }
         Ok(())

@@ -138,6 +138,9 @@ pub enum SessionError {
         "session folder '{0}' already exists and is not empty: choose another name or remove it"
     )]
     Exists(PathBuf),
+    /// The session folder does not exist (or is not a folder).
+    #[error("session folder '{0}' does not exist or is not a folder")]
+    NoFolder(PathBuf),
     /// A file every session has is missing.
     #[error(
         "session file '{file}' is missing: a session folder holds {MANIFEST_FILE}, {LOG_FILE} and {GAUGES_FILE}"
@@ -305,7 +308,10 @@ pub fn new_session_dir(root: &std::path::Path, scene: &str) -> PathBuf {
             }
         })
         .collect();
-    let base = format!("{}-{stamp}", if name.is_empty() { "session" } else { &name });
+    let base = format!(
+        "{}-{stamp}",
+        if name.is_empty() { "session" } else { &name }
+    );
     let mut dir = root.join(&base);
     let mut k = 2;
     while dir.exists() {

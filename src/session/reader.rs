@@ -92,9 +92,7 @@ impl SessionReader {
     /// missing folder, manifest or log, an invalid manifest, an unreadable file.
     pub fn open(dir: &Path) -> Result<SessionReader, SessionError> {
         if !dir.is_dir() {
-            return Err(SessionError::Missing {
-                file: dir.to_path_buf(),
-            });
+            return Err(SessionError::NoFolder(dir.to_path_buf()));
         }
         let manifest = Manifest::read(dir)?;
         let log_path = dir.join(LOG_FILE);

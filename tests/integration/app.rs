@@ -124,6 +124,7 @@ impl Engine for TestEngine {
             }
             Action::Compact => self.start("compaction"),
             Action::Shear => self.start("shear"),
+            Action::StartPhase(p) => self.start(p.kind.name()),
             Action::SetMethod(m) => {
                 self.method = m;
                 self.knobs = match m {

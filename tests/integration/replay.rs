@@ -49,11 +49,15 @@ fn record(dir: &Path) -> Vec<(u64, u64)> {
             assert!(sim.phase().unwrap().done, "compaction capped at 300 steps");
             act(&mut sim, &mut rec, Action::Shear);
             let tol = sim.integrator().knob(Knob::Tolerance).unwrap();
-            act(&mut sim, &mut rec, Action::SetKnob(Knob::Tolerance, tol / 2.0));
+            act(
+                &mut sim,
+                &mut rec,
+                Action::SetKnob(Knob::Tolerance, tol / 2.0),
+            );
         }
         sim.step();
         rec.after_step(&mut sim).unwrap();
-        if sim.world().step % 100 == 0 {
+        if sim.world().step.is_multiple_of(100) {
             hashes.push((sim.world().step, Replayable::state_hash(&sim)));
         }
     }
@@ -92,7 +96,7 @@ fn a_recorded_run_verifies_resumes_and_branches_bit_for_bit() {
     assert_eq!(Replayable::state_hash(&sim), hashes[4].1);
     while sim.world().step < 600 {
         sim.step();
-        if sim.world().step % 100 == 0 {
+        if sim.world().step.is_multiple_of(100) {
             let k = (sim.world().step / 100) as usize;
             assert_eq!(
                 Replayable::state_hash(&sim),
@@ -123,4 +127,185 @@ fn a_recorded_run_verifies_resumes_and_branches_bit_for_bit() {
     assert_eq!(report.steps_simulated, 100);
     std::fs::remove_dir_all(&dir).unwrap();
     std::fs::remove_dir_all(&new_dir).unwrap();
+}
+
+// ------------------------------------------------------------------ grains replay
+
+fn grains(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_grains"))
+        .args(args)
+        .output()
+        .expect("run grains")
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+/// The demo session committed in the repository.
+fn demo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/demo")
+}
+
+/// A copy of the demo session in a fresh temporary folder.
+fn demo_copy(name: &str) -> PathBuf {
+    let d = temp(name);
+    std::fs::create_dir_all(&d).unwrap();
+    for f in ["manifest.json", "log.bin", "gauges.csv"] {
+        std::fs::copy(demo().join(f), d.join(f)).unwrap();
+    }
+    d
+}
+
+#[test]
+fn the_demo_session_replays_and_verifies() {
+    let d = demo();
+    let out = grains(&["replay", d.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let s = text(&out.stdout);
+    assert!(s.contains("scene demo") && s.contains("frames"), "{s}");
+    let out = grains(&["replay", d.to_str().unwrap(), "--verify"]);
+    assert!(
+        out.status.success(),
+        "{}{}",
+        text(&out.stdout),
+        text(&out.stderr)
+    );
+    assert!(text(&out.stdout).contains("match bit for bit"));
+}
+
+#[test]
+fn branch_from_the_demo_then_verify_the_branch_and_export_a_gif() {
+    let new = temp("cli-branch");
+    let d = demo();
+    let out = grains(&[
+        "replay",
+        d.to_str().unwrap(),
+        "--resume-frame",
+        "8",
+        "--branch",
+        new.to_str().unwrap(),
+        "--method",
+        "md",
+        "--shear",
+        "--steps",
+        "300",
+        "--json",
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["steps_run"], 300);
+    let m = std::fs::read_to_string(new.join("manifest.json")).unwrap();
+    assert!(
+        m.contains("\"parent\"") && m.contains("\"frame_index\": 8"),
+        "{m}"
+    );
+    let out = grains(&["replay", new.to_str().unwrap(), "--verify", "--json"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["ok"], true);
+
+    let gif = new.join("b.gif");
+    let out = grains(&[
+        "replay",
+        new.to_str().unwrap(),
+        "--gif",
+        gif.to_str().unwrap(),
+        "--width-px",
+        "160",
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    use image::AnimationDecoder;
+    let dec = image::codecs::gif::GifDecoder::new(std::io::BufReader::new(
+        std::fs::File::open(&gif).unwrap(),
+    ))
+    .unwrap();
+    let frames = dec.into_frames().collect_frames().unwrap();
+    let reader = SessionReader::open(&new).unwrap();
+    assert_eq!(frames.len(), reader.frames().len());
+    assert_eq!(frames[0].buffer().width(), 160);
+    std::fs::remove_dir_all(&new).unwrap();
+}
+
+/// Runs `grains replay DIR [extra]` and expects exit code 2, no panic, and one line on
+/// stderr naming `file`.
+fn assert_bad_session(dir: &Path, extra: &[&str], file: &str) {
+    let mut args = vec!["replay", dir.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    let out = grains(&args);
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "one message: {err}");
+    assert!(err.contains(file), "names {file}: {err}");
+}
+
+#[test]
+fn bad_sessions_exit_2_with_one_message_naming_the_file() {
+    // Missing folder.
+    let missing = temp("missing");
+    assert_bad_session(&missing, &[], missing.to_str().unwrap());
+    // Not a session: a folder without a manifest.
+    let empty = temp("not-a-session");
+    std::fs::create_dir_all(&empty).unwrap();
+    std::fs::write(empty.join("notes.txt"), "hello").unwrap();
+    assert_bad_session(&empty, &["--verify"], "manifest.json");
+    // A flipped byte inside a record of the log.
+    let flipped = demo_copy("flipped");
+    let log = flipped.join("log.bin");
+    let mut bytes = std::fs::read(&log).unwrap();
+    let at = bytes.len() / 2;
+    bytes[at] ^= 0x10;
+    std::fs::write(&log, bytes).unwrap();
+    for extra in [&[][..], &["--verify"][..]] {
+        assert_bad_session(&flipped, extra, "log.bin");
+    }
+    // A wrong format version.
+    let version = demo_copy("version");
+    let m = version.join("manifest.json");
+    let text_m = std::fs::read_to_string(&m).unwrap();
+    std::fs::write(
+        &m,
+        text_m.replace("\"format_version\": 1", "\"format_version\": 7"),
+    )
+    .unwrap();
+    assert_bad_session(&version, &["--verify"], "manifest.json");
+    // A flipped byte in the manifest's JSON.
+    let manifest = demo_copy("manifest-byte");
+    let m = manifest.join("manifest.json");
+    let mut bytes = std::fs::read(&m).unwrap();
+    bytes[0] ^= 0x01; // '{' becomes 'z'
+    std::fs::write(&m, bytes).unwrap();
+    assert_bad_session(&manifest, &[], "manifest.json");
+    for d in [empty, flipped, version, manifest] {
+        std::fs::remove_dir_all(d).unwrap();
+    }
+}
+
+#[test]
+fn a_log_torn_by_a_crash_is_a_warning_and_what_is_before_it_verifies() {
+    let torn = demo_copy("torn");
+    let log = torn.join("log.bin");
+    let bytes = std::fs::read(&log).unwrap();
+    std::fs::write(&log, &bytes[..bytes.len() - 100]).unwrap();
+    let out = grains(&["replay", torn.to_str().unwrap(), "--verify"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let err = text(&out.stderr);
+    assert!(err.contains("WARNING") && err.contains("log.bin") && err.contains("byte"));
+    std::fs::remove_dir_all(&torn).unwrap();
+}
+
+#[test]
+fn a_divergence_exits_1_and_names_the_step_with_the_platform_note() {
+    // Change the scene's seed consistently: the log no longer matches the scene.
+    let d = demo_copy("diverge");
+    let m = d.join("manifest.json");
+    let t = std::fs::read_to_string(&m).unwrap();
+    std::fs::write(&m, t.replace("\"seed\": 1", "\"seed\": 2")).unwrap();
+    let out = grains(&["replay", d.to_str().unwrap(), "--verify"]);
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out.stderr));
+    let err = text(&out.stderr);
+    assert!(err.contains("diverged at frame 0 (step 0)"), "{err}");
+    assert!(err.contains("same thread count"), "{err}");
+    std::fs::remove_dir_all(&d).unwrap();
 }

@@ -1,0 +1,639 @@
+//! `grains replay DIR`: what a recorded session holds, and what can be done with it —
+//! verify it bit for bit (`--verify`), branch it from a frame with changed parameters
+//! (`--resume-frame K --branch NEWDIR …`), export its frames as an animated GIF
+//! (`--gif FILE`).
+//!
+//! Exit codes: 0 success; 1 a verification that found a divergence, or a file that
+//! cannot be written; 2 a bad session (missing folder or file, invalid manifest, wrong
+//! format version, a log action the simulation refuses) or bad arguments, with one
+//! message naming the file. A log read only up to a torn or corrupt record is not an
+//! error: everything before it is used and a WARNING names the file and byte offset.
+//!
+//! Verification re-simulates the session, which is bit-identical only with the same
+//! build of the program, on the same platform and with the same worker thread count
+//! as the recording: the thread pool is set to the manifest's count, and a divergence
+//! message says when the build or platform differ.
+
+use super::{CliError, eta_arg, family_arg, positive_arg};
+use crate::cli::explore::method_arg;
+use crate::draw::{Caption, Overlay, PackingView};
+use crate::render::{RenderOptions, render_rgba};
+use crate::session::{
+    self, Entry, LogProblem, Manifest, RecordPolicy, Recording, Replayable, SessionError,
+    SessionReader,
+};
+use crate::shape::Family;
+use crate::sim::{Action, MethodKind, Simulation, Snapshot};
+use crate::solver::Knob;
+use clap::Args;
+use std::io::IsTerminal;
+use std::ops::ControlFlow;
+use std::path::{Path, PathBuf};
+
+/// Arguments of `grains replay`.
+#[derive(Debug, Args)]
+pub struct ReplayArgs {
+    /// The session folder (holding manifest.json, log.bin, gauges.csv).
+    #[arg(value_name = "DIR")]
+    pub dir: PathBuf,
+    /// Re-simulate from the start applying the logged actions and compare the state
+    /// hash at every frame (exit code 1 on a divergence).
+    #[arg(long, conflicts_with_all = ["branch", "gif"])]
+    pub verify: bool,
+    /// Frame to branch from (0 = first; see the summary for the frames).
+    #[arg(long, value_name = "K", requires = "branch")]
+    pub resume_frame: Option<usize>,
+    /// New session folder for the branch (must not exist or be empty).
+    #[arg(long, value_name = "NEWDIR", requires = "resume_frame")]
+    pub branch: Option<PathBuf>,
+    /// Branch: re-inscribe with this η (and compact again).
+    #[arg(long, value_parser = eta_arg, allow_hyphen_values = true, requires = "branch")]
+    pub eta: Option<f64>,
+    /// Branch: re-inscribe with this family (and compact again).
+    #[arg(long, value_parser = family_arg, requires = "branch")]
+    pub family: Option<Family>,
+    /// Branch: switch the method (cd or md), keeping the state.
+    #[arg(long, value_parser = method_arg, requires = "branch")]
+    pub method: Option<MethodKind>,
+    /// Branch: CD NLGS tolerance.
+    #[arg(long, value_parser = positive_arg, requires = "branch")]
+    pub tolerance: Option<f64>,
+    /// Branch: time step (CD: in t0; MD: as a fraction of the contact time).
+    #[arg(long, value_parser = positive_arg, requires = "branch")]
+    pub dt: Option<f64>,
+    /// Branch: MD normal stiffness kn / p0.
+    #[arg(long, value_parser = positive_arg, requires = "branch")]
+    pub stiffness: Option<f64>,
+    /// Branch: start the scene's shear at the branch point.
+    #[arg(long, requires = "branch", conflicts_with = "compact")]
+    pub shear: bool,
+    /// Branch: start the scene's compaction at the branch point.
+    #[arg(long, requires = "branch")]
+    pub compact: bool,
+    /// Branch: steps to run (default: until the phase reaches its end).
+    #[arg(long, requires = "branch", value_parser = clap::value_parser!(u64).range(1..))]
+    pub steps: Option<u64>,
+    /// Export the frames as an animated GIF.
+    #[arg(long, value_name = "FILE")]
+    pub gif: Option<PathBuf>,
+    /// GIF frames per second (1 to 50).
+    #[arg(long, default_value_t = 10, requires = "gif", value_parser = clap::value_parser!(u32).range(1..=50))]
+    pub fps: u32,
+    /// GIF width in pixels (64 to 4096).
+    #[arg(long, default_value_t = 600, requires = "gif", value_parser = clap::value_parser!(u32).range(64..=4096))]
+    pub width_px: u32,
+    /// Print the result as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// A session error as a command error: writing is a failure (1), anything about the
+/// session read is bad input (2).
+fn session_err(e: SessionError) -> CliError {
+    match e {
+        SessionError::Io { action, .. } if !is_read(action) => CliError::Failed(e.to_string()),
+        SessionError::Encode { .. } => CliError::Failed(e.to_string()),
+        _ => CliError::Input(e.to_string()),
+    }
+}
+
+fn is_read(action: &str) -> bool {
+    matches!(action, "read" | "open" | "seek in")
+}
+
+/// Runs `grains replay`.
+pub fn run(a: ReplayArgs) -> Result<(), CliError> {
+    let reader = SessionReader::open(&a.dir).map_err(session_err)?;
+    if let Some(w) = reader.warning() {
+        // A torn last record is what a crash leaves: use what is before it. Anything
+        // else is corruption: show what is readable, then refuse.
+        if !matches!(
+            w.problem,
+            LogProblem::TornHeader { .. } | LogProblem::TornPayload { .. }
+        ) {
+            if !a.verify && a.branch.is_none() && a.gif.is_none() {
+                summary(&reader, a.json);
+            }
+            return Err(CliError::Input(format!(
+                "session log '{}' is corrupt at byte {}: {}; the {} records before it are readable (the summary shows them), the rest is ignored",
+                w.file.display(),
+                w.offset,
+                w.problem,
+                w.records_read
+            )));
+        }
+        eprintln!("{w}");
+    }
+    if a.verify {
+        return verify(&reader, a.json);
+    }
+    if let (Some(k), Some(new_dir)) = (a.resume_frame, &a.branch) {
+        branch(&reader, k, new_dir, &a)?;
+    }
+    if let Some(gif) = &a.gif {
+        export_gif(&reader, gif, a.fps, a.width_px, a.json)?;
+    }
+    if a.branch.is_none() && a.gif.is_none() {
+        summary(&reader, a.json);
+    }
+    Ok(())
+}
+
+/// A fresh simulation of the session's scene.
+fn fresh(reader: &SessionReader) -> Result<Simulation, CliError> {
+    Simulation::new(&reader.manifest().scene).map_err(|e| {
+        CliError::Input(format!(
+            "session manifest '{}': cannot build its scene: {e}",
+            reader.dir().join(session::MANIFEST_FILE).display()
+        ))
+    })
+}
+
+fn action_text(a: &Action) -> String {
+    match a {
+        Action::SetEta(e) => format!("η → {e}"),
+        Action::SetFamily(f) => format!("family → {}", f.name()),
+        Action::Compact => "compaction".into(),
+        Action::Shear => "shear".into(),
+        Action::StartPhase(p) => format!("phase {}", p.kind.name()),
+        Action::SetMethod(k) => format!("method → {}", k.name()),
+        Action::SetKnob(k, v) => format!("{} → {v:e}", k.name()),
+    }
+}
+
+fn summary(reader: &SessionReader, json: bool) {
+    let m = reader.manifest();
+    let s = &m.scene;
+    let frames = reader.frames();
+    let actions: Vec<(u64, &Action)> = reader.actions().collect();
+    let last_step = reader.entries().last().map(|e| e.step()).unwrap_or(0);
+    let gauge_rows = std::fs::read_to_string(reader.dir().join(session::GAUGES_FILE))
+        .map(|t| t.lines().count().saturating_sub(1))
+        .unwrap_or(0);
+    if json {
+        let v = serde_json::json!({
+            "session": reader.dir().display().to_string(),
+            "scene": s.name,
+            "family": s.family.name(),
+            "eta": s.eta,
+            "n": s.n,
+            "seed": m.seed,
+            "method": m.method.name(),
+            "program_version": m.program_version,
+            "platform": m.platform,
+            "created_utc": m.created_utc,
+            "parent": m.parent,
+            "frames": frames.iter().map(|f| serde_json::json!({
+                "index": f.index, "step": f.step, "state_hash": format!("{:016x}", f.state_hash),
+            })).collect::<Vec<_>>(),
+            "actions": actions.iter().map(|(step, a)| serde_json::json!({
+                "step": step, "action": a,
+            })).collect::<Vec<_>>(),
+            "last_step": last_step,
+            "log_bytes": reader.good_len(),
+            "gauge_rows": gauge_rows,
+            "warning": reader.warning().map(|w| w.to_string()),
+        });
+        println!("{v}");
+        return;
+    }
+    println!("session {}", reader.dir().display());
+    println!(
+        "  scene {}: {} ({}) η = {}, N = {}, seed {}, method {}",
+        s.name,
+        s.family.name(),
+        s.family.letter(),
+        s.eta,
+        s.n,
+        m.seed,
+        m.method.name()
+    );
+    println!(
+        "  recorded by grains {} on {}/{} with {} thread(s), {}",
+        m.program_version, m.platform.os, m.platform.arch, m.platform.threads, m.created_utc
+    );
+    if let Some(p) = &m.parent {
+        let changes: Vec<String> = p.changes.iter().map(action_text).collect();
+        println!(
+            "  branch of {} at frame {} (step {}), changes: {}",
+            p.session,
+            p.frame_index,
+            p.step,
+            if changes.is_empty() {
+                "none".into()
+            } else {
+                changes.join(", ")
+            }
+        );
+    }
+    match (frames.first(), frames.last()) {
+        (Some(a), Some(b)) => println!(
+            "  {} frames, steps {} to {}; {} actions; last step {last_step}",
+            frames.len(),
+            a.step,
+            b.step,
+            actions.len()
+        ),
+        _ => println!("  no frames; {} actions", actions.len()),
+    }
+    println!("  log {} bytes, {gauge_rows} gauge rows", reader.good_len());
+    for (step, a) in actions.iter().take(20) {
+        println!("    step {step:>8}  {}", action_text(a));
+    }
+    if actions.len() > 20 {
+        println!("    … {} more actions", actions.len() - 20);
+    }
+    if let Some(w) = reader.warning() {
+        println!("  {w}");
+    }
+}
+
+/// What a re-simulation must match to be bit-identical, for messages.
+fn identity_note(m: &Manifest) -> String {
+    let mut v = Vec::new();
+    let here = session::Platform::current(rayon::current_num_threads());
+    if m.program_version != env!("CARGO_PKG_VERSION") {
+        v.push(format!(
+            "recorded by grains {}, verified by grains {}",
+            m.program_version,
+            env!("CARGO_PKG_VERSION")
+        ));
+    }
+    if here.os != m.platform.os || here.arch != m.platform.arch {
+        v.push(format!(
+            "recorded on {}/{}, verified on {}/{}",
+            m.platform.os, m.platform.arch, here.os, here.arch
+        ));
+    }
+    if here.threads != m.platform.threads {
+        v.push(format!(
+            "recorded with {} thread(s), verified with {}",
+            m.platform.threads, here.threads
+        ));
+    }
+    let promise = "bit identity is promised only for the same build of grains, the same platform and the same thread count";
+    if v.is_empty() {
+        format!("{promise} (all match here, so this is a determinism bug)")
+    } else {
+        format!("{promise}: {}", v.join("; "))
+    }
+}
+
+/// Uses the recording's thread count for the simulation (the global pool can be set
+/// only once per process; if it was set already the note says what differs).
+fn match_threads(m: &Manifest) {
+    let _ = rayon::ThreadPoolBuilder::new()
+        .num_threads(m.platform.threads)
+        .build_global();
+}
+
+fn verify(reader: &SessionReader, json: bool) -> Result<(), CliError> {
+    let m = reader.manifest();
+    match_threads(m);
+    let mut sim = fresh(reader)?;
+    let mut rows = Vec::new();
+    let mut bad = None;
+    let played = session::replay(reader, &mut sim, |sim, f| {
+        let found = sim.state_hash();
+        let ok = found == f.state_hash;
+        if !json {
+            if ok {
+                println!(
+                    "frame {:>4}  step {:>8}  {:016x}  match",
+                    f.index, f.step, found
+                );
+            } else {
+                println!(
+                    "frame {:>4}  step {:>8}  recorded {:016x}, re-simulated {found:016x}  DIVERGED",
+                    f.index, f.step, f.state_hash
+                );
+            }
+        }
+        rows.push(serde_json::json!({
+            "index": f.index, "step": f.step, "ok": ok,
+            "recorded": format!("{:016x}", f.state_hash), "found": format!("{found:016x}"),
+        }));
+        if ok {
+            ControlFlow::Continue(())
+        } else {
+            bad = Some(*f);
+            ControlFlow::Break(())
+        }
+    })
+    .map_err(session_err)?;
+    let log = reader.log_path().display().to_string();
+    if json {
+        let v = serde_json::json!({
+            "session": reader.dir().display().to_string(),
+            "ok": bad.is_none(),
+            "frames_checked": rows.len(),
+            "start_step": played.start_step,
+            "steps_simulated": played.steps_simulated,
+            "first_divergence": bad.map(|f| f.step),
+            "frames": rows,
+            "note": identity_note(m),
+            "warning": reader.warning().map(|w| w.to_string()),
+        });
+        println!("{v}");
+    }
+    match bad {
+        None => {
+            if !json {
+                println!(
+                    "verified: {} frames of '{log}' match bit for bit ({} steps re-simulated from step {})",
+                    rows.len(),
+                    played.steps_simulated,
+                    played.start_step
+                );
+            }
+            Ok(())
+        }
+        Some(f) => Err(CliError::Failed(format!(
+            "session log '{log}': diverged at frame {} (step {}): recorded hash {:016x}, re-simulated {:016x}; the first {} frames matched. Platform note: {}",
+            f.index,
+            f.step,
+            f.state_hash,
+            sim.state_hash(),
+            f.index - reader.frames().first().map_or(0, |x| x.index),
+            identity_note(m)
+        ))),
+    }
+}
+
+/// The branch's changes, in the order they are applied: packing, method, knobs, phase.
+fn changes_of(a: &ReplayArgs) -> Vec<Action> {
+    let mut v = Vec::new();
+    if let Some(f) = a.family {
+        v.push(Action::SetFamily(f));
+    }
+    if let Some(e) = a.eta {
+        v.push(Action::SetEta(e));
+    }
+    if let Some(k) = a.method {
+        v.push(Action::SetMethod(k));
+    }
+    if let Some(t) = a.tolerance {
+        v.push(Action::SetKnob(Knob::Tolerance, t));
+    }
+    if let Some(t) = a.dt {
+        v.push(Action::SetKnob(Knob::TimeStep, t));
+    }
+    if let Some(k) = a.stiffness {
+        v.push(Action::SetKnob(Knob::Stiffness, k));
+    }
+    if a.compact {
+        v.push(Action::Compact);
+    }
+    if a.shear {
+        v.push(Action::Shear);
+    }
+    v
+}
+
+fn branch(
+    reader: &SessionReader,
+    k: usize,
+    new_dir: &Path,
+    a: &ReplayArgs,
+) -> Result<(), CliError> {
+    match_threads(reader.manifest());
+    let changes = changes_of(a);
+    let frame = reader.frames().get(k).copied().ok_or_else(|| {
+        CliError::Input(format!(
+            "--resume-frame {k}: session log '{}' holds {} frames (0 to {})",
+            reader.log_path().display(),
+            reader.frames().len(),
+            reader.frames().len().saturating_sub(1)
+        ))
+    })?;
+    let mut sim = fresh(reader)?;
+    let rec = session::branch(reader, k, new_dir, &changes, &mut sim).map_err(session_err)?;
+    let mut rec = Recording::continue_with(rec, &sim, RecordPolicy::default());
+    let done = |s: &Simulation| s.phase().is_none_or(|p| p.done);
+    if a.steps.is_none() && done(&sim) {
+        let _ = rec.finish(&mut sim);
+        return Err(CliError::Input(format!(
+            "frame {k} (step {}) is at the end of its phase, so there is nothing to run on: add --shear or --compact, or --steps N (the branch folder '{}' holds the branch point only)",
+            frame.step,
+            new_dir.display()
+        )));
+    }
+    let bar = (!a.json && std::io::stderr().is_terminal()).then(|| {
+        let b = indicatif::ProgressBar::new_spinner();
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{spinner} branch [{elapsed_precise}] {msg}")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
+        );
+        b
+    });
+    let start = sim.world().step;
+    let mut trouble = None;
+    loop {
+        let ran = sim.world().step - start;
+        if a.steps.map_or(done(&sim), |n| ran >= n) {
+            break;
+        }
+        let r = sim.step();
+        if r.non_finite {
+            trouble = Some(r.step);
+            break;
+        }
+        rec.after_step(&mut sim).map_err(session_err)?;
+        if let Some(b) = &bar
+            && sim.world().step.is_multiple_of(20)
+        {
+            b.set_message(format!(
+                "step {}  {}  εyy {:.4}",
+                sim.world().step,
+                sim.phase().map(|p| p.kind.name()).unwrap_or("idle"),
+                sim.strains().yy
+            ));
+            b.tick();
+        }
+    }
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    let end = sim.world().step;
+    let frames = {
+        rec.sync(&mut sim).map_err(session_err)?;
+        rec.frames()
+    };
+    let bytes = rec.log_bytes();
+    rec.finish(&mut sim).map_err(session_err)?;
+    if let Some(step) = trouble {
+        return Err(CliError::Failed(format!(
+            "branch '{}': non-finite values at step {step}: stopped (the session is kept up to that step); try a smaller time step",
+            new_dir.display()
+        )));
+    }
+    let changes_text: Vec<String> = changes.iter().map(action_text).collect();
+    if a.json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "branch": new_dir.display().to_string(),
+                "parent": reader.dir().display().to_string(),
+                "frame_index": k,
+                "from_step": frame.step,
+                "changes": changes,
+                "steps_run": end - start,
+                "end_step": end,
+                "frames": frames,
+                "log_bytes": bytes,
+            })
+        );
+    } else {
+        println!(
+            "branched {} from {} frame {k} (step {}), changes: {}; ran {} steps to step {end}; {frames} frames, {bytes} bytes of log",
+            new_dir.display(),
+            reader.dir().display(),
+            frame.step,
+            if changes_text.is_empty() {
+                "none".into()
+            } else {
+                changes_text.join(", ")
+            },
+            end - start
+        );
+    }
+    Ok(())
+}
+
+/// Visits every frame in order with the simulation holding that frame's state and the
+/// settings (method, knobs, family) the logged actions set before it.
+fn each_frame(
+    reader: &SessionReader,
+    sim: &mut Simulation,
+    mut f: impl FnMut(&mut Simulation, usize) -> Result<(), CliError>,
+) -> Result<(), CliError> {
+    for e in reader.entries() {
+        match e {
+            Entry::Action {
+                step,
+                action,
+                offset,
+            } => {
+                Replayable::apply(sim, action).map_err(|reason| {
+                    CliError::Input(
+                        SessionError::Replay {
+                            file: reader.log_path().to_path_buf(),
+                            offset: *offset,
+                            step: *step,
+                            reason,
+                        }
+                        .to_string(),
+                    )
+                })?;
+            }
+            Entry::Frame(info) => {
+                let fr = reader.frame(info.index).map_err(session_err)?;
+                sim.restore(fr.world, fr.contacts, fr.phase);
+                f(sim, info.index)?;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The caption of a frame: family, η, N, method, phase, strain, sin φ, ρ, Z, step.
+fn caption(s: &Snapshot, g: &crate::measure::Gauges) -> Caption {
+    Caption {
+        family: Some(s.family),
+        eta: Some(s.eta),
+        particles: Some(s.shapes.len()),
+        method: Some(s.method.to_uppercase()),
+        phase: Some(s.phase.to_string()),
+        strain: (s.phase == "shear").then_some(s.strains.yy),
+        sin_phi: Some(g.sin_phi),
+        rho: Some(g.packing_fraction),
+        z: Some(g.z),
+        note: Some(format!("step {}", s.step)),
+    }
+}
+
+/// Renders frame by frame into an animated GIF (looping), with a progress bar on a
+/// terminal. Every frame has the first frame's size (a GIF has one canvas): the
+/// packing is fitted into it as its walls move.
+fn export_gif(
+    reader: &SessionReader,
+    path: &Path,
+    fps: u32,
+    width: u32,
+    json: bool,
+) -> Result<(), CliError> {
+    use image::codecs::gif::{GifEncoder, Repeat};
+    let total = reader.frames().len();
+    if total == 0 {
+        return Err(CliError::Input(format!(
+            "session log '{}' holds no frame to export",
+            reader.log_path().display()
+        )));
+    }
+    let failed = |e: &dyn std::fmt::Display| {
+        CliError::Failed(format!("cannot write GIF '{}': {e}", path.display()))
+    };
+    let file = std::fs::File::create(path).map_err(|e| failed(&e))?;
+    let mut enc = GifEncoder::new_with_speed(std::io::BufWriter::new(file), 10);
+    enc.set_repeat(Repeat::Infinite).map_err(|e| failed(&e))?;
+    let bar = (!json && std::io::stderr().is_terminal()).then(|| {
+        let b = indicatif::ProgressBar::new(total as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template(
+                "GIF [{elapsed_precise}] {wide_bar} {pos}/{len} frames",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        b
+    });
+    let delay = image::Delay::from_numer_denom_ms(1000, fps);
+    let mut height = None;
+    let mut sim = fresh(reader)?;
+    each_frame(reader, &mut sim, |sim, _| {
+        let s = sim.snapshot();
+        let g = sim.gauges();
+        let view = PackingView {
+            shapes: &s.shapes,
+            centres: &s.positions,
+            angles: &s.angles,
+            frame_min: s.frame_min,
+            frame_max: s.frame_max,
+        };
+        let options = RenderOptions {
+            width_px: width,
+            height_px: height,
+            caption: Some(caption(&s, &g)),
+            legend: false,
+            ..RenderOptions::default()
+        };
+        let img = render_rgba(&view, &Overlay::default(), &options)?;
+        height.get_or_insert(img.height);
+        let buf = image::RgbaImage::from_raw(img.width, img.height, img.data)
+            .ok_or_else(|| failed(&"a rendered frame has the wrong size"))?;
+        enc.encode_frame(image::Frame::from_parts(buf, 0, 0, delay))
+            .map_err(|e| failed(&e))?;
+        if let Some(b) = &bar {
+            b.inc(1);
+        }
+        Ok(())
+    })?;
+    drop(enc);
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    let bytes = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
+    if json {
+        println!(
+            "{}",
+            serde_json::json!({"gif": path.display().to_string(), "frames": total, "fps": fps,
+                "width_px": width, "height_px": height, "bytes": bytes})
+        );
+    } else {
+        println!(
+            "wrote {} ({total} frames, {width}×{} px, {fps} frames/s, {bytes} bytes)",
+            path.display(),
+            height.unwrap_or(0)
+        );
+    }
+    Ok(())
+}
