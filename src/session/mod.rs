@@ -91,6 +91,17 @@
 //! *Branch* starts a new session from a frame of an old one: its log holds the old
 //! actions before the frame, a copy of the frame, then the changes (actions at the
 //! frame's step); its manifest names the parent.
+//!
+//! ## Recording a live run
+//!
+//! [`Recording`] records a [`crate::sim::Simulation`] as it runs (the explorer and
+//! `grains run --record` use it): the first frame and gauge row at creation, each
+//! accepted action at its step, a frame every [`RecordPolicy::frame_every`] steps
+//! (default 500) and whenever a phase reaches its end, a gauge row every
+//! [`RecordPolicy::gauges_every`] steps, and a last frame when it is finished.
+//! Verification is bit-identical only for the same build, platform and worker thread
+//! count as the recording (`platform` in the manifest); `grains replay --verify` sets
+//! the thread count from the manifest and says what differs when a frame diverges.
 
 mod hash;
 mod live;

@@ -309,3 +309,54 @@ fn a_divergence_exits_1_and_names_the_step_with_the_platform_note() {
     assert!(err.contains("same thread count"), "{err}");
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+#[test]
+fn the_explorer_worker_records_its_session_and_w_says_where() {
+    use grains::app::{self, Command as Cmd, Message, Model, RecordedSimulation, Worker};
+    use std::time::{Duration, Instant};
+    let dir = temp("explorer");
+    let scene = small_scene();
+    let engine = RecordedSimulation::start(Simulation::new(&scene).unwrap(), &dir, POLICY).unwrap();
+    let settings = app::WorkerSettings {
+        speed: 50,
+        ..Default::default()
+    };
+    let mut m = Model::recording(&scene, &settings, &dir);
+    assert!(m.status.as_ref().unwrap().text.contains("recording to"));
+    {
+        let w = Worker::spawn(engine, settings);
+        w.send(Cmd::Apply(Action::Compact));
+        let t = Instant::now();
+        while m.latest.as_ref().is_none_or(|l| l.snapshot.step < 150) {
+            app::poll(&mut m, &w);
+            assert!(t.elapsed() < Duration::from_secs(20), "no progress");
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        app::update(&mut m, Message::SaveSession);
+        app::perform(&mut m, &w, &dir);
+        while !m.status.as_ref().unwrap().text.contains("session saved in") {
+            app::poll(&mut m, &w);
+            assert!(t.elapsed() < Duration::from_secs(20), "{:?}", m.status);
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        assert!(
+            m.status
+                .as_ref()
+                .unwrap()
+                .text
+                .contains(&dir.display().to_string())
+        );
+        // Dropping the worker closes the session with a last frame.
+    }
+    let reader = SessionReader::open(&dir).unwrap();
+    assert!(reader.warning().is_none());
+    assert!(reader.frames().len() >= 3, "{:?}", reader.frames());
+    assert_eq!(
+        reader.actions().next().map(|(s, a)| (s, *a)),
+        Some((0, Action::Compact))
+    );
+    let mut sim = Simulation::new(&reader.manifest().scene).unwrap();
+    let report = verify(&reader, &mut sim).unwrap();
+    assert!(report.ok(), "{report:?}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
