@@ -91,8 +91,20 @@
 //! *Branch* starts a new session from a frame of an old one: its log holds the old
 //! actions before the frame, a copy of the frame, then the changes (actions at the
 //! frame's step); its manifest names the parent.
+//!
+//! ## Recording a live run
+//!
+//! [`Recording`] records a [`crate::sim::Simulation`] as it runs (the explorer and
+//! `grains run --record` use it): the first frame and gauge row at creation, each
+//! accepted action at its step, a frame every [`RecordPolicy::frame_every`] steps
+//! (default 500) and whenever a phase reaches its end, a gauge row every
+//! [`RecordPolicy::gauges_every`] steps, and a last frame when it is finished.
+//! Verification is bit-identical only for the same build, platform and worker thread
+//! count as the recording (`platform` in the manifest); `grains replay --verify` sets
+//! the thread count from the manifest and says what differs when a frame diverges.
 
 mod hash;
+mod live;
 pub mod log;
 mod manifest;
 mod reader;
@@ -100,6 +112,7 @@ mod recorder;
 mod replay;
 
 pub use hash::{Fnv1a, state_hash};
+pub use live::{RecordPolicy, Recording};
 pub use log::{LogProblem, LogWarning, Record};
 pub use manifest::{FORMAT_VERSION, Manifest, Parent, Platform};
 pub use reader::{Entry, Frame, FrameInfo, SessionReader};
@@ -136,6 +149,9 @@ pub enum SessionError {
         "session folder '{0}' already exists and is not empty: choose another name or remove it"
     )]
     Exists(PathBuf),
+    /// The session folder does not exist (or is not a folder).
+    #[error("session folder '{0}' does not exist or is not a folder")]
+    NoFolder(PathBuf),
     /// A file every session has is missing.
     #[error(
         "session file '{file}' is missing: a session folder holds {MANIFEST_FILE}, {LOG_FILE} and {GAUGES_FILE}"
@@ -278,4 +294,40 @@ fn sync_dir(dir: &std::path::Path) -> Result<(), SessionError> {
     #[cfg(not(unix))]
     let _ = dir;
     Ok(())
+}
+
+/// A folder for a new session of the scene `scene` under `root`:
+/// `<root>/<scene>-<YYYYMMDD>-<hhmmss>` (UTC, now), with `-2`, `-3`… appended if that
+/// folder already exists. The scene name is kept to letters, digits, `-` and `_`.
+pub fn new_session_dir(root: &std::path::Path, scene: &str) -> PathBuf {
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs())
+        .unwrap_or(0);
+    let stamp: String = manifest::utc_string(now)
+        .chars()
+        .filter(|c| c.is_ascii_digit() || *c == 'T')
+        .map(|c| if c == 'T' { '-' } else { c })
+        .collect();
+    let name: String = scene
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    let base = format!(
+        "{}-{stamp}",
+        if name.is_empty() { "session" } else { &name }
+    );
+    let mut dir = root.join(&base);
+    let mut k = 2;
+    while dir.exists() {
+        dir = root.join(format!("{base}-{k}"));
+        k += 1;
+    }
+    dir
 }

@@ -6,5 +6,6 @@ mod md;
 mod methods;
 mod packing;
 mod render;
+mod replay;
 mod session;
 mod shape;
