@@ -261,7 +261,11 @@ fn status_line(m: &Model, f: &mut Frame, area: Rect) {
         None => spans.push(Span::styled("starting", DIM)),
     }
     spans.push(sep.clone());
-    let knobs: Vec<String> = m.knobs.iter().map(|(k, v)| knob_text(m.method, *k, *v)).collect();
+    let knobs: Vec<String> = m
+        .knobs
+        .iter()
+        .map(|(k, v)| knob_text(m.method, *k, *v))
+        .collect();
     spans.push(Span::raw(knobs.join(" ")));
     spans.push(sep);
     spans.push(Span::raw(format!("×{} steps/frame", m.speed)));
