@@ -353,7 +353,9 @@ impl PhaseKind {
 /// When a phase ends.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct EndCriteria {
-    /// Compaction: Ek / (N p0 ⟨d⟩²) below this (default 1e-8).
+    /// Compaction: Ek / (N p0 ⟨d⟩²) below this (default 1e-6: grains then move at
+    /// ~1e-3 ⟨d⟩/t0, the velocity noise CD leaves at its default tolerance — measured:
+    /// N = 1000 disks sit at 1e-7 with ρ constant to 1e-6 for thousands of t0).
     pub kinetic_energy: Real,
     /// Compaction: |Δρ| / ρ over `window` below this (default 1e-4).
     pub packing_fraction_change: Real,
@@ -368,7 +370,7 @@ pub struct EndCriteria {
 impl Default for EndCriteria {
     fn default() -> Self {
         EndCriteria {
-            kinetic_energy: 1e-8,
+            kinetic_energy: 1e-6,
             packing_fraction_change: 1e-4,
             window: 2.0,
             vertical_strain: 0.3,
