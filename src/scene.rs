@@ -441,7 +441,7 @@ impl Scene {
     pub fn from_toml(text: &str, file: &str) -> Result<Scene, SceneError> {
         let spec: SceneSpec = toml::from_str(text).map_err(|e| SceneError::Syntax {
             file: file.to_string(),
-            message: e.to_string().trim_end().replace('\n', " | "),
+            message: syntax_message(text, &e),
         })?;
         spec.validate(file)
     }
@@ -449,6 +449,27 @@ impl Scene {
     /// "cd" or "md".
     pub fn method_name(&self) -> &'static str {
         self.method.name()
+    }
+}
+
+/// One line for a TOML error: `line L, column C (`the line`): what is wrong`. The
+/// parser's own rendering spreads the quoted line and a caret over several lines; a
+/// one-line message keeps `grains run`'s error a single statement while still naming
+/// the key (the quoted line, or the table of a missing key) and the position.
+fn syntax_message(text: &str, e: &toml::de::Error) -> String {
+    let what = e.message().trim().replace('\n', " ");
+    match e.span().and_then(|s| text.get(..s.start)) {
+        Some(before) => {
+            let line = before.matches('\n').count() + 1;
+            let column = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
+            let source = text.lines().nth(line - 1).unwrap_or("").trim();
+            if source.is_empty() {
+                format!("line {line}, column {column}: {what}")
+            } else {
+                format!("line {line}, column {column} (`{source}`): {what}")
+            }
+        }
+        None => what,
     }
 }
 

@@ -5,5 +5,6 @@ mod contact;
 mod md;
 mod packing;
 mod render;
+mod scene;
 mod session;
 mod shape;
