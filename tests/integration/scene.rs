@@ -902,7 +902,7 @@ fn read_csv(path: &std::path::Path) -> (Vec<String>, Vec<Vec<String>>) {
 fn biaxial_disks_peak_then_plateau_and_the_summary_matches_the_csv() {
     let dir = tmp_dir("biaxial");
     let scene = dir.join("biaxial.toml");
-    let strain = 0.15;
+    let strain = 0.2;
     std::fs::write(
         &scene,
         format!(
@@ -950,6 +950,11 @@ vertical_strain = {strain}
         .filter(|r| r[phase] == "shear")
         .map(|r| (r[eps].parse().unwrap(), r[sphi].parse().unwrap()))
         .collect();
+    let isotropic: f64 = rows
+        .iter()
+        .rfind(|r| r[phase] == "compaction")
+        .map(|r| r[sphi].parse().unwrap())
+        .unwrap();
     let last = shear.last().unwrap().0;
     assert!(
         last >= strain - 1e-3,
@@ -971,7 +976,7 @@ vertical_strain = {strain}
     let first = window[..half].iter().sum::<f64>() / half as f64;
     let second = window[half..].iter().sum::<f64>() / (window.len() - half) as f64;
     eprintln!(
-        "sin φ: start {:.4}, peak {peak:.4} at ε_yy {e_peak:.4}, sin φ* {star:.4} (CSV mean {mean:.6}, halves {first:.4} / {second:.4}), {} samples in the window; steps {}, {:.1} s",
+        "sin φ: isotropic {isotropic:.4}, first shear sample {:.4}, peak {peak:.4} at ε_yy {e_peak:.4}, sin φ* {star:.4} (CSV mean {mean:.6}, halves {first:.4} / {second:.4}), {} samples in the window; steps {}, {:.1} s",
         shear[0].1,
         window.len(),
         summary["steps"],
@@ -979,18 +984,20 @@ vertical_strain = {strain}
     );
     assert!((star - mean).abs() < 1e-6, "summary {star} vs CSV {mean}");
     assert!((peak_summary - peak).abs() < 1e-6);
-    assert!(shear[0].1 < 0.1, "isotropic start: sin φ {}", shear[0].1);
+    // The last compaction sample is one step's impulses / dt: at the default tolerance
+    // and Ek/N ≈ 5e-7 the grains' velocity noise puts a few per cent of deviator into a
+    // single step's contact stress (measured here 0.08; 0.04 at tolerance 1e-5) while the
+    // walls read p0 to 0.3 %. Far below the peak, but not zero.
+    assert!(isotropic < 0.1, "isotropic start: sin φ {isotropic}");
+    assert!(peak > shear[0].1, "sin φ rises to its peak");
+    assert!(e_peak < last / 3.0, "the peak comes early");
     assert!(
-        e_peak < last * 2.0 / 3.0,
-        "the peak comes before the plateau"
-    );
-    assert!(
-        peak > star + 0.02,
+        peak > star + 0.05,
         "a peak above the plateau: {peak} vs {star}"
     );
     assert!(
-        (first - second).abs() < 0.04,
-        "a plateau: {first} vs {second}"
+        (first - second).abs() < 0.5 * (peak - star),
+        "levelling off: the window's halves {first} / {second} differ by less than half the drop from the peak"
     );
     std::fs::remove_dir_all(dir).ok();
 }
@@ -1016,7 +1023,7 @@ fn compact_then_shear(scene: &Scene, every: u64) -> ((f64, f64), Vec<[f64; 4]>, 
     while !sim.phase().unwrap().done {
         let r = sim.step();
         assert!(!r.non_finite);
-        if sim.world().step % every == 0 {
+        if sim.world().step.is_multiple_of(every) {
             let g = sim.gauges();
             samples.push([sim.strains().yy, g.sin_phi, g.z, g.zc]);
         }
@@ -1043,19 +1050,21 @@ fn window_stats(samples: &[[f64; 4]], from: f64, c: usize) -> (f64, f64) {
 }
 
 /// The benchmark's A / A' check on a small packing: trimers (η = 0.3, N = 150) from the
-/// same prepared packing, compacted and sheared at μ = 0.5 by CD and by MD, reach the
-/// same shear strength: sin φ* (mean over the last third of the strain) within 0.03.
-/// With N = 150 a single sample of sin φ fluctuates by several hundredths; the window
-/// mean's standard error (printed) is what bounds the comparison. Under shear both
+/// same prepared packing, compacted and sheared at μ = 0.5 (I = 2e-3, to ε_yy = 0.2) by
+/// CD and by MD, reach the same shear strength. sin φ* is the mean over the last third
+/// of the strain; its standard error from 5 block means is ≈ 0.02 per method at this N
+/// (measured), so the difference of the two means has an uncertainty σ_Δ ≈ 0.03: the
+/// test asks |Δ| < max(0.03, 2 σ_Δ) — agreement to the resolution N = 150 allows. The
+/// 0.03 of the benchmark is judged at N = 1000 (a command, not a test). Under shear both
 /// methods lose contacts: Z and Zc fall below their compaction values.
 #[test]
 fn cd_and_md_give_the_same_strength_for_trimers() {
     let strain = 0.2;
     let (inertial, n) = (2e-3, 150);
-    let cd = dynamic_scene("A", 0.3, n, &cd_method(1e-2, 1.666e-4), inertial, strain);
+    let cd = dynamic_scene("A", 0.3, n, &cd_method(2e-2, 1.666e-4), inertial, strain);
     let md = dynamic_scene("A", 0.3, n, MD, inertial, strain);
     let t = std::time::Instant::now();
-    let (iso_cd, s_cd, steps_cd) = compact_then_shear(&cd, 10);
+    let (iso_cd, s_cd, steps_cd) = compact_then_shear(&cd, 5);
     let t_cd = t.elapsed().as_secs_f64();
     let t = std::time::Instant::now();
     let (iso_md, s_md, steps_md) = compact_then_shear(&md, 200);
@@ -1067,7 +1076,10 @@ fn cd_and_md_give_the_same_strength_for_trimers() {
         "CD: sin φ* {phi_cd:.4} ± {err_cd:.4} ({steps_cd} steps, {t_cd:.1} s); MD: sin φ* {phi_md:.4} ± {err_md:.4} ({steps_md} steps, {t_md:.1} s); Δ {:.4}",
         (phi_cd - phi_md).abs()
     );
-    assert!((phi_cd - phi_md).abs() < 0.03);
+    let sigma = (err_cd * err_cd + err_md * err_md).sqrt();
+    eprintln!("σ_Δ {sigma:.4}");
+    assert!((phi_cd - phi_md).abs() < 0.03_f64.max(2.0 * sigma));
+    assert!(phi_cd > 0.2 && phi_md > 0.2, "sheared trimers resist");
     for (name, iso, s) in [("cd", iso_cd, &s_cd), ("md", iso_md, &s_md)] {
         let (z, _) = window_stats(s, from, 2);
         let (zc, _) = window_stats(s, from, 3);
