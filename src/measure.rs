@@ -15,6 +15,16 @@
 //! makes the identity with the boundary stress exact at static equilibrium; the
 //! particle–particle sum alone misses a layer of half a grain along each wall, about
 //! ⟨d⟩/W of the stress (3 % for N = 1 000). Sign: compression positive.
+//!
+//! **One step's stress is not an average.** Away from exact rest the identity with the
+//! boundary stress misses the inertia term `Σ x_i ⊗ m_i a_i`, and in CD the forces of
+//! a step are its impulses / dt, so the grains' velocity noise enters with the lever
+//! arm of the whole frame. Measured (integration tests): at rest (tolerance 1e-5,
+//! Ek/N < 1e-9 p0⟨d⟩²) contact and wall stress agree to 1e-4; at the default end of
+//! compaction (tolerance 1.666e-4, Ek/N ≈ 5e-7) one step's contact stress of 250 disks
+//! carries sin φ ≈ 0.08 (0.04 at tolerance 1e-5) while the walls read p0 to 0.3 %;
+//! under quasi-static shear means over 50 steps agree to < 0.5 %. Steady-state values
+//! (sin φ*) are means over many steps, which is what they need.
 
 pub use crate::contact::ContactForce;
 use crate::contact::{ContactKind, ContactSet, pair_of_key};
