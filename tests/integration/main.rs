@@ -7,5 +7,6 @@ mod methods;
 mod packing;
 mod render;
 mod replay;
+mod scene;
 mod session;
 mod shape;
