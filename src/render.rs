@@ -3,12 +3,17 @@
 //! (caption band above the packing, legend band below), text (in [`text`]), PNG output
 //! and straight-alpha RGBA bytes for other displays (the terminal view).
 //!
+//! [`overlay`] computes, from a state, the per-particle and per-contact quantities that
+//! pictures colour by; [`vtk`] writes the same quantities for ParaView.
+//!
 //! Outlines are exact: arcs become cubic Béziers of at most 90° (radial error below
 //! 3e-4 of the radius, far below a pixel), filled with anti-aliasing. This module does
 //! not decide what is drawn, nor which words a caption or legend holds; `draw` does.
 //! It only places and rasterises them.
 
+pub mod overlay;
 pub mod text;
+pub mod vtk;
 
 use crate::draw::{
     BACKGROUND, Caption, ColourMode, DEFAULT_FORCE_THRESHOLD, EDGE, Legend, LegendItem, Overlay,
@@ -40,6 +45,14 @@ pub enum RenderError {
     /// The overlay lacks what the colour mode needs.
     #[error(transparent)]
     Overlay(#[from] OverlayError),
+    /// Writing an export (VTK) failed.
+    #[error("cannot write '{path}': {reason}")]
+    WriteFile {
+        /// Target file.
+        path: String,
+        /// Cause.
+        reason: String,
+    },
     /// Encoding or writing failed.
     #[error("cannot write PNG '{path}': {reason}")]
     Write {

@@ -12,6 +12,7 @@ pub mod explore;
 pub mod pack;
 pub mod run;
 pub mod shape;
+pub mod snapshot;
 
 /// grains: particle shape and the packing and strength of 2D granular media.
 #[derive(Debug, Parser)]
@@ -33,6 +34,9 @@ pub enum Command {
     Explore(explore::ExploreArgs),
     /// Run a scene headless: compaction and shear with a progress bar, metrics CSV, summary.
     Run(run::RunArgs),
+    /// Run a scene's compaction (and shear to a strain) headless and write a picture of
+    /// the final state, optionally with its ParaView (VTK) export.
+    Snapshot(snapshot::SnapshotArgs),
 }
 
 /// Why a command failed.
@@ -87,6 +91,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Pack(a) => pack::run(a),
         Command::Explore(a) => explore::run(a),
         Command::Run(a) => run::run(a),
+        Command::Snapshot(a) => snapshot::run(a),
     }
 }
 

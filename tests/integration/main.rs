@@ -8,3 +8,4 @@ mod packing;
 mod render;
 mod session;
 mod shape;
+mod snapshot;

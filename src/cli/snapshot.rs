@@ -1,0 +1,265 @@
+//! `grains snapshot`: runs a scene's compaction (and shear to a strain, if asked)
+//! headless, then writes one picture of the final state (PNG, any colour mode, with
+//! caption and legend) and optionally its ParaView export (legacy VTK: particles and
+//! contacts, and particle outlines in a second file).
+//!
+//! [`write_outputs`] needs only a state — a `World`, its `ContactSet` and the contact
+//! forces — so the same files can be written from a session frame or the explorer.
+//! This command records nothing and prints no time series (that is `grains run`).
+
+use super::run::{RunArgs, scene_with_overrides};
+use super::{CliError, count_arg, eta_arg, family_arg, positive_arg};
+use crate::contact::{ContactForce, ContactSet};
+use crate::draw::{Caption, ColourMode};
+use crate::measure::NetworkOptions;
+use crate::render::overlay::{StateOverlay, world_view};
+use crate::render::{RenderOptions, render_packing, vtk};
+use crate::scene::PhaseKind;
+use crate::shape::Family;
+use crate::sim::Simulation;
+use crate::world::World;
+use clap::Args;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Arguments of `grains snapshot`.
+#[derive(Debug, Args)]
+pub struct SnapshotArgs {
+    /// A built-in scene: demo, compaction, biaxial (default: biaxial).
+    pub scene_name: Option<String>,
+    /// A scene file (TOML) instead of a built-in scene.
+    #[arg(long, conflicts_with = "scene_name")]
+    pub scene: Option<PathBuf>,
+    /// Override the family.
+    #[arg(long, value_parser = family_arg)]
+    pub family: Option<Family>,
+    /// Override η (a number, or eta0).
+    #[arg(long, value_parser = eta_arg, allow_hyphen_values = true)]
+    pub eta: Option<f64>,
+    /// Override the number of particles.
+    #[arg(short = 'n', long = "particles", value_parser = count_arg)]
+    pub n: Option<usize>,
+    /// Override the seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Override the method: cd or md.
+    #[arg(long, value_parser = ["cd", "md"])]
+    pub method: Option<String>,
+    /// The state to picture: the end of compaction, or shear up to --strain.
+    #[arg(long, value_parser = ["compaction", "shear"])]
+    pub phase: Option<String>,
+    /// Vertical strain of the shear to stop at (implies --phase shear; default: the
+    /// scene's final shear strain).
+    #[arg(long, value_parser = positive_arg)]
+    pub strain: Option<f64>,
+    /// The PNG to write.
+    #[arg(long)]
+    pub png: PathBuf,
+    /// Colouring: family, pressure, rattlers, contacts, forces (or force-chains).
+    #[arg(long, value_parser = mode_arg, default_value = "force-chains")]
+    pub mode: ColourMode,
+    /// Width of the picture in pixels (16 to 16384).
+    #[arg(long, default_value_t = 1200, value_parser = clap::value_parser!(u32).range(16..=16384))]
+    pub width_px: u32,
+    /// Also write particles and contacts as legacy VTK (ParaView) to this file.
+    #[arg(long)]
+    pub vtk: Option<PathBuf>,
+    /// Also write the particle outlines as VTK polygons to this file.
+    #[arg(long)]
+    pub vtk_outlines: Option<PathBuf>,
+}
+
+fn mode_arg(s: &str) -> Result<ColourMode, String> {
+    s.parse()
+}
+
+/// What to write from a state.
+#[derive(Clone, Debug)]
+pub struct Outputs<'a> {
+    /// The picture, with its options (the overlay is computed from the state).
+    pub png: Option<(&'a Path, RenderOptions)>,
+    /// Particles and contacts (VTK).
+    pub vtk: Option<&'a Path>,
+    /// Particle outlines (VTK).
+    pub vtk_outlines: Option<&'a Path>,
+    /// The VTK files' title line.
+    pub title: String,
+}
+
+/// Writes the picture and exports of one state: `forces[k]` belongs to
+/// `contacts.points[k]`; `network` decides force-bearing contacts and rattlers.
+pub fn write_outputs(
+    world: &World,
+    contacts: &ContactSet,
+    forces: &[ContactForce],
+    network: &NetworkOptions,
+    out: &Outputs,
+) -> Result<StateOverlay, CliError> {
+    let data = StateOverlay::compute(world, contacts, forces, network);
+    if let Some((path, options)) = &out.png {
+        render_packing(&world_view(world), &data.overlay(), options)?.save_png(path)?;
+    }
+    if let Some(path) = out.vtk {
+        vtk::save(path, |w| vtk::write_contacts(w, world, &data, &out.title))?;
+    }
+    if let Some(path) = out.vtk_outlines {
+        vtk::save(path, |w| vtk::write_outlines(w, world, &data, &out.title))?;
+    }
+    Ok(data)
+}
+
+/// Steps the current phase until `stop` says so, with a spinner on a terminal (plain
+/// lines every 5 s otherwise).
+fn run_phase(
+    sim: &mut Simulation,
+    label: &str,
+    stop: &dyn Fn(&Simulation) -> bool,
+) -> Result<(), CliError> {
+    let bar = std::io::stderr().is_terminal().then(|| {
+        let b = indicatif::ProgressBar::new_spinner();
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{spinner} {prefix} [{elapsed_precise}] {msg}")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
+        );
+        b.set_prefix(label.to_string());
+        b
+    });
+    let mut last = Instant::now();
+    loop {
+        let r = sim.step();
+        if r.non_finite {
+            return Err(CliError::Failed(format!(
+                "numerical trouble at step {} ({label}): a non-finite position, velocity or force appeared; try a smaller time step",
+                r.step
+            )));
+        }
+        if stop(sim) {
+            break;
+        }
+        if last.elapsed().as_secs_f64() > if bar.is_some() { 0.2 } else { 5.0 } {
+            let msg = format!(
+                "step {}  ε_yy {:.4}  contacts {}",
+                sim.world().step,
+                sim.strains().yy,
+                r.contacts
+            );
+            match &bar {
+                Some(b) => {
+                    b.set_message(msg);
+                    b.tick();
+                }
+                None => eprintln!("{label}: {msg}"),
+            }
+            last = Instant::now();
+        }
+    }
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    Ok(())
+}
+
+/// Runs `grains snapshot`.
+pub fn run(a: SnapshotArgs) -> Result<(), CliError> {
+    let shear = match (a.phase.as_deref(), a.strain) {
+        (Some("compaction"), Some(e)) => {
+            return Err(CliError::Input(format!(
+                "--strain {e} needs --phase shear (compaction has no imposed strain)"
+            )));
+        }
+        (Some("shear"), _) | (None, Some(_)) => true,
+        _ => false,
+    };
+    let run_args = RunArgs {
+        scene_name: a.scene_name.clone(),
+        scene: a.scene.clone(),
+        family: a.family,
+        eta: a.eta,
+        n: a.n,
+        seed: a.seed,
+        method: a.method.clone(),
+        tolerance: None,
+        dt: None,
+        strain: a.strain,
+        out: None,
+        sample_every: 1,
+        json: false,
+    };
+    let scene = scene_with_overrides(&run_args)?;
+    let options = RenderOptions {
+        width_px: a.width_px,
+        mode: a.mode,
+        ..RenderOptions::default()
+    };
+    let t0 = Instant::now();
+    let mut sim = Simulation::new(&scene).map_err(|e| CliError::Input(e.to_string()))?;
+    sim.start_compaction();
+    run_phase(&mut sim, "compaction", &|s| {
+        s.phase().map(|p| p.done).unwrap_or(true)
+    })?;
+    let mut capped = sim.phase().is_some_and(|p| p.capped);
+    if shear {
+        let target = a.strain.unwrap_or_else(|| {
+            scene
+                .phases
+                .iter()
+                .find(|p| matches!(p.kind, PhaseKind::Shear { .. }))
+                .map(|p| p.end.vertical_strain)
+                .unwrap_or(crate::scene::EndCriteria::default().vertical_strain)
+        });
+        sim.start_shear();
+        run_phase(&mut sim, "shear", &|s| {
+            s.strains().yy >= target || s.phase().map(|p| p.done).unwrap_or(true)
+        })?;
+        capped |= sim.phase().is_some_and(|p| p.capped) && sim.strains().yy < target;
+    }
+    let g = sim.gauges();
+    let snap = sim.snapshot();
+    let forces = sim.contact_forces().to_vec();
+    let caption = Caption {
+        family: Some(snap.family),
+        eta: (snap.family != Family::Disk).then_some(snap.eta),
+        particles: Some(snap.shapes.len()),
+        method: Some(snap.method.to_uppercase()),
+        phase: Some(snap.phase.to_string()),
+        strain: shear.then_some(snap.strains.yy),
+        sin_phi: Some(g.sin_phi),
+        rho: Some(g.packing_fraction),
+        z: Some(g.z),
+        note: Some(format!("seed {}, step {}", scene.seed, snap.step)),
+    };
+    let title = format!("grains snapshot: {}", caption.items().join(", "));
+    let out = Outputs {
+        png: Some((
+            &a.png,
+            RenderOptions {
+                caption: Some(caption),
+                ..options
+            },
+        )),
+        vtk: a.vtk.as_deref(),
+        vtk_outlines: a.vtk_outlines.as_deref(),
+        title,
+    };
+    let data = write_outputs(sim.world(), sim.contacts(), &forces, &sim.network, &out)?;
+    println!(
+        "{} {} at step {} ({:.1} s): sin φ = {:.3}, ρ = {:.4}, Z = {:.2}, {} contact pairs",
+        snap.family.name(),
+        snap.phase,
+        snap.step,
+        t0.elapsed().as_secs_f64(),
+        g.sin_phi,
+        g.packing_fraction,
+        g.z,
+        data.pairs.len()
+    );
+    if capped {
+        println!("warning: the phase stopped at its step cap before its end criterion");
+    }
+    println!("picture written to {}", a.png.display());
+    for p in [&a.vtk, &a.vtk_outlines].into_iter().flatten() {
+        println!("VTK written to {}", p.display());
+    }
+    Ok(())
+}
