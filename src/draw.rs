@@ -454,7 +454,7 @@ pub fn particle_colour(
 /// Paints the walls (outside the frame, so the frame's interior is only particles and
 /// background), every particle with its true shape and, in
 /// [`ColourMode::ForceChains`], the force segments above the threshold, weakest first so
-/// the strong chains lie on top.
+/// the strong chains lie on top, kept inside the frame ([`inside_frame`]).
 ///
 /// The overlay must pass [`Overlay::check`] for `style.mode`; missing data are drawn as
 /// zero rather than panicking.
@@ -508,9 +508,55 @@ pub fn paint_packing(p: &mut impl Painter, view: &PackingView, overlay: &Overlay
             } else {
                 CHAIN_POINT
             };
-            p.line(s.a, s.b, width, colour);
+            if let Some((a, b, width)) = inside_frame(view, s.a, s.b, width) {
+                p.line(a, b, width, colour);
+            }
         }
     }
+}
+
+/// A chain line `a`–`b` of `width` (round caps) shortened so that all its ink stays
+/// inside the frame: the segment clipped to the frame shrunk by half the width, the
+/// width first reduced, if need be, to twice the distance from `a` (a particle centre)
+/// to the frame. Without this, a wall contact's line (centre to contact point) would
+/// paint its cap over the wall, and a strong chain beside a wall would cross it.
+/// `None` if `a` lies outside the frame.
+pub fn inside_frame(
+    view: &PackingView,
+    a: Vec2,
+    b: Vec2,
+    width: Real,
+) -> Option<(Vec2, Vec2, Real)> {
+    let (lo, hi) = (view.frame_min, view.frame_max);
+    let inset = (a.x - lo.x).min(hi.x - a.x).min(a.y - lo.y).min(hi.y - a.y);
+    if inset.is_nan() || inset < 0.0 {
+        return None;
+    }
+    let h = (0.5 * width).min(inset);
+    let (lo, hi) = (lo + Vec2::new(h, h), hi - Vec2::new(h, h));
+    // Liang–Barsky: keep the parameters t in [0, 1] of a + t (b − a) inside [lo, hi].
+    let d = b - a;
+    let (mut t0, mut t1): (Real, Real) = (0.0, 1.0);
+    for (p, q) in [
+        (-d.x, a.x - lo.x),
+        (d.x, hi.x - a.x),
+        (-d.y, a.y - lo.y),
+        (d.y, hi.y - a.y),
+    ] {
+        if p == 0.0 {
+            if q < 0.0 {
+                return None;
+            }
+        } else {
+            let r = q / p;
+            if p < 0.0 {
+                t0 = t0.max(r);
+            } else {
+                t1 = t1.min(r);
+            }
+        }
+    }
+    (t0 <= t1).then(|| (a + d * t0, a + d * t1, 2.0 * h))
 }
 
 /// The force segments [`paint_packing`] draws, with their widths (world length), in
@@ -760,11 +806,18 @@ pub fn legend(view: &PackingView, overlay: &Overlay, style: &Style) -> Legend {
                     label: format!("{m} ⟨fₙ⟩"),
                 })
                 .collect();
-            items.push(LegendItem::Line {
-                colour: CHAIN_SIDE,
-                width: unit,
-                label: "side-to-side contact".to_string(),
-            });
+            // Only where there is one to explain (disks and trimers never touch side
+            // to side).
+            if overlay
+                .forces
+                .is_some_and(|f| f.iter().any(|s| s.side_to_side))
+            {
+                items.push(LegendItem::Line {
+                    colour: CHAIN_SIDE,
+                    width: unit,
+                    label: "side-to-side contact".to_string(),
+                });
+            }
             Legend {
                 title: format!(
                     "force chains between centres: width ∝ fₙ / ⟨fₙ⟩, shown above {t} ⟨fₙ⟩"
@@ -877,6 +930,30 @@ mod tests {
         let f: Vec<Real> = drawn.iter().map(|(s, _)| s.normal_force).collect();
         assert_eq!(f, vec![0.8, 2.0]);
         assert!((drawn[1].1 - 2.0 * CHAIN_WIDTH_AT_MEAN).abs() < 1e-12);
+    }
+
+    #[test]
+    fn chain_lines_stay_inside_the_frame() {
+        let (s, c, a) = one_disk();
+        let view = PackingView {
+            shapes: &s,
+            centres: &c,
+            angles: &a,
+            frame_min: Vec2::zeros(),
+            frame_max: Vec2::new(4.0, 4.0),
+        };
+        // A wall contact: centre (1, 2) to the contact point on the left wall; the
+        // round cap of half-width 0.25 must end at x = 0, so the line ends at 0.25.
+        let (p, q, w) = inside_frame(&view, Vec2::new(1.0, 2.0), Vec2::new(0.0, 2.0), 0.5).unwrap();
+        assert_eq!((p, w), (Vec2::new(1.0, 2.0), 0.5));
+        assert!((q - Vec2::new(0.25, 2.0)).norm() < 1e-12);
+        // A line wider than twice the centre's distance to the wall is thinned.
+        let (_, q, w) = inside_frame(&view, Vec2::new(0.2, 2.0), Vec2::new(0.0, 2.0), 1.0).unwrap();
+        assert!((w - 0.4).abs() < 1e-12 && (q - Vec2::new(0.2, 2.0)).norm() < 1e-12);
+        // A centre-to-centre line well inside is untouched.
+        let (a0, b0) = (Vec2::new(1.0, 1.0), Vec2::new(3.0, 2.0));
+        assert_eq!(inside_frame(&view, a0, b0, 0.2), Some((a0, b0, 0.2)));
+        assert_eq!(inside_frame(&view, Vec2::new(-1.0, 1.0), b0, 0.2), None);
     }
 
     #[test]

@@ -467,9 +467,12 @@ fn layout_legend(lg: &Legend, width: f32, px: f32, scale: f32) -> Band {
     let inner = 0.4 * px;
     let sample_len = 2.5 * px;
     let bar_w = (width - 2.0 * pad).min(16.0 * px);
+    // First pass: each entry's size and place in the flow (row, x); then the rows'
+    // heights, so that every entry of a row shares its middle line (a thick sample
+    // line must not push its label below its neighbours').
+    let mut placed_at: Vec<(usize, f32, f32)> = Vec::with_capacity(lg.items.len());
+    let mut row_heights: Vec<f32> = vec![0.0];
     let mut x = pad;
-    let mut row_top = pad + line_h + 0.3 * px;
-    let mut row_h: f32 = 0.0;
     for it in &lg.items {
         let (w, h) = match it {
             LegendItem::Swatch { label, .. } => {
@@ -483,10 +486,25 @@ fn layout_legend(lg: &Legend, width: f32, px: f32, scale: f32) -> Band {
         };
         if x > pad && x + w > width - pad {
             x = pad;
-            row_top += row_h + 0.3 * px;
-            row_h = 0.0;
+            row_heights.push(0.0);
         }
-        let mid = row_top + 0.5 * h.max(s_line_h);
+        let row = row_heights.len() - 1;
+        row_heights[row] = row_heights[row].max(h);
+        placed_at.push((row, x, w));
+        x += w + gap;
+    }
+    let first_top = pad + line_h + 0.3 * px;
+    let row_tops: Vec<f32> = row_heights
+        .iter()
+        .scan(first_top, |top, h| {
+            let t = *top;
+            *top += h + 0.3 * px;
+            Some(t)
+        })
+        .collect();
+    for (it, &(row, x, _)) in lg.items.iter().zip(&placed_at) {
+        let row_top = row_tops[row];
+        let mid = row_top + 0.5 * row_heights[row].max(s_line_h);
         match it {
             LegendItem::Swatch { colour, label } => {
                 items.push(Placed::Swatch {
@@ -551,11 +569,10 @@ fn layout_legend(lg: &Legend, width: f32, px: f32, scale: f32) -> Band {
                 }
             }
         }
-        x += w + gap;
-        row_h = row_h.max(h);
     }
+    let last = row_heights.len() - 1;
     Band {
-        height: row_top + row_h + pad,
+        height: row_tops[last] + row_heights[last] + pad,
         items,
     }
 }
