@@ -53,6 +53,12 @@ pub struct SnapshotArgs {
     /// scene's final shear strain).
     #[arg(long, value_parser = positive_arg)]
     pub strain: Option<f64>,
+    /// Stop each phase after this many steps even if its end criterion is not met
+    /// (default: the scene's cap). Compactions of non-disk shapes at the default
+    /// kinetic-energy criterion can creep for a long time at constant ρ; a picture of
+    /// their force network needs far fewer steps (the output then says it was capped).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    pub max_steps: Option<u64>,
     /// The PNG to write.
     #[arg(long)]
     pub png: PathBuf,
@@ -194,11 +200,16 @@ pub fn run(a: SnapshotArgs) -> Result<(), CliError> {
     };
     let t0 = Instant::now();
     let mut sim = Simulation::new(&scene).map_err(|e| CliError::Input(e.to_string()))?;
+    let cap = a.max_steps.unwrap_or(u64::MAX);
+    let over = |s: &Simulation| {
+        s.phase()
+            .is_some_and(|p| s.world().step - p.start_step >= cap)
+    };
     sim.start_compaction();
     run_phase(&mut sim, "compaction", &|s| {
-        s.phase().map(|p| p.done).unwrap_or(true)
+        s.phase().map(|p| p.done).unwrap_or(true) || over(s)
     })?;
-    let mut capped = sim.phase().is_some_and(|p| p.capped);
+    let mut capped = sim.phase().is_some_and(|p| p.capped || !p.done);
     if shear {
         let target = a.strain.unwrap_or_else(|| {
             scene
@@ -210,9 +221,9 @@ pub fn run(a: SnapshotArgs) -> Result<(), CliError> {
         });
         sim.start_shear();
         run_phase(&mut sim, "shear", &|s| {
-            s.strains().yy >= target || s.phase().map(|p| p.done).unwrap_or(true)
+            s.strains().yy >= target || s.phase().map(|p| p.done).unwrap_or(true) || over(s)
         })?;
-        capped |= sim.phase().is_some_and(|p| p.capped) && sim.strains().yy < target;
+        capped |= sim.strains().yy < target;
     }
     let g = sim.gauges();
     let snap = sim.snapshot();
@@ -227,7 +238,16 @@ pub fn run(a: SnapshotArgs) -> Result<(), CliError> {
         sin_phi: Some(g.sin_phi),
         rho: Some(g.packing_fraction),
         z: Some(g.z),
-        note: Some(format!("seed {}, step {}", scene.seed, snap.step)),
+        note: Some(format!(
+            "seed {}, step {}{}",
+            scene.seed,
+            snap.step,
+            if capped {
+                " (phase cut at its step cap)"
+            } else {
+                ""
+            }
+        )),
     };
     let title = format!("grains snapshot: {}", caption.items().join(", "));
     let out = Outputs {
@@ -255,7 +275,9 @@ pub fn run(a: SnapshotArgs) -> Result<(), CliError> {
         data.pairs.len()
     );
     if capped {
-        println!("warning: the phase stopped at its step cap before its end criterion");
+        println!(
+            "warning: a phase stopped at its step cap before its end criterion (see --max-steps)"
+        );
     }
     println!("picture written to {}", a.png.display());
     for p in [&a.vtk, &a.vtk_outlines].into_iter().flatten() {

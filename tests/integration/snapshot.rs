@@ -402,3 +402,33 @@ fn snapshot_refuses_a_strain_for_compaction() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("--strain"), "{err}");
 }
+
+#[test]
+fn a_step_cap_cuts_a_phase_and_says_so() {
+    let png = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("snapshot-cap-{}.png", std::process::id()));
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_grains"))
+        .args([
+            "snapshot",
+            "--strain",
+            "0.05",
+            "-n",
+            "50",
+            "--max-steps",
+            "100",
+        ])
+        .args(["--mode", "pressure", "--width-px", "300", "--png"])
+        .arg(&png)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("shear at step 200"), "{text}");
+    assert!(text.contains("step cap"), "{text}");
+    assert!(std::fs::metadata(&png).unwrap().len() > 100);
+    let _ = std::fs::remove_file(&png);
+}
