@@ -161,6 +161,12 @@ pub const DEFAULT_FORCE_THRESHOLD: Real = 0.5;
 /// wide as a line can get before it hides its particles.
 pub const CHAIN_WIDTH_AT_MEAN: Real = 0.25;
 
+/// Force (in units of ⟨f_n⟩) above which force-chain lines stop widening: four, so the
+/// widest line is one mean radius wide ([`CHAIN_WIDTH_AT_MEAN`]). Without a cap, the one
+/// or two chains at 8–10 ⟨f_n⟩ that polygons carry in shear were two diameters wide and
+/// hid the particles and chains around them.
+pub const CHAIN_WIDTH_MAX_FORCE: Real = 4.0;
+
 /// Where a painter draws: world coordinates, y pointing up.
 pub trait Painter {
     /// Fills a closed outline and strokes its edge (`edge_width` in world length; 0 = none).
@@ -562,7 +568,7 @@ pub fn inside_frame(
 /// The force segments [`paint_packing`] draws, with their widths (world length), in
 /// drawing order (weakest first): those with `f_n > threshold ⟨f_n⟩`, where ⟨f_n⟩ is
 /// the mean over all segments with a positive force, and width
-/// `CHAIN_WIDTH_AT_MEAN ⟨R⟩ f_n / ⟨f_n⟩`.
+/// `CHAIN_WIDTH_AT_MEAN ⟨R⟩ min(f_n / ⟨f_n⟩, CHAIN_WIDTH_MAX_FORCE)`.
 pub fn chain_segments<'f>(
     view: &PackingView,
     forces: &'f [ForceSegment],
@@ -576,10 +582,14 @@ pub fn chain_segments<'f>(
     let mut out: Vec<(&ForceSegment, Real)> = forces
         .iter()
         .filter(|s| s.normal_force.is_finite() && s.normal_force > threshold * mean_f)
-        .map(|s| (s, unit * s.normal_force / mean_f))
+        .map(|s| {
+            let w = unit * (s.normal_force / mean_f).min(CHAIN_WIDTH_MAX_FORCE);
+            (s, w)
+        })
         .collect();
-    // Stable sort: equal forces keep the caller's order, so the picture is deterministic.
-    out.sort_by(|x, y| x.1.total_cmp(&y.1));
+    // Stable sort by force (not width, which saturates): equal forces keep the
+    // caller's order, so the picture is deterministic.
+    out.sort_by(|x, y| x.0.normal_force.total_cmp(&y.0.normal_force));
     out
 }
 
@@ -802,8 +812,12 @@ pub fn legend(view: &PackingView, overlay: &Overlay, style: &Style) -> Legend {
                 .filter(|&m| m > t)
                 .map(|m| LegendItem::Line {
                     colour: CHAIN_POINT,
-                    width: unit * m,
-                    label: format!("{m} ⟨fₙ⟩"),
+                    width: unit * m.min(CHAIN_WIDTH_MAX_FORCE),
+                    label: if m >= CHAIN_WIDTH_MAX_FORCE {
+                        format!("≥ {m} ⟨fₙ⟩")
+                    } else {
+                        format!("{m} ⟨fₙ⟩")
+                    },
                 })
                 .collect();
             // Only where there is one to explain (disks and trimers never touch side
@@ -820,7 +834,8 @@ pub fn legend(view: &PackingView, overlay: &Overlay, style: &Style) -> Legend {
             }
             Legend {
                 title: format!(
-                    "force chains between centres: width ∝ fₙ / ⟨fₙ⟩, shown above {t} ⟨fₙ⟩"
+                    "force chains between centres: width ∝ fₙ / ⟨fₙ⟩ up to {} ⟨fₙ⟩, shown above {t} ⟨fₙ⟩",
+                    CHAIN_WIDTH_MAX_FORCE
                 ),
                 items,
             }
@@ -930,6 +945,16 @@ mod tests {
         let f: Vec<Real> = drawn.iter().map(|(s, _)| s.normal_force).collect();
         assert_eq!(f, vec![0.8, 2.0]);
         assert!((drawn[1].1 - 2.0 * CHAIN_WIDTH_AT_MEAN).abs() < 1e-12);
+        // Widths stop growing at CHAIN_WIDTH_MAX_FORCE ⟨f_n⟩; order stays by force.
+        // Mean (30 + 20 + 30 × 1) / 32 = 2.5: the ones are below threshold, 20 and 30
+        // are 8 and 12 times the mean.
+        let mut forces = vec![seg(30.0), seg(20.0)];
+        forces.extend(std::iter::repeat_n(seg(1.0), 30));
+        let drawn = chain_segments(&view, &forces, DEFAULT_FORCE_THRESHOLD);
+        let f: Vec<Real> = drawn.iter().map(|(s, _)| s.normal_force).collect();
+        assert_eq!(f, vec![20.0, 30.0]);
+        let cap = CHAIN_WIDTH_MAX_FORCE * CHAIN_WIDTH_AT_MEAN;
+        assert!(drawn.iter().all(|(_, w)| (w - cap).abs() < 1e-12));
     }
 
     #[test]
