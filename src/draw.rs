@@ -161,6 +161,12 @@ pub const DEFAULT_FORCE_THRESHOLD: Real = 0.5;
 /// wide as a line can get before it hides its particles.
 pub const CHAIN_WIDTH_AT_MEAN: Real = 0.25;
 
+/// Force (in units of ⟨f_n⟩) above which force-chain lines stop widening: four, so the
+/// widest line is one mean radius wide ([`CHAIN_WIDTH_AT_MEAN`]). Without a cap, the one
+/// or two chains at 8–10 ⟨f_n⟩ that polygons carry in shear were two diameters wide and
+/// hid the particles and chains around them.
+pub const CHAIN_WIDTH_MAX_FORCE: Real = 4.0;
+
 /// Where a painter draws: world coordinates, y pointing up.
 pub trait Painter {
     /// Fills a closed outline and strokes its edge (`edge_width` in world length; 0 = none).
@@ -454,7 +460,7 @@ pub fn particle_colour(
 /// Paints the walls (outside the frame, so the frame's interior is only particles and
 /// background), every particle with its true shape and, in
 /// [`ColourMode::ForceChains`], the force segments above the threshold, weakest first so
-/// the strong chains lie on top.
+/// the strong chains lie on top, kept inside the frame ([`inside_frame`]).
 ///
 /// The overlay must pass [`Overlay::check`] for `style.mode`; missing data are drawn as
 /// zero rather than panicking.
@@ -508,15 +514,61 @@ pub fn paint_packing(p: &mut impl Painter, view: &PackingView, overlay: &Overlay
             } else {
                 CHAIN_POINT
             };
-            p.line(s.a, s.b, width, colour);
+            if let Some((a, b, width)) = inside_frame(view, s.a, s.b, width) {
+                p.line(a, b, width, colour);
+            }
         }
     }
+}
+
+/// A chain line `a`–`b` of `width` (round caps) shortened so that all its ink stays
+/// inside the frame: the segment clipped to the frame shrunk by half the width, the
+/// width first reduced, if need be, to twice the distance from `a` (a particle centre)
+/// to the frame. Without this, a wall contact's line (centre to contact point) would
+/// paint its cap over the wall, and a strong chain beside a wall would cross it.
+/// `None` if `a` lies outside the frame.
+pub fn inside_frame(
+    view: &PackingView,
+    a: Vec2,
+    b: Vec2,
+    width: Real,
+) -> Option<(Vec2, Vec2, Real)> {
+    let (lo, hi) = (view.frame_min, view.frame_max);
+    let inset = (a.x - lo.x).min(hi.x - a.x).min(a.y - lo.y).min(hi.y - a.y);
+    if inset.is_nan() || inset < 0.0 {
+        return None;
+    }
+    let h = (0.5 * width).min(inset);
+    let (lo, hi) = (lo + Vec2::new(h, h), hi - Vec2::new(h, h));
+    // Liang–Barsky: keep the parameters t in [0, 1] of a + t (b − a) inside [lo, hi].
+    let d = b - a;
+    let (mut t0, mut t1): (Real, Real) = (0.0, 1.0);
+    for (p, q) in [
+        (-d.x, a.x - lo.x),
+        (d.x, hi.x - a.x),
+        (-d.y, a.y - lo.y),
+        (d.y, hi.y - a.y),
+    ] {
+        if p == 0.0 {
+            if q < 0.0 {
+                return None;
+            }
+        } else {
+            let r = q / p;
+            if p < 0.0 {
+                t0 = t0.max(r);
+            } else {
+                t1 = t1.min(r);
+            }
+        }
+    }
+    (t0 <= t1).then(|| (a + d * t0, a + d * t1, 2.0 * h))
 }
 
 /// The force segments [`paint_packing`] draws, with their widths (world length), in
 /// drawing order (weakest first): those with `f_n > threshold ⟨f_n⟩`, where ⟨f_n⟩ is
 /// the mean over all segments with a positive force, and width
-/// `CHAIN_WIDTH_AT_MEAN ⟨R⟩ f_n / ⟨f_n⟩`.
+/// `CHAIN_WIDTH_AT_MEAN ⟨R⟩ min(f_n / ⟨f_n⟩, CHAIN_WIDTH_MAX_FORCE)`.
 pub fn chain_segments<'f>(
     view: &PackingView,
     forces: &'f [ForceSegment],
@@ -530,10 +582,14 @@ pub fn chain_segments<'f>(
     let mut out: Vec<(&ForceSegment, Real)> = forces
         .iter()
         .filter(|s| s.normal_force.is_finite() && s.normal_force > threshold * mean_f)
-        .map(|s| (s, unit * s.normal_force / mean_f))
+        .map(|s| {
+            let w = unit * (s.normal_force / mean_f).min(CHAIN_WIDTH_MAX_FORCE);
+            (s, w)
+        })
         .collect();
-    // Stable sort: equal forces keep the caller's order, so the picture is deterministic.
-    out.sort_by(|x, y| x.1.total_cmp(&y.1));
+    // Stable sort by force (not width, which saturates): equal forces keep the
+    // caller's order, so the picture is deterministic.
+    out.sort_by(|x, y| x.0.normal_force.total_cmp(&y.0.normal_force));
     out
 }
 
@@ -756,18 +812,30 @@ pub fn legend(view: &PackingView, overlay: &Overlay, style: &Style) -> Legend {
                 .filter(|&m| m > t)
                 .map(|m| LegendItem::Line {
                     colour: CHAIN_POINT,
-                    width: unit * m,
-                    label: format!("{m} ⟨fₙ⟩"),
+                    width: unit * m.min(CHAIN_WIDTH_MAX_FORCE),
+                    label: if m >= CHAIN_WIDTH_MAX_FORCE {
+                        format!("≥ {m} ⟨fₙ⟩")
+                    } else {
+                        format!("{m} ⟨fₙ⟩")
+                    },
                 })
                 .collect();
-            items.push(LegendItem::Line {
-                colour: CHAIN_SIDE,
-                width: unit,
-                label: "side-to-side contact".to_string(),
-            });
+            // Only where there is one to explain (disks and trimers never touch side
+            // to side).
+            if overlay
+                .forces
+                .is_some_and(|f| f.iter().any(|s| s.side_to_side))
+            {
+                items.push(LegendItem::Line {
+                    colour: CHAIN_SIDE,
+                    width: unit,
+                    label: "side-to-side contact".to_string(),
+                });
+            }
             Legend {
                 title: format!(
-                    "force chains between centres: width ∝ fₙ / ⟨fₙ⟩, shown above {t} ⟨fₙ⟩"
+                    "force chains between centres: width ∝ fₙ / ⟨fₙ⟩ up to {} ⟨fₙ⟩, shown above {t} ⟨fₙ⟩",
+                    CHAIN_WIDTH_MAX_FORCE
                 ),
                 items,
             }
@@ -877,6 +945,40 @@ mod tests {
         let f: Vec<Real> = drawn.iter().map(|(s, _)| s.normal_force).collect();
         assert_eq!(f, vec![0.8, 2.0]);
         assert!((drawn[1].1 - 2.0 * CHAIN_WIDTH_AT_MEAN).abs() < 1e-12);
+        // Widths stop growing at CHAIN_WIDTH_MAX_FORCE ⟨f_n⟩; order stays by force.
+        // Mean (30 + 20 + 30 × 1) / 32 = 2.5: the ones are below threshold, 20 and 30
+        // are 8 and 12 times the mean.
+        let mut forces = vec![seg(30.0), seg(20.0)];
+        forces.extend(std::iter::repeat_n(seg(1.0), 30));
+        let drawn = chain_segments(&view, &forces, DEFAULT_FORCE_THRESHOLD);
+        let f: Vec<Real> = drawn.iter().map(|(s, _)| s.normal_force).collect();
+        assert_eq!(f, vec![20.0, 30.0]);
+        let cap = CHAIN_WIDTH_MAX_FORCE * CHAIN_WIDTH_AT_MEAN;
+        assert!(drawn.iter().all(|(_, w)| (w - cap).abs() < 1e-12));
+    }
+
+    #[test]
+    fn chain_lines_stay_inside_the_frame() {
+        let (s, c, a) = one_disk();
+        let view = PackingView {
+            shapes: &s,
+            centres: &c,
+            angles: &a,
+            frame_min: Vec2::zeros(),
+            frame_max: Vec2::new(4.0, 4.0),
+        };
+        // A wall contact: centre (1, 2) to the contact point on the left wall; the
+        // round cap of half-width 0.25 must end at x = 0, so the line ends at 0.25.
+        let (p, q, w) = inside_frame(&view, Vec2::new(1.0, 2.0), Vec2::new(0.0, 2.0), 0.5).unwrap();
+        assert_eq!((p, w), (Vec2::new(1.0, 2.0), 0.5));
+        assert!((q - Vec2::new(0.25, 2.0)).norm() < 1e-12);
+        // A line wider than twice the centre's distance to the wall is thinned.
+        let (_, q, w) = inside_frame(&view, Vec2::new(0.2, 2.0), Vec2::new(0.0, 2.0), 1.0).unwrap();
+        assert!((w - 0.4).abs() < 1e-12 && (q - Vec2::new(0.2, 2.0)).norm() < 1e-12);
+        // A centre-to-centre line well inside is untouched.
+        let (a0, b0) = (Vec2::new(1.0, 1.0), Vec2::new(3.0, 2.0));
+        assert_eq!(inside_frame(&view, a0, b0, 0.2), Some((a0, b0, 0.2)));
+        assert_eq!(inside_frame(&view, Vec2::new(-1.0, 1.0), b0, 0.2), None);
     }
 
     #[test]

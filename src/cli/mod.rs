@@ -13,6 +13,7 @@ pub mod pack;
 pub mod replay;
 pub mod run;
 pub mod shape;
+pub mod snapshot;
 
 /// grains: particle shape and the packing and strength of 2D granular media.
 #[derive(Debug, Parser)]
@@ -36,6 +37,9 @@ pub enum Command {
     Run(run::RunArgs),
     /// Inspect a recorded session; verify it, branch it from a frame, or export a GIF.
     Replay(replay::ReplayArgs),
+    /// Run a scene's compaction (and shear to a strain) headless and write a picture of
+    /// the final state, optionally with its ParaView (VTK) export.
+    Snapshot(snapshot::SnapshotArgs),
 }
 
 /// Why a command failed.
@@ -91,6 +95,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Explore(a) => explore::run(a),
         Command::Run(a) => run::run(a),
         Command::Replay(a) => replay::run(a),
+        Command::Snapshot(a) => snapshot::run(a),
     }
 }
 

@@ -10,3 +10,4 @@ mod replay;
 mod scene;
 mod session;
 mod shape;
+mod snapshot;
