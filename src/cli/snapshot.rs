@@ -191,6 +191,8 @@ pub fn run(a: SnapshotArgs) -> Result<(), CliError> {
         out: None,
         sample_every: 1,
         json: false,
+        record: None,
+        frame_every: 500,
     };
     let scene = scene_with_overrides(&run_args)?;
     let options = RenderOptions {
