@@ -85,6 +85,19 @@ pub struct ReplayArgs {
     /// Print the result as JSON.
     #[arg(long)]
     pub json: bool,
+    /// Write a picture of a recorded frame (the last one unless --frame is given), with
+    /// its contact forces, as `grains snapshot` does.
+    #[arg(long, value_name = "FILE")]
+    pub png: Option<PathBuf>,
+    /// With --png or --vtk: the frame index (0 = first).
+    #[arg(long, value_name = "K")]
+    pub frame: Option<usize>,
+    /// With --png: colour mode (family, pressure, rattlers, contacts, force-chains).
+    #[arg(long, default_value = "force-chains")]
+    pub mode: crate::draw::ColourMode,
+    /// Write the recorded frame's particles and contacts as legacy VTK for ParaView.
+    #[arg(long, value_name = "FILE")]
+    pub vtk: Option<PathBuf>,
 }
 
 /// A session error as a command error: writing is a failure (1), anything about the
@@ -133,8 +146,73 @@ pub fn run(a: ReplayArgs) -> Result<(), CliError> {
     if let Some(gif) = &a.gif {
         export_gif(&reader, gif, a.fps, a.width_px, a.json)?;
     }
+    if a.png.is_some() || a.vtk.is_some() {
+        return frame_snapshot(&reader, &a);
+    }
     if a.branch.is_none() && a.gif.is_none() {
         summary(&reader, a.json);
+    }
+    Ok(())
+}
+
+/// Resumes a fresh simulation at a recorded frame (so its contact forces come from the
+/// method and time step in force then) and writes the picture and VTK of that state.
+fn frame_snapshot(reader: &SessionReader, a: &ReplayArgs) -> Result<(), CliError> {
+    let frames = reader.frames().len();
+    if frames == 0 {
+        return Err(CliError::Input(format!(
+            "session log '{}' holds no frame to draw",
+            reader.log_path().display()
+        )));
+    }
+    let k = a.frame.unwrap_or(frames - 1);
+    if k >= frames {
+        return Err(CliError::Input(format!(
+            "--frame {k} is not in the session: it has frames 0 to {}",
+            frames - 1
+        )));
+    }
+    let mut sim = fresh(reader)?;
+    let step = session::resume_from(reader, k, &mut sim).map_err(session_err)?;
+    let g = sim.gauges();
+    let snap = sim.snapshot();
+    let forces = sim.contact_forces().to_vec();
+    let caption = Caption {
+        family: Some(snap.family),
+        eta: (snap.family != Family::Disk).then_some(snap.eta),
+        particles: Some(snap.shapes.len()),
+        method: Some(snap.method.to_uppercase()),
+        phase: Some(snap.phase.to_string()),
+        strain: (snap.phase == "shear").then_some(snap.strains.yy),
+        sin_phi: Some(g.sin_phi),
+        rho: Some(g.packing_fraction),
+        z: Some(g.z),
+        note: Some(format!(
+            "session {}, frame {k}, step {step}",
+            reader.dir().display()
+        )),
+    };
+    let title = format!("grains replay: {}", caption.items().join(", "));
+    let options = RenderOptions {
+        mode: a.mode,
+        caption: Some(caption),
+        ..RenderOptions::default()
+    };
+    let out = crate::cli::snapshot::Outputs {
+        png: a.png.as_deref().map(|p| (p, options)),
+        vtk: a.vtk.as_deref(),
+        vtk_outlines: None,
+        title,
+    };
+    crate::cli::snapshot::write_outputs(sim.world(), sim.contacts(), &forces, &sim.network, &out)?;
+    if let Some(p) = &a.png {
+        println!(
+            "picture of frame {k} (step {step}) written to {}",
+            p.display()
+        );
+    }
+    if let Some(p) = &a.vtk {
+        println!("VTK of frame {k} (step {step}) written to {}", p.display());
     }
     Ok(())
 }

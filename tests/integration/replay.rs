@@ -360,3 +360,40 @@ fn the_explorer_worker_records_its_session_and_w_says_where() {
     assert!(report.ok(), "{report:?}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A recorded frame becomes a picture and a VTK file (issue 8: snapshots from a saved
+/// session frame); a frame index outside the session is an input error.
+#[test]
+fn a_recorded_frame_renders_to_png_and_vtk() {
+    let dir = temp("frame-png");
+    std::fs::create_dir_all(&dir).unwrap();
+    let png = dir.join("frame.png");
+    let vtk = dir.join("frame.vtk");
+    let d = demo();
+    let out = grains(&[
+        "replay",
+        d.to_str().unwrap(),
+        "--frame",
+        "3",
+        "--png",
+        png.to_str().unwrap(),
+        "--vtk",
+        vtk.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+    let v = std::fs::read_to_string(&vtk).unwrap();
+    assert!(v.starts_with("# vtk DataFile Version 3.0") && v.contains("LINES"));
+    let bad = grains(&[
+        "replay",
+        d.to_str().unwrap(),
+        "--frame",
+        "999",
+        "--png",
+        png.to_str().unwrap(),
+    ]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(text(&bad.stderr).contains("--frame 999"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
