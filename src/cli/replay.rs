@@ -177,21 +177,12 @@ fn frame_snapshot(reader: &SessionReader, a: &ReplayArgs) -> Result<(), CliError
     let g = sim.gauges();
     let snap = sim.snapshot();
     let forces = sim.contact_forces().to_vec();
-    let caption = Caption {
-        family: Some(snap.family),
-        eta: (snap.family != Family::Disk).then_some(snap.eta),
-        particles: Some(snap.shapes.len()),
-        method: Some(snap.method.to_uppercase()),
-        phase: Some(snap.phase.to_string()),
-        strain: (snap.phase == "shear").then_some(snap.strains.yy),
-        sin_phi: Some(g.sin_phi),
-        rho: Some(g.packing_fraction),
-        z: Some(g.z),
-        note: Some(format!(
-            "session {}, frame {k}, step {step}",
-            reader.dir().display()
-        )),
-    };
+    let caption = crate::cli::snapshot::state_caption(
+        &snap,
+        &g,
+        snap.phase == "shear",
+        format!("session {}, frame {k}, step {step}", reader.dir().display()),
+    );
     let title = format!("grains replay: {}", caption.items().join(", "));
     let options = RenderOptions {
         mode: a.mode,

@@ -93,6 +93,28 @@ pub struct Outputs<'a> {
     pub title: String,
 }
 
+/// The caption of a state: family, η (not for disks), N, method, phase, strain (in
+/// shear), sin φ, ρ, Z and a note.
+pub fn state_caption(
+    snap: &crate::sim::Snapshot,
+    g: &crate::measure::Gauges,
+    shear: bool,
+    note: String,
+) -> Caption {
+    Caption {
+        family: Some(snap.family),
+        eta: (snap.family != Family::Disk).then_some(snap.eta),
+        particles: Some(snap.shapes.len()),
+        method: Some(snap.method.to_uppercase()),
+        phase: Some(snap.phase.to_string()),
+        strain: shear.then_some(snap.strains.yy),
+        sin_phi: Some(g.sin_phi),
+        rho: Some(g.packing_fraction),
+        z: Some(g.z),
+        note: Some(note),
+    }
+}
+
 /// Writes the picture and exports of one state: `forces[k]` belongs to
 /// `contacts.points[k]`; `network` decides force-bearing contacts and rattlers.
 pub fn write_outputs(
@@ -230,17 +252,11 @@ pub fn run(a: SnapshotArgs) -> Result<(), CliError> {
     let g = sim.gauges();
     let snap = sim.snapshot();
     let forces = sim.contact_forces().to_vec();
-    let caption = Caption {
-        family: Some(snap.family),
-        eta: (snap.family != Family::Disk).then_some(snap.eta),
-        particles: Some(snap.shapes.len()),
-        method: Some(snap.method.to_uppercase()),
-        phase: Some(snap.phase.to_string()),
-        strain: shear.then_some(snap.strains.yy),
-        sin_phi: Some(g.sin_phi),
-        rho: Some(g.packing_fraction),
-        z: Some(g.z),
-        note: Some(format!(
+    let caption = state_caption(
+        &snap,
+        &g,
+        shear,
+        format!(
             "seed {}, step {}{}",
             scene.seed,
             snap.step,
@@ -249,8 +265,8 @@ pub fn run(a: SnapshotArgs) -> Result<(), CliError> {
             } else {
                 ""
             }
-        )),
-    };
+        ),
+    );
     let title = format!("grains snapshot: {}", caption.items().join(", "));
     let out = Outputs {
         png: Some((
