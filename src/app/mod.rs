@@ -568,18 +568,7 @@ pub fn write_png(m: &Model, dir: &Path) -> Result<PathBuf, String> {
     let g = &l.gauges;
     let options = RenderOptions {
         width_px: PNG_WIDTH,
-        caption: Some(Caption {
-            family: Some(s.family),
-            eta: Some(s.eta),
-            particles: Some(s.shapes.len()),
-            method: Some(s.method.to_uppercase()),
-            phase: Some(s.phase.to_string()),
-            strain: (s.phase == "shear").then_some(s.strains.yy),
-            sin_phi: Some(g.sin_phi),
-            rho: Some(g.packing_fraction),
-            z: Some(g.z),
-            note: Some(format!("step {}", s.step)),
-        }),
+        caption: Some(state_caption(s, g, format!("step {}", s.step))),
         ..RenderOptions::default()
     };
     let path = dir.join(format!("snapshot-{}.png", s.step));
@@ -587,6 +576,24 @@ pub fn write_png(m: &Model, dir: &Path) -> Result<PathBuf, String> {
         .and_then(|p| p.save_png(&path))
         .map_err(|e| e.to_string())?;
     Ok(path)
+}
+
+/// The caption of a simulation state, shared by every picture of one (the explorer's
+/// `p` key, `grains snapshot`, `grains replay`): family, η (not for disks, where it is
+/// always 0), N, method, phase, strain (in shear), sin φ, ρ, Z and a note.
+pub fn state_caption(s: &Snapshot, g: &Gauges, note: String) -> Caption {
+    Caption {
+        family: Some(s.family),
+        eta: (s.family != Family::Disk).then_some(s.eta),
+        particles: Some(s.shapes.len()),
+        method: Some(s.method.to_uppercase()),
+        phase: Some(s.phase.to_string()),
+        strain: (s.phase == "shear").then_some(s.strains.yy),
+        sin_phi: Some(g.sin_phi),
+        rho: Some(g.packing_fraction),
+        z: Some(g.z),
+        note: Some(note),
+    }
 }
 
 /// Carries out the model's queued effects: commands go to the worker, files are

@@ -16,14 +16,14 @@
 
 use super::{CliError, eta_arg, family_arg, positive_arg};
 use crate::cli::explore::method_arg;
-use crate::draw::{Caption, Overlay, PackingView};
+use crate::draw::{Overlay, PackingView};
 use crate::render::{RenderOptions, render_rgba};
 use crate::session::{
     self, Entry, LogProblem, Manifest, RecordPolicy, Recording, Replayable, SessionError,
     SessionReader,
 };
 use crate::shape::Family;
-use crate::sim::{Action, MethodKind, Simulation, Snapshot};
+use crate::sim::{Action, MethodKind, Simulation};
 use crate::solver::Knob;
 use clap::Args;
 use std::io::IsTerminal;
@@ -177,10 +177,9 @@ fn frame_snapshot(reader: &SessionReader, a: &ReplayArgs) -> Result<(), CliError
     let g = sim.gauges();
     let snap = sim.snapshot();
     let forces = sim.contact_forces().to_vec();
-    let caption = crate::cli::snapshot::state_caption(
+    let caption = crate::app::state_caption(
         &snap,
         &g,
-        snap.phase == "shear",
         format!("session {}, frame {k}, step {step}", reader.dir().display()),
     );
     let title = format!("grains replay: {}", caption.items().join(", "));
@@ -605,22 +604,6 @@ fn each_frame(
     Ok(())
 }
 
-/// The caption of a frame: family, η, N, method, phase, strain, sin φ, ρ, Z, step.
-fn caption(s: &Snapshot, g: &crate::measure::Gauges) -> Caption {
-    Caption {
-        family: Some(s.family),
-        eta: Some(s.eta),
-        particles: Some(s.shapes.len()),
-        method: Some(s.method.to_uppercase()),
-        phase: Some(s.phase.to_string()),
-        strain: (s.phase == "shear").then_some(s.strains.yy),
-        sin_phi: Some(g.sin_phi),
-        rho: Some(g.packing_fraction),
-        z: Some(g.z),
-        note: Some(format!("step {}", s.step)),
-    }
-}
-
 /// Renders frame by frame into an animated GIF (looping), with a progress bar on a
 /// terminal. Every frame has the first frame's size (a GIF has one canvas): the
 /// packing is fitted into it as its walls move.
@@ -671,7 +654,11 @@ fn export_gif(
         let options = RenderOptions {
             width_px: width,
             height_px: height,
-            caption: Some(caption(&s, &g)),
+            caption: Some(crate::app::state_caption(
+                &s,
+                &g,
+                format!("step {}", s.step),
+            )),
             legend: false,
             ..RenderOptions::default()
         };

@@ -10,7 +10,7 @@
 use super::run::{RunArgs, scene_with_overrides};
 use super::{CliError, count_arg, eta_arg, family_arg, positive_arg};
 use crate::contact::{ContactForce, ContactSet};
-use crate::draw::{Caption, ColourMode};
+use crate::draw::ColourMode;
 use crate::measure::NetworkOptions;
 use crate::render::overlay::{StateOverlay, world_view};
 use crate::render::{RenderOptions, render_packing, vtk};
@@ -91,28 +91,6 @@ pub struct Outputs<'a> {
     pub vtk_outlines: Option<&'a Path>,
     /// The VTK files' title line.
     pub title: String,
-}
-
-/// The caption of a state: family, η (not for disks), N, method, phase, strain (in
-/// shear), sin φ, ρ, Z and a note.
-pub fn state_caption(
-    snap: &crate::sim::Snapshot,
-    g: &crate::measure::Gauges,
-    shear: bool,
-    note: String,
-) -> Caption {
-    Caption {
-        family: Some(snap.family),
-        eta: (snap.family != Family::Disk).then_some(snap.eta),
-        particles: Some(snap.shapes.len()),
-        method: Some(snap.method.to_uppercase()),
-        phase: Some(snap.phase.to_string()),
-        strain: shear.then_some(snap.strains.yy),
-        sin_phi: Some(g.sin_phi),
-        rho: Some(g.packing_fraction),
-        z: Some(g.z),
-        note: Some(note),
-    }
 }
 
 /// Writes the picture and exports of one state: `forces[k]` belongs to
@@ -252,10 +230,9 @@ pub fn run(a: SnapshotArgs) -> Result<(), CliError> {
     let g = sim.gauges();
     let snap = sim.snapshot();
     let forces = sim.contact_forces().to_vec();
-    let caption = state_caption(
+    let caption = crate::app::state_caption(
         &snap,
         &g,
-        shear,
         format!(
             "seed {}, step {}{}",
             scene.seed,
