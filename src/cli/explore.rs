@@ -5,12 +5,12 @@
 //! terminal, builds the engine and hands over to `ui::run`; the terminal is restored
 //! on every way out (a panic included, by ratatui's panic hook).
 
-use super::{CliError, count_arg, eta_arg, family_arg};
+use super::CliError;
+use super::scene_args::SceneArgs;
+pub use super::scene_args::method_arg;
 use crate::app::{self, Engine, EngineError, Model, RecordedSimulation, Worker, WorkerSettings};
-use crate::scene::{CdSettings, MdSettings, Method, Scene};
+use crate::scene::Scene;
 use crate::session::RecordPolicy;
-use crate::shape::{Family, Shape};
-use crate::sim::MethodKind;
 use crate::ui::{self, RunOptions, TerminalEvents};
 use clap::Args;
 use std::io::IsTerminal;
@@ -22,30 +22,9 @@ pub const DEFAULT_SCENE: &str = "demo";
 /// Arguments of `grains explore`.
 #[derive(Debug, Default, Args)]
 pub struct ExploreArgs {
-    /// Built-in scene: demo (default), compaction, biaxial.
-    #[arg(value_name = "SCENE", conflicts_with = "scene_file")]
-    pub scene: Option<String>,
-    /// A scene file (TOML) instead of a built-in scene.
-    #[arg(long = "scene", value_name = "FILE")]
-    pub scene_file: Option<PathBuf>,
-    /// Family instead of the scene's: disk, A|trimer, B|rounded-rectangle,
-    /// C|truncated-triangle, D|elongated-hexagon.
-    #[arg(long, value_parser = family_arg)]
-    pub family: Option<Family>,
-    /// η instead of the scene's (a number, or eta0); with --family alone, the family's
-    /// usual η if the scene's is not valid for it.
-    #[arg(long, value_parser = eta_arg, allow_hyphen_values = true)]
-    pub eta: Option<f64>,
-    /// Number of particles instead of the scene's (a few hundred to a few thousand
-    /// stay live on a small machine).
-    #[arg(short = 'n', long = "particles", value_parser = count_arg)]
-    pub n: Option<usize>,
-    /// Method instead of the scene's: cd or md (with that method's default settings).
-    #[arg(long, value_parser = method_arg)]
-    pub method: Option<MethodKind>,
-    /// Seed instead of the scene's.
-    #[arg(long)]
-    pub seed: Option<u64>,
+    /// The scene and its overrides.
+    #[command(flatten)]
+    pub scene: SceneArgs,
     /// Steps per frame at start (1 to 1000; default 20).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1000))]
     pub speed: Option<u32>,
@@ -61,55 +40,10 @@ pub struct ExploreArgs {
     pub sessions: PathBuf,
 }
 
-/// clap value parser for a method.
-pub fn method_arg(s: &str) -> Result<MethodKind, String> {
-    match s.trim().to_ascii_lowercase().as_str() {
-        "cd" => Ok(MethodKind::Cd),
-        "md" => Ok(MethodKind::Md),
-        _ => Err(format!("'{s}' is not a method: give cd or md")),
-    }
-}
-
 /// The scene the arguments ask for: the built-in or file scene with the overrides
 /// applied and validated.
 pub fn scene_of(a: &ExploreArgs) -> Result<Scene, CliError> {
-    let input = |e: crate::scene::SceneError| CliError::Input(e.to_string());
-    let mut scene = match (&a.scene_file, &a.scene) {
-        (Some(path), _) => Scene::from_file(path).map_err(input)?,
-        (None, Some(name)) => Scene::builtin(name).map_err(input)?,
-        (None, None) => Scene::builtin(DEFAULT_SCENE).map_err(input)?,
-    };
-    if let Some(f) = a.family {
-        scene.family = f;
-        if a.eta.is_none() && !f.accepts(scene.eta) {
-            scene.eta = f.default_eta();
-        }
-    }
-    if let Some(eta) = a.eta {
-        scene.eta = eta;
-    }
-    if !scene.family.accepts(scene.eta) {
-        return Err(CliError::Input(format!(
-            "η = {} is not valid for family {} ({}): {}",
-            scene.eta,
-            scene.family.name(),
-            scene.family.letter(),
-            scene.family.eta_range_text()
-        )));
-    }
-    Shape::new(scene.family, scene.eta, 1.0)?;
-    if let Some(n) = a.n {
-        scene.n = n;
-    }
-    if let Some(seed) = a.seed {
-        scene.seed = seed;
-    }
-    match (a.method, scene.method) {
-        (Some(MethodKind::Cd), Method::Md(_)) => scene.method = Method::Cd(CdSettings::default()),
-        (Some(MethodKind::Md), Method::Cd(_)) => scene.method = Method::Md(MdSettings::default()),
-        _ => {}
-    }
-    Ok(scene)
+    a.scene.scene(DEFAULT_SCENE)
 }
 
 /// The message when there is no terminal to draw in.

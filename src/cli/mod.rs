@@ -12,6 +12,7 @@ pub mod explore;
 pub mod pack;
 pub mod replay;
 pub mod run;
+pub mod scene_args;
 pub mod shape;
 pub mod snapshot;
 

@@ -6,11 +6,11 @@
 //! Gauges are sampled every `--sample-every` steps; sampling is read-only, so the
 //! trajectory does not depend on it.
 
-use super::{CliError, count_arg, eta_arg, family_arg, positive_arg};
+use super::scene_args::{SceneArgs, cap_phases};
+use super::{CliError, positive_arg};
 use crate::measure::Gauges;
-use crate::scene::{Method, PhaseKind, Scene};
+use crate::scene::{PhaseKind, Scene};
 use crate::session::{RecordPolicy, Recording};
-use crate::shape::Family;
 use crate::sim::{Action, Simulation};
 use clap::Args;
 use std::io::{IsTerminal, Write};
@@ -20,36 +20,17 @@ use std::time::Instant;
 /// Arguments of `grains run`.
 #[derive(Debug, Args)]
 pub struct RunArgs {
-    /// A built-in scene: demo, compaction, biaxial (default: biaxial).
-    pub scene_name: Option<String>,
-    /// A scene file (TOML) instead of a built-in scene.
-    #[arg(long, conflicts_with = "scene_name")]
-    pub scene: Option<PathBuf>,
-    /// Override the family.
-    #[arg(long, value_parser = family_arg)]
-    pub family: Option<Family>,
-    /// Override η (a number, or eta0).
-    #[arg(long, value_parser = eta_arg, allow_hyphen_values = true)]
-    pub eta: Option<f64>,
-    /// Override the number of particles.
-    #[arg(short = 'n', long = "particles", value_parser = count_arg)]
-    pub n: Option<usize>,
-    /// Override the seed.
-    #[arg(long)]
-    pub seed: Option<u64>,
-    /// Override the method: cd or md (with that method's default parameters unless the
-    /// scene gives them).
-    #[arg(long, value_parser = ["cd", "md"])]
-    pub method: Option<String>,
-    /// CD: override the NLGS tolerance.
-    #[arg(long, value_parser = positive_arg)]
-    pub tolerance: Option<f64>,
-    /// Override the time step (CD: in t0; MD: as a fraction of the contact time).
-    #[arg(long, value_parser = positive_arg)]
-    pub dt: Option<f64>,
+    /// The scene and its overrides.
+    #[command(flatten)]
+    pub scene: SceneArgs,
     /// Override the final vertical strain of the shear.
     #[arg(long, value_parser = positive_arg)]
     pub strain: Option<f64>,
+    /// Stop each phase after this many steps even if its end criterion is not met
+    /// (default: the scene's cap). Frictionless compactions of non-disk shapes can
+    /// creep at constant ρ for a long time; the summary lists the phases that were cut.
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    pub max_steps: Option<u64>,
     /// Directory for `metrics.csv` (created if missing).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -69,75 +50,13 @@ pub struct RunArgs {
     pub frame_every: u64,
 }
 
+/// The built-in scene `grains run` and `grains snapshot` use when none is named.
+pub const DEFAULT_SCENE: &str = "biaxial";
+
 /// Applies the command-line overrides to a scene, re-validating what they touch.
 pub fn scene_with_overrides(a: &RunArgs) -> Result<Scene, CliError> {
-    let mut scene = match (&a.scene, &a.scene_name) {
-        (Some(path), _) => Scene::from_file(path),
-        (None, Some(name)) => Scene::builtin(name),
-        (None, None) => Scene::builtin("biaxial"),
-    }
-    .map_err(|e| CliError::Input(e.to_string()))?;
-    if let Some(f) = a.family {
-        scene.family = f;
-        if a.eta.is_none() && !f.accepts(scene.eta) {
-            scene.eta = f.default_eta();
-        }
-    }
-    if let Some(eta) = a.eta {
-        scene.eta = eta;
-    }
-    crate::shape::Shape::new(scene.family, scene.eta, 1.0)?;
-    if let Some(n) = a.n {
-        scene.n = n;
-    }
-    if let Some(s) = a.seed {
-        scene.seed = s;
-    }
-    match a.method.as_deref() {
-        Some("cd") if !matches!(scene.method, Method::Cd(_)) => {
-            scene.method = Method::Cd(Default::default())
-        }
-        Some("md") if !matches!(scene.method, Method::Md(_)) => {
-            scene.method = Method::Md(Default::default())
-        }
-        _ => {}
-    }
-    match &mut scene.method {
-        Method::Cd(s) => {
-            if let Some(t) = a.tolerance {
-                if t >= 1.0 {
-                    return Err(CliError::Input(format!(
-                        "--tolerance {t} is not allowed: a number in (0, 1)"
-                    )));
-                }
-                s.tolerance = t;
-            }
-            if let Some(dt) = a.dt {
-                s.time_step = dt;
-            }
-        }
-        Method::Md(s) => {
-            if a.tolerance.is_some() {
-                return Err(CliError::Input(
-                    "--tolerance applies to CD only (MD has no iterative solve): use --method cd"
-                        .into(),
-                ));
-            }
-            if let Some(dt) = a.dt {
-                s.time_step_fraction = dt;
-            }
-        }
-    }
-    if let Some(e) = a.strain {
-        if e >= 0.9 {
-            return Err(CliError::Input(format!(
-                "--strain {e} is not allowed: a strain in (0, 0.9)"
-            )));
-        }
-        for p in &mut scene.phases {
-            p.end.vertical_strain = e;
-        }
-    }
+    let mut scene = a.scene.scene(DEFAULT_SCENE)?;
+    cap_phases(&mut scene, a.strain, a.max_steps)?;
     Ok(scene)
 }
 
@@ -261,8 +180,8 @@ pub fn run(a: RunArgs) -> Result<(), CliError> {
 fn print_summary(s: &Summary) {
     let f = |v: Option<f64>| v.map(|x| format!("{x:.4}")).unwrap_or_else(|| "—".into());
     println!(
-        "scene {} — {} ({}) η = {:.4}, N = {}, method {}",
-        s.scene, s.family, s.family, s.eta, s.n, s.method
+        "scene {} — {} η = {:.4}, N = {}, method {}",
+        s.scene, s.family, s.eta, s.n, s.method
     );
     println!(
         "  after compaction: ρ_iso = {}  Z = {}  Zc = {}",

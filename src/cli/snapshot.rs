@@ -7,15 +7,15 @@
 //! forces — so the same files can be written from a session frame or the explorer.
 //! This command records nothing and prints no time series (that is `grains run`).
 
-use super::run::{RunArgs, scene_with_overrides};
-use super::{CliError, count_arg, eta_arg, family_arg, positive_arg};
+use super::run::DEFAULT_SCENE;
+use super::scene_args::{SceneArgs, cap_phases};
+use super::{CliError, positive_arg};
 use crate::contact::{ContactForce, ContactSet};
 use crate::draw::ColourMode;
 use crate::measure::NetworkOptions;
 use crate::render::overlay::{StateOverlay, world_view};
 use crate::render::{RenderOptions, render_packing, vtk};
 use crate::scene::PhaseKind;
-use crate::shape::Family;
 use crate::sim::Simulation;
 use crate::world::World;
 use clap::Args;
@@ -26,26 +26,9 @@ use std::time::Instant;
 /// Arguments of `grains snapshot`.
 #[derive(Debug, Args)]
 pub struct SnapshotArgs {
-    /// A built-in scene: demo, compaction, biaxial (default: biaxial).
-    pub scene_name: Option<String>,
-    /// A scene file (TOML) instead of a built-in scene.
-    #[arg(long, conflicts_with = "scene_name")]
-    pub scene: Option<PathBuf>,
-    /// Override the family.
-    #[arg(long, value_parser = family_arg)]
-    pub family: Option<Family>,
-    /// Override η (a number, or eta0).
-    #[arg(long, value_parser = eta_arg, allow_hyphen_values = true)]
-    pub eta: Option<f64>,
-    /// Override the number of particles.
-    #[arg(short = 'n', long = "particles", value_parser = count_arg)]
-    pub n: Option<usize>,
-    /// Override the seed.
-    #[arg(long)]
-    pub seed: Option<u64>,
-    /// Override the method: cd or md.
-    #[arg(long, value_parser = ["cd", "md"])]
-    pub method: Option<String>,
+    /// The scene and its overrides.
+    #[command(flatten)]
+    pub scene: SceneArgs,
     /// The state to picture: the end of compaction, or shear up to --strain.
     #[arg(long, value_parser = ["compaction", "shear"])]
     pub phase: Option<String>,
@@ -177,24 +160,8 @@ pub fn run(a: SnapshotArgs) -> Result<(), CliError> {
         (Some("shear"), _) | (None, Some(_)) => true,
         _ => false,
     };
-    let run_args = RunArgs {
-        scene_name: a.scene_name.clone(),
-        scene: a.scene.clone(),
-        family: a.family,
-        eta: a.eta,
-        n: a.n,
-        seed: a.seed,
-        method: a.method.clone(),
-        tolerance: None,
-        dt: None,
-        strain: a.strain,
-        out: None,
-        sample_every: 1,
-        json: false,
-        record: None,
-        frame_every: 500,
-    };
-    let scene = scene_with_overrides(&run_args)?;
+    let mut scene = a.scene.scene(DEFAULT_SCENE)?;
+    cap_phases(&mut scene, a.strain, a.max_steps)?;
     let options = RenderOptions {
         width_px: a.width_px,
         mode: a.mode,
@@ -202,14 +169,9 @@ pub fn run(a: SnapshotArgs) -> Result<(), CliError> {
     };
     let t0 = Instant::now();
     let mut sim = Simulation::new(&scene).map_err(|e| CliError::Input(e.to_string()))?;
-    let cap = a.max_steps.unwrap_or(u64::MAX);
-    let over = |s: &Simulation| {
-        s.phase()
-            .is_some_and(|p| s.world().step - p.start_step >= cap)
-    };
     sim.start_compaction();
     run_phase(&mut sim, "compaction", &|s| {
-        s.phase().map(|p| p.done).unwrap_or(true) || over(s)
+        s.phase().map(|p| p.done).unwrap_or(true)
     })?;
     let mut capped = sim.phase().is_some_and(|p| p.capped || !p.done);
     if shear {
@@ -223,7 +185,7 @@ pub fn run(a: SnapshotArgs) -> Result<(), CliError> {
         });
         sim.start_shear();
         run_phase(&mut sim, "shear", &|s| {
-            s.strains().yy >= target || s.phase().map(|p| p.done).unwrap_or(true) || over(s)
+            s.strains().yy >= target || s.phase().map(|p| p.done).unwrap_or(true)
         })?;
         capped |= sim.strains().yy < target;
     }

@@ -176,3 +176,27 @@ fn help_works_everywhere() {
     let pack_help = text(&grains(&["pack", "--help"]).stdout);
     assert!(pack_help.contains("--particles") && pack_help.contains("--png"));
 }
+
+/// `grains run --max-steps K` cuts each phase at K steps and says so in the summary;
+/// `--family` alone on a disk scene takes the family's usual η, not the disk's 0.
+#[test]
+fn run_max_steps_cuts_phases_and_family_alone_takes_its_usual_eta() {
+    let out = grains(&[
+        "run",
+        "compaction",
+        "--family",
+        "B",
+        "-n",
+        "40",
+        "--max-steps",
+        "120",
+        "--json",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let s: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(s["steps"], 120, "{s}");
+    assert_eq!(s["capped_phases"], serde_json::json!(["compaction"]), "{s}");
+    assert_eq!(s["family"], "rounded-rectangle");
+    assert_eq!(s["eta"], 0.3);
+    assert_input_error(&["run", "--max-steps", "0"], &["--max-steps", "0"]);
+}

@@ -1,0 +1,162 @@
+//! The scene arguments every simulating subcommand shares (`explore`, `run`,
+//! `snapshot`): which scene, the overrides of its family, η, N, seed and method, and
+//! the accuracy knobs (CD tolerance, time step) and phase caps (final strain, step cap).
+//!
+//! One declaration (flattened into each subcommand with `#[command(flatten)]`) and one
+//! [`SceneArgs::scene`] that applies and re-validates the overrides, so the commands
+//! cannot drift apart in what they accept or how they check it. This file does not
+//! run anything.
+
+use super::{CliError, count_arg, eta_arg, family_arg, positive_arg};
+use crate::scene::{CdSettings, MdSettings, Method, Scene};
+use crate::shape::{Family, Shape};
+use crate::sim::MethodKind;
+use clap::Args;
+use std::path::PathBuf;
+
+/// Which scene, and the overrides of what it prepares.
+#[derive(Clone, Debug, Default, Args)]
+pub struct SceneArgs {
+    /// A built-in scene: demo, compaction, biaxial (default: demo for `explore`,
+    /// biaxial for `run` and `snapshot`).
+    #[arg(value_name = "SCENE", conflicts_with = "scene_file")]
+    pub scene: Option<String>,
+    /// A scene file (TOML) instead of a built-in scene.
+    #[arg(long = "scene", value_name = "FILE")]
+    pub scene_file: Option<PathBuf>,
+    /// Family instead of the scene's: disk, A|trimer, B|rounded-rectangle,
+    /// C|truncated-triangle, D|elongated-hexagon; with --family alone, the family's
+    /// usual η if the scene's is a disk scene or its η is not valid for the family.
+    #[arg(long, value_parser = family_arg)]
+    pub family: Option<Family>,
+    /// η instead of the scene's (a number, or eta0).
+    #[arg(long, value_parser = eta_arg, allow_hyphen_values = true)]
+    pub eta: Option<f64>,
+    /// Number of particles instead of the scene's.
+    #[arg(short = 'n', long = "particles", value_parser = count_arg)]
+    pub n: Option<usize>,
+    /// Seed instead of the scene's.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Method instead of the scene's: cd or md (with that method's default settings
+    /// unless the scene already uses it).
+    #[arg(long, value_parser = method_arg)]
+    pub method: Option<MethodKind>,
+    /// CD: NLGS tolerance instead of the scene's (a number in (0, 1); the scene
+    /// default 1.666e-4 is LMGC90's). Tighter costs sweeps: see the StepReport.
+    #[arg(long, value_parser = positive_arg)]
+    pub tolerance: Option<f64>,
+    /// Time step instead of the scene's: CD in t0 = ⟨d⟩ √(ρ_s / p0); MD as a fraction
+    /// of the contact time π √(m_min / kn) (refused beyond the stability limit).
+    #[arg(long, value_parser = positive_arg)]
+    pub dt: Option<f64>,
+}
+
+/// clap value parser for a method.
+pub fn method_arg(s: &str) -> Result<MethodKind, String> {
+    match s.trim().to_ascii_lowercase().as_str() {
+        "cd" => Ok(MethodKind::Cd),
+        "md" => Ok(MethodKind::Md),
+        _ => Err(format!("'{s}' is not a method: give cd or md")),
+    }
+}
+
+impl SceneArgs {
+    /// The scene asked for (the built-in `default` when none is named) with the
+    /// overrides applied and validated; bad values are [`CliError::Input`].
+    pub fn scene(&self, default: &str) -> Result<Scene, CliError> {
+        let input = |e: crate::scene::SceneError| CliError::Input(e.to_string());
+        let mut scene = match (&self.scene_file, &self.scene) {
+            (Some(path), _) => Scene::from_file(path).map_err(input)?,
+            (None, Some(name)) => Scene::builtin(name).map_err(input)?,
+            (None, None) => Scene::builtin(default).map_err(input)?,
+        };
+        if let Some(f) = self.family {
+            // A disk scene's η (0) says nothing about another family's shape.
+            if self.eta.is_none() && (scene.family == Family::Disk || !f.accepts(scene.eta)) {
+                scene.eta = f.default_eta();
+            }
+            scene.family = f;
+        }
+        if let Some(eta) = self.eta {
+            scene.eta = eta;
+        }
+        if !scene.family.accepts(scene.eta) {
+            return Err(CliError::Input(format!(
+                "η = {} is not valid for family {} ({}): {}",
+                scene.eta,
+                scene.family.name(),
+                scene.family.letter(),
+                scene.family.eta_range_text()
+            )));
+        }
+        Shape::new(scene.family, scene.eta, 1.0)?;
+        if let Some(n) = self.n {
+            scene.n = n;
+        }
+        if let Some(seed) = self.seed {
+            scene.seed = seed;
+        }
+        match (self.method, &scene.method) {
+            (Some(MethodKind::Cd), Method::Md(_)) => {
+                scene.method = Method::Cd(CdSettings::default())
+            }
+            (Some(MethodKind::Md), Method::Cd(_)) => {
+                scene.method = Method::Md(MdSettings::default())
+            }
+            _ => {}
+        }
+        match &mut scene.method {
+            Method::Cd(s) => {
+                if let Some(t) = self.tolerance {
+                    if t >= 1.0 {
+                        return Err(CliError::Input(format!(
+                            "--tolerance {t} is not allowed: a number in (0, 1)"
+                        )));
+                    }
+                    s.tolerance = t;
+                }
+                if let Some(dt) = self.dt {
+                    s.time_step = dt;
+                }
+            }
+            Method::Md(s) => {
+                if self.tolerance.is_some() {
+                    return Err(CliError::Input(
+                        "--tolerance applies to CD only (MD has no iterative solve): use --method cd"
+                            .into(),
+                    ));
+                }
+                if let Some(dt) = self.dt {
+                    s.time_step_fraction = dt;
+                }
+            }
+        }
+        Ok(scene)
+    }
+}
+
+/// Caps every phase of `scene`: the shear's final vertical strain (`strain`, in
+/// (0, 0.9)) and each phase's step count (`max_steps`, ≥ 1), where given.
+pub fn cap_phases(
+    scene: &mut Scene,
+    strain: Option<f64>,
+    max_steps: Option<u64>,
+) -> Result<(), CliError> {
+    if let Some(e) = strain {
+        if e >= 0.9 {
+            return Err(CliError::Input(format!(
+                "--strain {e} is not allowed: a strain in (0, 0.9)"
+            )));
+        }
+        for p in &mut scene.phases {
+            p.end.vertical_strain = e;
+        }
+    }
+    if let Some(m) = max_steps {
+        for p in &mut scene.phases {
+            p.end.max_steps = m;
+        }
+    }
+    Ok(())
+}
