@@ -77,6 +77,7 @@
 //! `kind_point,kind_side_to_side,kind_simple,kind_double,kind_triple`,
 //! `kinetic_energy`, and the strains `eps_xx,eps_yy,eps_q,eps_v`. Numbers are written
 //! in Rust's shortest round-trip form. The file is flushed and synced with each frame.
+//! [`read_gauges`] reads it back.
 //!
 //! ## Replay, verify, resume, branch
 //!
@@ -103,6 +104,7 @@
 //! count as the recording (`platform` in the manifest); `grains replay --verify` sets
 //! the thread count from the manifest and says what differs when a frame diverges.
 
+mod gauges;
 mod hash;
 mod live;
 pub mod log;
@@ -111,6 +113,7 @@ mod reader;
 mod recorder;
 mod replay;
 
+pub use gauges::{GaugeRow, GaugeTable, read_gauges};
 pub use hash::{Fnv1a, state_hash};
 pub use live::{RecordPolicy, Recording};
 pub use log::{LogProblem, LogWarning, Record};
@@ -157,6 +160,14 @@ pub enum SessionError {
         "session file '{file}' is missing: a session folder holds {MANIFEST_FILE}, {LOG_FILE} and {GAUGES_FILE}"
     )]
     Missing {
+        /// The file.
+        file: PathBuf,
+    },
+    /// `gauges.csv` does not start with the header this program writes.
+    #[error(
+        "session gauges '{file}': the first line is not the gauges header this program writes (see the session format)"
+    )]
+    GaugesHeader {
         /// The file.
         file: PathBuf,
     },
