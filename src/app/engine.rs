@@ -2,8 +2,10 @@
 //! the one place where a scene becomes an engine.
 //!
 //! The app is generic over this small trait so that it does not depend on how the
-//! simulation is put together; `sim::Simulation` implements it. This module does not
-//! step anything by itself and knows nothing about terminals.
+//! simulation is put together; `sim::Simulation` implements it, and so does
+//! [`super::replay::ReplayEngine`], which serves a recorded session's frames instead
+//! of stepping physics (a "step" is then the next frame). This module does not step
+//! anything by itself and knows nothing about terminals.
 
 use crate::measure::Gauges;
 use crate::scene::Scene;
@@ -40,6 +42,43 @@ pub trait Engine: Send + 'static {
     fn take_notice(&mut self) -> Option<String> {
         None
     }
+    /// Where a recording's playback is; `None` for a live simulation (the default).
+    fn position(&self) -> Option<Position> {
+        None
+    }
+    /// Shows recorded frame `index` (clamped to the last frame); `Err` says why not
+    /// (a live simulation has no frames to seek, the default).
+    fn seek(&mut self, index: usize) -> Result<(), String> {
+        let _ = index;
+        Err("a live simulation has no recorded frames to seek".into())
+    }
+    /// The whole sin φ–εq curve as it stands at the current state, for an engine that
+    /// knows it at once (a recording reads it from its gauge table); `None` (the
+    /// default) lets the worker draw the curve point by point as it steps.
+    fn chart(&mut self) -> Option<Vec<(f64, f64)>> {
+        None
+    }
+}
+
+/// Where the playback of a recorded session is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Position {
+    /// The frame shown (0 = first, as `grains replay --frame K` counts).
+    pub index: usize,
+    /// Frames in the session.
+    pub count: usize,
+}
+
+impl Position {
+    /// The last frame's index.
+    pub fn last(&self) -> usize {
+        self.count.saturating_sub(1)
+    }
+
+    /// True at the last frame.
+    pub fn at_end(&self) -> bool {
+        self.index >= self.last()
+    }
 }
 
 impl Engine for Box<dyn Engine> {
@@ -63,6 +102,15 @@ impl Engine for Box<dyn Engine> {
     }
     fn take_notice(&mut self) -> Option<String> {
         (**self).take_notice()
+    }
+    fn position(&self) -> Option<Position> {
+        (**self).position()
+    }
+    fn seek(&mut self, index: usize) -> Result<(), String> {
+        (**self).seek(index)
+    }
+    fn chart(&mut self) -> Option<Vec<(f64, f64)>> {
+        (**self).chart()
     }
 }
 

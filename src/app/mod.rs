@@ -20,9 +20,11 @@
 //! and the event loop are in `ui`, which turns keys into these messages.
 
 pub mod engine;
+pub mod replay;
 pub mod worker;
 
-pub use engine::{Engine, EngineError, RecordedSimulation, build};
+pub use engine::{Engine, EngineError, Position, RecordedSimulation, build};
+pub use replay::{ReplayEngine, ReplayError, ReplayInfo};
 pub use worker::{Command, Note, Worker, WorkerSettings, WorkerUpdate};
 
 use crate::draw::{Caption, Overlay, PackingView};
@@ -146,6 +148,8 @@ pub struct Latest {
     pub running: bool,
     /// True once the phase met its end criterion.
     pub phase_done: bool,
+    /// In a replay, the frame it is and how many there are.
+    pub position: Option<Position>,
 }
 
 /// The explorer's whole state; the view is a pure function of it.
@@ -475,6 +479,7 @@ fn receive(m: &mut Model, up: WorkerUpdate) {
         ms_per_step: up.ms_per_step,
         running: up.running,
         phase_done: up.phase_done,
+        position: up.position,
     });
 }
 

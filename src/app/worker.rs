@@ -6,10 +6,12 @@
 //! only the newest snapshot matters — but the chart points and the action results of
 //! the updates it replaces are kept, so no point of the sin φ curve and no refusal is
 //! lost. The worker runs at most `speed` steps per frame period and checks its
-//! commands between steps, so a key reaches the simulation after at most one step.
-//! This module knows nothing about terminals.
+//! commands between steps, so a key reaches the simulation after at most one step; a
+//! command handled between batches is published at once, and the next batch waits for
+//! the end of the period (so a replay shows the frame it was sent to before playing on,
+//! and the pace stays the one asked for). This module knows nothing about terminals.
 
-use super::engine::Engine;
+use super::engine::{Engine, Position};
 use crate::measure::Gauges;
 use crate::sim::{Action, Snapshot};
 use std::collections::VecDeque;
@@ -27,6 +29,10 @@ pub enum Command {
     Pause(bool),
     /// Steps per frame period.
     Speed(u32),
+    /// The frame period (a replay plays one frame per period at low speeds).
+    Period(Duration),
+    /// Show this recorded frame ([`Engine::seek`]).
+    Seek(usize),
     /// Bring the recorded session up to date on disk ([`Engine::save`]).
     SaveSession,
     /// Stop the thread.
@@ -70,6 +76,8 @@ pub struct WorkerUpdate {
     pub chart_reset: bool,
     /// Results of actions since the previous update taken.
     pub notes: Vec<Note>,
+    /// Where a recording's playback is ([`Engine::position`]); `None` when live.
+    pub position: Option<Position>,
 }
 
 /// Settings of the worker loop.
@@ -258,6 +266,12 @@ impl<E: Engine> Loop<E> {
             Command::Quit => return false,
             Command::Pause(p) => self.running = !p,
             Command::Speed(s) => self.settings.speed = s.max(1),
+            Command::Period(d) => self.settings.frame = d.max(Duration::from_millis(1)),
+            Command::Seek(i) => {
+                if let Err(why) = self.engine.seek(i) {
+                    self.notes.push(Note::Trouble(why));
+                }
+            }
             Command::SaveSession => {
                 let r = self.engine.save();
                 self.notes.push(Note::Saved(r));
@@ -309,9 +323,14 @@ impl<E: Engine> Loop<E> {
             self.last_phase = snapshot.phase;
         }
         let mut chart = Vec::new();
-        if snapshot.phase == "shear" {
+        if let Some(whole) = self.engine.chart() {
+            // The engine knows the whole curve: it replaces what the UI has.
+            chart = whole;
+            self.chart_reset = true;
+        } else if snapshot.phase == "shear" {
             chart.push((snapshot.strains.q, gauges.sin_phi));
         }
+        let position = self.engine.position();
         let mut up = WorkerUpdate {
             snapshot,
             gauges,
@@ -323,6 +342,7 @@ impl<E: Engine> Loop<E> {
             chart,
             chart_reset: std::mem::take(&mut self.chart_reset),
             notes: std::mem::take(&mut self.notes),
+            position,
         };
         let mut mb = lock(&self.mailbox);
         if let Some(old) = mb.latest.take() {
@@ -341,12 +361,17 @@ impl<E: Engine> Loop<E> {
 
     fn run(mut self) {
         self.publish(0.0, 0);
+        // When the next batch may start: a batch starts at most once per frame period.
+        let mut next = Instant::now();
+        let mut last_ms = 0.0;
         loop {
+            let seen = self.seen;
             if !self.drain() {
                 return;
             }
+            let handled = self.seen != seen;
             if !self.stepping() {
-                if !self.notes.is_empty() || self.chart_reset {
+                if handled || !self.notes.is_empty() || self.chart_reset {
                     self.publish(0.0, 0);
                 }
                 // Idle: wait for the next command without spinning.
@@ -361,7 +386,22 @@ impl<E: Engine> Loop<E> {
                 }
                 continue;
             }
-            let start = Instant::now();
+            let now = Instant::now();
+            if now < next {
+                // Commands came in the middle of a period: show what they did now, and
+                // step on when the period is over.
+                if handled {
+                    self.publish(last_ms, 0);
+                }
+                match self.rx.recv_timeout(next - now) {
+                    Ok(c) => self.pending.push_back(c),
+                    Err(RecvTimeoutError::Timeout) => {}
+                    Err(RecvTimeoutError::Disconnected) => return,
+                }
+                continue;
+            }
+            let start = now;
+            next = start + self.settings.frame;
             let mut steps = 0u32;
             while steps < self.settings.speed && start.elapsed() < self.settings.frame {
                 let report = self.engine.step();
@@ -391,8 +431,9 @@ impl<E: Engine> Loop<E> {
             let elapsed = start.elapsed();
             let ms = elapsed.as_secs_f64() * 1e3 / steps.max(1) as f64;
             self.publish(ms, steps);
+            last_ms = ms;
             if self.pending.is_empty()
-                && let Some(rest) = self.settings.frame.checked_sub(start.elapsed())
+                && let Some(rest) = next.checked_duration_since(Instant::now())
             {
                 match self.rx.recv_timeout(rest) {
                     Ok(c) => self.pending.push_back(c),

@@ -822,6 +822,7 @@ fn update_of(e: &mut TestEngine) -> WorkerUpdate {
         commands_seen: 0,
         chart_reset: false,
         notes: Vec::new(),
+        position: None,
     }
 }
 
