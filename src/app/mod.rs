@@ -16,6 +16,15 @@
 //! the log is synced at each frame). The `w` key syncs a frame of the current state
 //! and says where the session is.
 //!
+//! # Replay
+//!
+//! The same model plays a recorded session ([`Model::replaying`], [`Mode::Replay`]):
+//! the worker then owns a [`ReplayEngine`], whose "steps" are the recorded frames, and
+//! the keys play, pause, step, seek and change the playback speed (frames per second)
+//! instead of changing the physics. Messages that would change the physics (η, family,
+//! phase, method, knobs) are refused with the `grains replay … --branch` command that
+//! does it from the frame shown.
+//!
 //! This module does not draw and imports no terminal crate: the views, the key map
 //! and the event loop are in `ui`, which turns keys into these messages.
 
@@ -36,12 +45,43 @@ use crate::shape::Family;
 use crate::sim::{Action, MethodKind, Snapshot};
 use crate::solver::Knob;
 use std::path::{Path, PathBuf};
+use std::time::Duration;
 
 /// The η step of one key press.
 pub const ETA_STEP: Real = 0.05;
 
 /// The speeds (steps per frame period) the speed keys move through.
 pub const SPEEDS: [u32; 10] = [1, 2, 5, 10, 20, 50, 100, 200, 500, 1000];
+
+/// The playback speed a replay starts at (recorded frames per second): a session
+/// records a frame every 500 steps, so this shows 2000 steps a second.
+pub const REPLAY_FPS: f64 = 4.0;
+
+/// The slowest playback speed (frames per second); the speed keys halve and double.
+pub const REPLAY_FPS_MIN: f64 = 0.25;
+
+/// The fastest playback speed (frames per second); above 32 frames a second the
+/// screen shows every second, fourth… frame (it is redrawn at most 30 times a second).
+pub const REPLAY_FPS_MAX: f64 = 128.0;
+
+/// How the worker plays `fps` frames per second: frames per period and the period.
+/// At most 32 periods a second, so fast playback skips frames rather than redraw
+/// faster than the eye (and the terminal) can follow.
+pub fn pace(fps: f64) -> (u32, Duration) {
+    let fps = fps.clamp(REPLAY_FPS_MIN, REPLAY_FPS_MAX);
+    let per_period = (fps / 32.0).ceil().max(1.0);
+    (per_period as u32, Duration::from_secs_f64(per_period / fps))
+}
+
+/// The worker settings of a replay that starts paused at `fps` frames per second.
+pub fn replay_settings(fps: f64) -> WorkerSettings {
+    let (speed, frame) = pace(fps);
+    WorkerSettings {
+        speed,
+        frame,
+        paused: true,
+    }
+}
 
 /// The factor one key press applies to a knob: tolerance and stiffness move by
 /// √10 (a decade in two presses), the time step by 2.
@@ -87,6 +127,22 @@ pub enum Message {
     SpeedUp,
     /// Fewer steps per frame.
     SpeedDown,
+    /// Replay: show the next frame (and pause).
+    StepForward,
+    /// Replay: show the previous frame (and pause).
+    StepBack,
+    /// Replay: jump forward a tenth of the frames.
+    SeekForward,
+    /// Replay: jump back a tenth of the frames.
+    SeekBack,
+    /// Replay: the first frame.
+    SeekStart,
+    /// Replay: the last frame.
+    SeekEnd,
+    /// Replay: a digit of a frame number being typed (0 to 9).
+    Digit(u8),
+    /// Replay: go to the frame number typed.
+    GoTo,
     /// Write the current frame as `snapshot-<step>.png`.
     SavePng,
     /// Bring the recorded session up to date on disk and say where it is (the run is
@@ -152,6 +208,40 @@ pub struct Latest {
     pub position: Option<Position>,
 }
 
+/// Live explorer or replay of a recording: what the keys mean.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mode {
+    /// A simulation running live.
+    Live,
+    /// A recorded session played back.
+    Replay,
+}
+
+/// What the model knows of the recording it plays.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Replay {
+    /// The session folder.
+    pub dir: PathBuf,
+    /// Frames in the session.
+    pub frames: usize,
+    /// Playback speed (recorded frames per second).
+    pub fps: f64,
+    /// What was found wrong while reading the session (each names its file).
+    pub warnings: Vec<String>,
+    /// A frame number being typed (digits, then `g`).
+    pub typed: Option<usize>,
+    /// The frame last asked for, until the worker has seen the command (so keys
+    /// pressed quickly count from it).
+    pub target: Option<usize>,
+}
+
+impl Replay {
+    /// The last frame's index.
+    pub fn last(&self) -> usize {
+        self.frames.saturating_sub(1)
+    }
+}
+
 /// The explorer's whole state; the view is a pure function of it.
 #[derive(Clone, Debug)]
 pub struct Model {
@@ -191,6 +281,8 @@ pub struct Model {
     pub updates: u64,
     /// The folder the session is recorded in, if it is.
     pub session: Option<PathBuf>,
+    /// Set when the model plays a recording instead of a live simulation.
+    pub replay: Option<Replay>,
 }
 
 impl Model {
@@ -234,7 +326,59 @@ impl Model {
             commands_sent: 0,
             updates: 0,
             session: None,
+            replay: None,
         }
+    }
+
+    /// The model at start for playing a recorded session (paused at its first frame
+    /// shown, at [`REPLAY_FPS`]); the reader's warnings, if any, are the first message.
+    pub fn replaying(info: &ReplayInfo) -> Model {
+        let settings = replay_settings(REPLAY_FPS);
+        let mut m = Model::new(&info.scene, &settings);
+        m.paused = true;
+        m.replay = Some(Replay {
+            dir: info.dir.clone(),
+            frames: info.frames,
+            fps: REPLAY_FPS,
+            warnings: info.warnings.clone(),
+            typed: None,
+            target: None,
+        });
+        match info.warnings.first() {
+            Some(w) => {
+                let more = match info.warnings.len() {
+                    1 => String::new(),
+                    n => format!(" (and {} more)", n - 1),
+                };
+                m.say(Level::Warning, format!("WARNING: {w}{more}"));
+            }
+            None => m.say(
+                Level::Info,
+                format!(
+                    "replaying {}: {} frames — space plays, → ← step, Home End seek, ? for the keys",
+                    info.dir.display(),
+                    info.frames
+                ),
+            ),
+        }
+        m
+    }
+
+    /// Live explorer or replay.
+    pub fn mode(&self) -> Mode {
+        if self.replay.is_some() {
+            Mode::Replay
+        } else {
+            Mode::Live
+        }
+    }
+
+    /// In a replay, the frame shown — or, while a seek is on its way to the worker,
+    /// the frame asked for.
+    pub fn frame_shown(&self) -> Option<usize> {
+        let r = self.replay.as_ref()?;
+        r.target
+            .or_else(|| self.latest.as_ref()?.position.map(|p| p.index))
     }
 
     /// The model at start for a run recorded into the session folder `dir`.
@@ -424,8 +568,217 @@ fn note_text(n: &Note) -> (Level, String) {
     }
 }
 
+/// The speed as people read it: "4 frames/s", "0.5 frames/s".
+pub fn fps_text(fps: f64) -> String {
+    format!("{fps} frames/s")
+}
+
+/// What a live-only message would change, and the `grains replay` flag that changes it
+/// in a branch.
+fn live_only(msg: &Message) -> Option<(&'static str, &'static str)> {
+    Some(match msg {
+        Message::EtaUp | Message::EtaDown => ("η is", "--eta X"),
+        Message::NextFamily | Message::PreviousFamily => ("the family is", "--family F"),
+        Message::Compact => ("the protocol is", "--compact"),
+        Message::Shear => ("the protocol is", "--shear"),
+        Message::ToggleMethod => ("the method is", "--method cd|md"),
+        Message::TighterTolerance | Message::LooserTolerance => {
+            ("the tolerance is", "--tolerance X")
+        }
+        Message::SmallerTimeStep | Message::LargerTimeStep => ("the time step is", "--dt X"),
+        Message::StifferContacts | Message::SofterContacts => ("the stiffness is", "--stiffness X"),
+        _ => return None,
+    })
+}
+
+/// Asks the worker for frame `want` (clamped to the last), saying where that is; a
+/// key that cannot move (at an end already) says so instead. `typed` is true for a
+/// frame number the user typed: one past the end is then named.
+fn seek_to(m: &mut Model, want: usize, typed: bool) {
+    let Some(last) = m.replay.as_ref().map(Replay::last) else {
+        return;
+    };
+    let current = m.frame_shown().unwrap_or(0);
+    let to = want.min(last);
+    let past = typed && want > last;
+    if past && to == current {
+        m.say(
+            Level::Warning,
+            format!(
+                "frame {want} is past the end: the session has frames 0 to {last}, this is the last"
+            ),
+        );
+        return;
+    }
+    if to == current {
+        let text = if to == 0 {
+            format!("already at the first frame (0 of 0–{last})")
+        } else {
+            format!("already at the last frame ({last} of 0–{last})")
+        };
+        m.say(Level::Warning, text);
+        return;
+    }
+    if let Some(r) = m.replay.as_mut() {
+        r.target = Some(to);
+    }
+    m.send(Command::Seek(to));
+    if past {
+        m.say(
+            Level::Warning,
+            format!("frame {want} is past the end: showing the last, frame {last}"),
+        );
+    } else {
+        m.say(Level::Info, format!("frame {to} of 0–{last}"));
+    }
+}
+
+/// A replay's answer to a message; `Some` gives back the messages both modes treat
+/// alike (help, quit, PNG, worker news).
+fn replay_update(m: &mut Model, msg: Message) -> Option<Message> {
+    let r = m.replay.as_ref()?;
+    let (last, fps, dir) = (r.last(), r.fps, r.dir.clone());
+    let current = m.frame_shown().unwrap_or(0);
+    let tenth = r.frames.div_ceil(10).max(1);
+    if let Some((what, flag)) = live_only(&msg) {
+        m.say(
+            Level::Warning,
+            format!(
+                "{what} recorded: to change it, branch from this frame with grains replay {} --resume-frame {current} --branch NEWDIR {flag}",
+                dir.display()
+            ),
+        );
+        return None;
+    }
+    match msg {
+        Message::TogglePause => {
+            if last == 0 {
+                m.say(Level::Warning, "the session has one frame: nothing to play");
+            } else if current >= last {
+                // At the end, play means play again.
+                seek_to(m, 0, false);
+                m.paused = false;
+                m.send(Command::Pause(false));
+                m.say(
+                    Level::Info,
+                    format!("playing from the start at {}", fps_text(fps)),
+                );
+            } else {
+                m.paused = !m.paused;
+                m.send(Command::Pause(m.paused));
+                let text = if m.paused {
+                    format!("paused at frame {current}")
+                } else {
+                    format!("playing at {}", fps_text(fps))
+                };
+                m.say(Level::Info, text);
+            }
+        }
+        Message::StepForward | Message::StepBack => {
+            if !m.paused {
+                m.paused = true;
+                m.send(Command::Pause(true));
+            }
+            let want = if matches!(msg, Message::StepForward) {
+                current + 1
+            } else {
+                current.saturating_sub(1)
+            };
+            seek_to(m, want, false);
+        }
+        Message::SeekForward => seek_to(m, current + tenth, false),
+        Message::SeekBack => seek_to(m, current.saturating_sub(tenth), false),
+        Message::SeekStart => seek_to(m, 0, false),
+        Message::SeekEnd => seek_to(m, last, false),
+        Message::Digit(d) => {
+            let r = m.replay.as_mut()?;
+            let n = r
+                .typed
+                .unwrap_or(0)
+                .saturating_mul(10)
+                .saturating_add(d.min(9) as usize)
+                .min(999_999_999);
+            r.typed = Some(n);
+            m.say(
+                Level::Info,
+                format!("go to frame {n}: press g (Esc forgets it)"),
+            );
+        }
+        Message::GoTo => match m.replay.as_mut()?.typed.take() {
+            Some(n) => seek_to(m, n, true),
+            None => m.say(
+                Level::Warning,
+                format!("type a frame number first, then g (e.g. 5g; frames 0 to {last})"),
+            ),
+        },
+        Message::SpeedUp | Message::SpeedDown => {
+            let up = matches!(msg, Message::SpeedUp);
+            let new = if up { fps * 2.0 } else { fps / 2.0 };
+            if !(REPLAY_FPS_MIN..=REPLAY_FPS_MAX).contains(&new) {
+                let end = if up { "fastest" } else { "slowest" };
+                m.say(
+                    Level::Warning,
+                    format!("{} is the {end} playback", fps_text(fps)),
+                );
+                return None;
+            }
+            m.replay.as_mut()?.fps = new;
+            let (speed, period) = pace(new);
+            m.speed = speed;
+            m.send(Command::Speed(speed));
+            m.send(Command::Period(period));
+            m.say(Level::Info, format!("playback → {}", fps_text(new)));
+        }
+        Message::SaveSession => m.say(
+            Level::Warning,
+            format!(
+                "a replay is read-only: the session is on disk in {}",
+                dir.display()
+            ),
+        ),
+        Message::CloseHelp => {
+            m.help = false;
+            if m.replay.as_mut()?.typed.take().is_some() {
+                m.say(Level::Info, "frame number forgotten");
+            }
+        }
+        other => return Some(other),
+    }
+    None
+}
+
+/// What a replay makes of the worker's news (no phase announcements: the end of the
+/// recording is announced instead).
+fn receive_replay(m: &mut Model, up: &WorkerUpdate) {
+    let caught_up = up.commands_seen >= m.commands_sent;
+    let Some(r) = m.replay.as_mut() else { return };
+    if caught_up {
+        r.target = None;
+    }
+    let last = r.last();
+    let was_end = m
+        .latest
+        .as_ref()
+        .and_then(|l| l.position)
+        .is_some_and(|p| p.at_end());
+    if let Some(p) = up.position
+        && p.at_end()
+        && !was_end
+        && !m.paused
+        && caught_up
+    {
+        m.say(
+            Level::Info,
+            format!("end of the recording (frame {last}): space plays it again, ← steps back"),
+        );
+    }
+}
+
 fn receive(m: &mut Model, up: WorkerUpdate) {
     m.updates += 1;
+    if m.replay.is_some() {
+        receive_replay(m, &up);
+    }
     // Settings come from the simulation only once it has seen every command sent:
     // an older update must not undo a key pressed since.
     if up.commands_seen >= m.commands_sent {
@@ -446,7 +799,7 @@ fn receive(m: &mut Model, up: WorkerUpdate) {
         let (level, text) = note_text(n);
         m.say(level, text);
     }
-    if m.updates == 1 && up.notes.is_empty() {
+    if m.updates == 1 && up.notes.is_empty() && m.replay.is_none() {
         match &m.session {
             Some(dir) => {
                 let text = format!(
@@ -459,7 +812,7 @@ fn receive(m: &mut Model, up: WorkerUpdate) {
         }
     }
     let was_done = m.latest.as_ref().is_some_and(|l| l.phase_done);
-    if up.phase_done && !was_done {
+    if up.phase_done && !was_done && m.replay.is_none() {
         let next = if up.snapshot.phase == "shear" {
             "c compacts again, ↑ ↓ → ← change the packing"
         } else {
@@ -485,6 +838,14 @@ fn receive(m: &mut Model, up: WorkerUpdate) {
 
 /// Changes the model for one message; effects go to [`Model::outbox`].
 pub fn update(m: &mut Model, msg: Message) {
+    let msg = if m.replay.is_some() {
+        match replay_update(m, msg) {
+            Some(msg) => msg,
+            None => return,
+        }
+    } else {
+        msg
+    };
     match msg {
         Message::EtaUp => step_eta(m, true),
         Message::EtaDown => step_eta(m, false),
@@ -527,6 +888,17 @@ pub fn update(m: &mut Model, msg: Message) {
         Message::SofterContacts => step_knob(m, Knob::Stiffness, false),
         Message::SpeedUp => step_speed(m, true),
         Message::SpeedDown => step_speed(m, false),
+        Message::StepForward
+        | Message::StepBack
+        | Message::SeekForward
+        | Message::SeekBack
+        | Message::SeekStart
+        | Message::SeekEnd
+        | Message::Digit(_)
+        | Message::GoTo => m.say(
+            Level::Warning,
+            "frames are for replays: `grains replay DIR` plays a recorded session",
+        ),
         Message::SavePng => {
             if m.latest.is_some() {
                 m.outbox.push(Effect::WritePng);
@@ -571,9 +943,18 @@ pub fn write_png(m: &Model, dir: &Path) -> Result<PathBuf, String> {
         frame_max: s.frame_max,
     };
     let g = &l.gauges;
+    let note = match (&m.replay, l.position) {
+        (Some(r), Some(p)) => format!(
+            "session {}, frame {}, step {}",
+            r.dir.display(),
+            p.index,
+            s.step
+        ),
+        _ => format!("step {}", s.step),
+    };
     let options = RenderOptions {
         width_px: PNG_WIDTH,
-        caption: Some(state_caption(s, g, format!("step {}", s.step))),
+        caption: Some(state_caption(s, g, note)),
         ..RenderOptions::default()
     };
     let path = dir.join(format!("snapshot-{}.png", s.step));

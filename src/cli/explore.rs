@@ -6,7 +6,9 @@
 //! on every way out (a panic included, by ratatui's panic hook).
 
 use super::{CliError, count_arg, eta_arg, family_arg};
-use crate::app::{self, Engine, EngineError, Model, RecordedSimulation, Worker, WorkerSettings};
+use crate::app::{
+    self, Command, Engine, EngineError, Model, RecordedSimulation, Worker, WorkerSettings,
+};
 use crate::scene::{CdSettings, MdSettings, Method, Scene};
 use crate::session::RecordPolicy;
 use crate::shape::{Family, Shape};
@@ -156,7 +158,6 @@ pub fn run_engine(
     a: &ExploreArgs,
     session: Option<&std::path::Path>,
 ) -> Result<(), CliError> {
-    require_terminal()?;
     let settings = WorkerSettings {
         speed: a.speed.unwrap_or(WorkerSettings::default().speed),
         paused: a.paused,
@@ -166,6 +167,22 @@ pub fn run_engine(
         Some(dir) => Model::recording(scene, &settings, dir),
         None => Model::new(scene, &settings),
     };
+    // The explorer starts by compacting the prepared packing, as any run does.
+    let start = [Command::Apply(crate::sim::Action::Compact)];
+    run_in_terminal(&mut model, engine, settings, &start)
+}
+
+/// Runs the terminal app for `model` with `engine` on the worker thread (sent the
+/// `start` commands first), in the real terminal, and restores the terminal on the
+/// way out (ratatui's panic hook does it on a panic). The live explorer and
+/// `grains replay DIR` both come here.
+pub fn run_in_terminal(
+    model: &mut Model,
+    engine: impl Engine,
+    settings: WorkerSettings,
+    start: &[Command],
+) -> Result<(), CliError> {
+    require_terminal()?;
     let mut terminal = ratatui::try_init()
         .map_err(|e| CliError::Failed(format!("cannot set up the terminal: {e}")))?;
     // After ratatui's hook: a panic in the simulation is reported by the UI, which
@@ -173,11 +190,12 @@ pub fn run_engine(
     app::worker::quiet_worker_panics();
     let result = {
         let worker = Worker::spawn(engine, settings);
-        // The explorer starts by compacting the prepared packing, as any run does.
-        worker.send(app::worker::Command::Apply(crate::sim::Action::Compact));
+        for c in start {
+            worker.send(*c);
+        }
         ui::run(
             &mut terminal,
-            &mut model,
+            model,
             &worker,
             &mut TerminalEvents,
             &RunOptions::default(),

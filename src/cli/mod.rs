@@ -35,7 +35,8 @@ pub enum Command {
     Explore(explore::ExploreArgs),
     /// Run a scene headless: compaction and shear with a progress bar, metrics CSV, summary.
     Run(run::RunArgs),
-    /// Inspect a recorded session; verify it, branch it from a frame, or export a GIF.
+    /// Play a recorded session in the terminal explorer; or summarise it, verify it,
+    /// branch it from a frame, export a GIF or draw one frame.
     Replay(replay::ReplayArgs),
     /// Run a scene's compaction (and shear to a strain) headless and write a picture of
     /// the final state, optionally with its ParaView (VTK) export.

@@ -1,7 +1,15 @@
-//! `grains replay DIR`: what a recorded session holds, and what can be done with it —
-//! verify it bit for bit (`--verify`), branch it from a frame with changed parameters
-//! (`--resume-frame K --branch NEWDIR …`), export its frames as an animated GIF
-//! (`--gif FILE`).
+//! `grains replay DIR`: a recorded session played in the terminal explorer (the
+//! default, or `--view`: play, pause, step, seek, speed, with the live explorer's
+//! gauges and chart), and what else can be done with it — say what it holds
+//! (`--summary`, `--json`), verify it bit for bit (`--verify`), branch it from a frame
+//! with changed parameters (`--resume-frame K --branch NEWDIR …`), export its frames as
+//! an animated GIF (`--gif FILE`) or one frame as a picture or VTK (`--png`, `--vtk`).
+//!
+//! The player needs an interactive terminal: without one (output piped, CI) it says so
+//! and names the commands that need none (exit code 2), after the session itself was
+//! checked, so a bad folder is reported first. It plays a torn or corrupt log up to its
+//! last complete frame and shows the reader's warning; the other actions keep refusing
+//! a corrupt log as below.
 //!
 //! Exit codes: 0 success; 1 a verification that found a divergence, or a file that
 //! cannot be written; 2 a bad session (missing folder or file, invalid manifest, wrong
@@ -36,6 +44,13 @@ pub struct ReplayArgs {
     /// The session folder (holding manifest.json, log.bin, gauges.csv).
     #[arg(value_name = "DIR")]
     pub dir: PathBuf,
+    /// Play the session in the terminal explorer (what happens when no other action
+    /// is given); with --frame K, start at frame K.
+    #[arg(long, conflicts_with_all = ["verify", "branch", "resume_frame", "gif", "png", "vtk", "summary", "json"])]
+    pub view: bool,
+    /// Print what the session holds (scene, frames, actions) instead of playing it.
+    #[arg(long, conflicts_with_all = ["verify", "branch", "gif"])]
+    pub summary: bool,
     /// Re-simulate from the start applying the logged actions and compare the state
     /// hash at every frame (exit code 1 on a divergence).
     #[arg(long, conflicts_with_all = ["branch", "gif"])]
@@ -89,7 +104,8 @@ pub struct ReplayArgs {
     /// its contact forces, as `grains snapshot` does.
     #[arg(long, value_name = "FILE")]
     pub png: Option<PathBuf>,
-    /// With --png or --vtk: the frame index (0 = first).
+    /// With --png or --vtk: the frame index (0 = first); when playing: the frame to
+    /// start at.
     #[arg(long, value_name = "K")]
     pub frame: Option<usize>,
     /// With --png: colour mode (family, pressure, rattlers, contacts, force-chains).
@@ -114,8 +130,30 @@ fn is_read(action: &str) -> bool {
     matches!(action, "read" | "open" | "seek in")
 }
 
+/// True when the arguments ask for the player: `--view`, or no other action.
+fn plays(a: &ReplayArgs) -> bool {
+    a.view
+        || !(a.verify
+            || a.summary
+            || a.json
+            || a.branch.is_some()
+            || a.resume_frame.is_some()
+            || a.gif.is_some()
+            || a.png.is_some()
+            || a.vtk.is_some())
+}
+
+/// The message when there is no terminal to play the session in.
+pub const NOT_A_TERMINAL: &str = "grains replay DIR plays the session in an interactive \
+     terminal, and this is not one (output piped or redirected, or no terminal at all); \
+     without one use --summary (what it holds), --verify (check it bit for bit), \
+     --png FILE [--frame K] (a frame as a picture) or --gif FILE (all frames)";
+
 /// Runs `grains replay`.
 pub fn run(a: ReplayArgs) -> Result<(), CliError> {
+    if plays(&a) {
+        return view(&a);
+    }
     let reader = SessionReader::open(&a.dir).map_err(session_err)?;
     if let Some(w) = reader.warning() {
         // A torn last record is what a crash leaves: use what is before it. Anything
@@ -153,6 +191,21 @@ pub fn run(a: ReplayArgs) -> Result<(), CliError> {
         summary(&reader, a.json);
     }
     Ok(())
+}
+
+/// Plays the session in the terminal explorer: everything about the session is checked
+/// (and reported, exit code 2) before the terminal is looked at or touched.
+fn view(a: &ReplayArgs) -> Result<(), CliError> {
+    let engine = crate::app::ReplayEngine::open(&a.dir, a.frame).map_err(|e| match e {
+        crate::app::ReplayError::Session(e) => session_err(e),
+        e => CliError::Input(e.to_string()),
+    })?;
+    if !(std::io::stdout().is_terminal() && std::io::stdin().is_terminal()) {
+        return Err(CliError::Input(NOT_A_TERMINAL.into()));
+    }
+    let mut model = crate::app::Model::replaying(&engine.info());
+    let settings = crate::app::replay_settings(crate::app::REPLAY_FPS);
+    crate::cli::explore::run_in_terminal(&mut model, engine, settings, &[])
 }
 
 /// Resumes a fresh simulation at a recorded frame (so its contact forces come from the

@@ -1,8 +1,11 @@
-//! The single key map: a table of (keys, message, description) that both the event
-//! loop's dispatch and the help overlay read, so the help can never disagree with
-//! what the keys do. This module only maps keys; what a message does is `app::update`.
+//! The key map: a table of (keys, message, description) per mode — [`KEYMAP`] for the
+//! live explorer, [`REPLAY_KEYMAP`] for a replay — that both the event loop's dispatch
+//! and the help overlay read, so the help can never disagree with what the keys do.
+//! In a replay, a key of the live map that the replay map does not rebind still sends
+//! its message, and `app::update` says why it does nothing there (and how to branch
+//! instead). This module only maps keys; what a message does is `app::update`.
 
-use crate::app::Message;
+use crate::app::{Message, Mode};
 use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
 
 /// A key as the map knows it.
@@ -22,6 +25,14 @@ pub enum Key {
     Right,
     /// Escape.
     Esc,
+    /// Home.
+    Home,
+    /// End.
+    End,
+    /// Page up.
+    PageUp,
+    /// Page down.
+    PageDown,
 }
 
 impl Key {
@@ -40,6 +51,10 @@ impl Key {
             KeyCode::Left => Key::Left,
             KeyCode::Right => Key::Right,
             KeyCode::Esc => Key::Esc,
+            KeyCode::Home => Key::Home,
+            KeyCode::End => Key::End,
+            KeyCode::PageUp => Key::PageUp,
+            KeyCode::PageDown => Key::PageDown,
             _ => return None,
         })
     }
@@ -188,12 +203,146 @@ pub static KEYMAP: &[Binding] = &[
     },
 ];
 
-/// The binding of a key, if it has one.
+/// The keys of a replay (`grains replay DIR`). Frames are numbered from 0, as
+/// `grains replay --frame K` and `--resume-frame K` count them.
+pub static REPLAY_KEYMAP: &[Binding] = &[
+    Binding {
+        keys: &[Key::Char(' ')],
+        label: "space",
+        message: Message::TogglePause,
+        description: "play / pause (at the end: play again)",
+    },
+    Binding {
+        keys: &[Key::Right, Key::Char('.')],
+        label: "→ .",
+        message: Message::StepForward,
+        description: "next frame (pauses)",
+    },
+    Binding {
+        keys: &[Key::Left, Key::Char(',')],
+        label: "← ,",
+        message: Message::StepBack,
+        description: "previous frame (pauses)",
+    },
+    Binding {
+        keys: &[Key::PageDown, Key::Char(']')],
+        label: "PgDn ]",
+        message: Message::SeekForward,
+        description: "forward a tenth of the frames",
+    },
+    Binding {
+        keys: &[Key::PageUp, Key::Char('[')],
+        label: "PgUp [",
+        message: Message::SeekBack,
+        description: "back a tenth of the frames",
+    },
+    Binding {
+        keys: &[Key::Home],
+        label: "Home",
+        message: Message::SeekStart,
+        description: "first frame",
+    },
+    Binding {
+        keys: &[Key::End],
+        label: "End",
+        message: Message::SeekEnd,
+        description: "last frame",
+    },
+    Binding {
+        keys: &[
+            Key::Char('0'),
+            Key::Char('1'),
+            Key::Char('2'),
+            Key::Char('3'),
+            Key::Char('4'),
+            Key::Char('5'),
+            Key::Char('6'),
+            Key::Char('7'),
+            Key::Char('8'),
+            Key::Char('9'),
+        ],
+        label: "0-9",
+        message: Message::Digit(0),
+        description: "type a frame number…",
+    },
+    Binding {
+        keys: &[Key::Char('g')],
+        label: "g",
+        message: Message::GoTo,
+        description: "…and go to it (e.g. 5g)",
+    },
+    Binding {
+        keys: &[Key::Char('+'), Key::Char('=')],
+        label: "+",
+        message: Message::SpeedUp,
+        description: "faster: frames per second × 2",
+    },
+    Binding {
+        keys: &[Key::Char('-')],
+        label: "-",
+        message: Message::SpeedDown,
+        description: "slower: frames per second ÷ 2",
+    },
+    Binding {
+        keys: &[Key::Char('p')],
+        label: "p",
+        message: Message::SavePng,
+        description: "PNG of this frame: snapshot-<step>.png",
+    },
+    Binding {
+        keys: &[Key::Char('?')],
+        label: "?",
+        message: Message::ToggleHelp,
+        description: "this help",
+    },
+    Binding {
+        keys: &[Key::Esc],
+        label: "Esc",
+        message: Message::CloseHelp,
+        description: "close the help, forget a typed number",
+    },
+    Binding {
+        keys: &[Key::Char('q'), Key::Ctrl('c')],
+        label: "q Ctrl-C",
+        message: Message::Quit,
+        description: "quit",
+    },
+];
+
+/// The line the replay's help adds under its keys: what the live keys do there.
+pub const REPLAY_LIVE_KEYS: &str = "↑ ↓ f F c s m { } k K w: say how to branch instead";
+
+/// The key map of a mode.
+pub fn keymap(mode: Mode) -> &'static [Binding] {
+    match mode {
+        Mode::Live => KEYMAP,
+        Mode::Replay => REPLAY_KEYMAP,
+    }
+}
+
+/// The binding of a key in the live explorer, if it has one.
 pub fn binding(key: Key) -> Option<&'static Binding> {
     KEYMAP.iter().find(|b| b.keys.contains(&key))
 }
 
-/// The message a key sends, if any.
+/// The binding of a key in a mode: in a replay, the replay map's, else the live map's
+/// (whose messages the replay refuses with a reason).
+pub fn binding_in(mode: Mode, key: Key) -> Option<&'static Binding> {
+    keymap(mode)
+        .iter()
+        .find(|b| b.keys.contains(&key))
+        .or_else(|| binding(key))
+}
+
+/// The message a key sends in the live explorer, if any.
 pub fn message(key: Key) -> Option<Message> {
-    binding(key).map(|b| b.message.clone())
+    message_in(Mode::Live, key)
+}
+
+/// The message a key sends in a mode, if any (a digit key sends its digit).
+pub fn message_in(mode: Mode, key: Key) -> Option<Message> {
+    binding_in(mode, key).map(|b| match (&b.message, key) {
+        (Message::Digit(_), Key::Char(c)) => Message::Digit(c.to_digit(10).unwrap_or(0) as u8),
+        (m, _) => m.clone(),
+    })
 }

@@ -1,9 +1,11 @@
-//! The terminal side of the explorer: the views ([`view`]), the packing drawn in
-//! half-blocks ([`packing`]), the single key map ([`keys`]) and the event loop
-//! ([`run`]), generic over the ratatui `Backend` so tests drive it with `TestBackend`.
+//! The terminal side of the explorer, live or replaying a session: the views
+//! ([`view`](mod@view)), the packing drawn in half-blocks ([`packing`]), the key map
+//! ([`keys`], one table per mode) and the event loop ([`run`]), generic over the
+//! ratatui `Backend` so tests drive it with `TestBackend`.
 //!
-//! The loop turns terminal events into `app::Message`s in one place ([`message_of`]),
-//! hands them to `app::update`, carries out the effects, and draws at a fixed tick
+//! The loop turns terminal events into `app::Message`s in one place ([`message_in`],
+//! after the model's mode), hands them to `app::update`, carries out the effects, and
+//! draws at a fixed tick
 //! independent of the physics: it never waits on the simulation thread, so a key is
 //! answered (and redrawn) at once however long a step takes. This module holds no
 //! state of its own and computes no physics.
@@ -71,10 +73,16 @@ pub enum RunError {
     Simulation(String),
 }
 
-/// The message a terminal event sends, if any (the key map; resizes just redraw).
+/// The message a terminal event sends in the live explorer, if any (the key map;
+/// resizes just redraw).
 pub fn message_of(ev: &Event) -> Option<Message> {
+    message_in(ev, app::Mode::Live)
+}
+
+/// The message a terminal event sends in a mode, if any.
+pub fn message_in(ev: &Event, mode: app::Mode) -> Option<Message> {
     match ev {
-        Event::Key(k) => keys::Key::of(k).and_then(keys::message),
+        Event::Key(k) => keys::Key::of(k).and_then(|key| keys::message_in(mode, key)),
         _ => None,
     }
 }
@@ -134,7 +142,7 @@ pub fn run<B: Backend>(
                 terminal.autoresize().map_err(|e| term(&e))?;
                 dirty = true;
             }
-            if let Some(msg) = message_of(&ev) {
+            if let Some(msg) = message_in(&ev, model.mode()) {
                 app::update(model, msg);
                 app::perform(model, worker, &opts.dir);
                 dirty = true;

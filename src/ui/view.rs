@@ -1,11 +1,13 @@
 //! The screen as a pure function of the model: the packing drawn large, the gauges
-//! (sin φ, M, Z, Zc, ρ, I), the sin φ–strain chart, the status line with the accuracy
-//! knobs, the message line, and the help overlay listing the key map. Nothing here
-//! changes the model.
+//! (sin φ, M, Z, Zc, ρ, I), the sin φ–strain chart, the status line (live: phase,
+//! method, step, cost and the accuracy knobs; replay: frame, step, strain, playback
+//! speed and state), the message line, and the help overlay listing the key map of the
+//! mode. A replay draws with the same panels as the live explorer; only the status line
+//! and a few words differ. Nothing here changes the model.
 
-use super::keys::KEYMAP;
+use super::keys::{REPLAY_LIVE_KEYS, keymap};
 use super::packing::PackingWidget;
-use crate::app::{Latest, Level, Model};
+use crate::app::{Latest, Level, Mode, Model, Replay, fps_text};
 use crate::sim::MethodKind;
 use crate::solver::Knob;
 use ratatui::Frame;
@@ -25,13 +27,19 @@ const DIM: Style = Style::new().fg(Color::Gray);
 pub fn view(m: &Model, f: &mut Frame) {
     let area = f.area();
     if area.width < MIN_SIZE.0 || area.height < MIN_SIZE.1 {
-        too_small(f, area);
+        too_small(m, f, area);
         return;
     }
+    // Two rows of status (they wrap on a narrow terminal), one of message; a replay's
+    // message gets two (a branch command is long).
+    let (status_rows, message_rows) = match m.mode() {
+        Mode::Live => (2, 1),
+        Mode::Replay => (2, 2),
+    };
     let [main, status, message] = Layout::vertical([
         Constraint::Min(8),
-        Constraint::Length(2),
-        Constraint::Length(1),
+        Constraint::Length(status_rows),
+        Constraint::Length(message_rows),
     ])
     .areas(area);
     let side = (area.width * 38 / 100).clamp(32, 56);
@@ -42,16 +50,23 @@ pub fn view(m: &Model, f: &mut Frame) {
         Layout::vertical([Constraint::Length(9), Constraint::Min(5)]).areas(right);
     gauges_panel(m, f, gauges);
     chart_panel(m, f, chart);
-    status_line(m, f, status);
+    match &m.replay {
+        Some(r) => replay_status_line(m, r, f, status),
+        None => status_line(m, f, status),
+    }
     message_line(m, f, message);
     if m.help {
-        help_overlay(f, area);
+        help_overlay(m.mode(), f, area);
     }
 }
 
-fn too_small(f: &mut Frame, area: Rect) {
+fn too_small(m: &Model, f: &mut Frame, area: Rect) {
+    let command = match m.mode() {
+        Mode::Live => "grains explore",
+        Mode::Replay => "grains replay",
+    };
     let text = vec![
-        Line::from("grains explore: this terminal is too small"),
+        Line::from(format!("{command}: this terminal is too small")),
         Line::from(format!(
             "it is {}×{}; the explorer needs at least {}×{} (columns × rows)",
             area.width, area.height, MIN_SIZE.0, MIN_SIZE.1
@@ -67,13 +82,16 @@ fn packing_panel(m: &Model, f: &mut Frame, area: Rect) {
         .as_ref()
         .map(|l| l.snapshot.family)
         .unwrap_or(m.family);
+    let source = match &m.replay {
+        Some(r) => format!("replay of {}", r.dir.display()),
+        None => format!("scene {}", m.scene),
+    };
     let title = format!(
-        " {} ({}) · η {:.3} · {} particles · scene {} ",
+        " {} ({}) · η {:.3} · {} particles · {source} ",
         family.name(),
         family.letter(),
         m.latest.as_ref().map(|l| l.snapshot.eta).unwrap_or(m.eta),
         m.n,
-        m.scene
     );
     let block = Block::bordered().title(title);
     let inner = block.inner(area);
@@ -166,9 +184,12 @@ fn chart_panel(m: &Model, f: &mut Frame, area: Rect) {
         let inner = block.inner(area);
         f.render_widget(block, area);
         f.render_widget(
-            Paragraph::new("the shear curve is drawn here once shear runs (press s)")
-                .style(DIM)
-                .wrap(Wrap { trim: true }),
+            Paragraph::new(match m.mode() {
+                Mode::Live => "the shear curve is drawn here once shear runs (press s)",
+                Mode::Replay => "the shear curve is drawn here when the recording shears",
+            })
+            .style(DIM)
+            .wrap(Wrap { trim: true }),
             inner,
         );
         return;
@@ -279,6 +300,76 @@ fn status_line(m: &Model, f: &mut Frame, area: Rect) {
     );
 }
 
+fn replay_status_line(m: &Model, r: &Replay, f: &mut Frame, area: Rect) {
+    let sep = Span::styled(" │ ", DIM);
+    let bold = Style::new().add_modifier(Modifier::BOLD);
+    let Some(l) = &m.latest else {
+        f.render_widget(
+            Paragraph::new(Span::styled("replay: opening the session", DIM)),
+            area,
+        );
+        return;
+    };
+    let s = &l.snapshot;
+    let at_end = l.position.is_some_and(|p| p.at_end());
+    // What matters most first: it wraps onto the second row on a narrow terminal.
+    let state = if m.dead.is_some() {
+        Span::styled("■ stopped", Style::new().fg(Color::Red))
+    } else if m.paused {
+        Span::styled("‖ paused", bold)
+    } else if at_end {
+        Span::styled("■ end", bold)
+    } else {
+        Span::styled(
+            "▶ playing",
+            Style::new().fg(ACCENT).add_modifier(Modifier::BOLD),
+        )
+    };
+    let index = l.position.map_or(0, |p| p.index);
+    let strain = if s.phase == "shear" {
+        format!("εyy {:.4} εq {:.4}", s.strains.yy, s.strains.q)
+    } else {
+        format!("εv {:.4}", s.strains.v)
+    };
+    let mut spans: Vec<Span> = vec![
+        state,
+        sep.clone(),
+        Span::styled(format!("frame {index}/{}", r.last()), bold),
+        sep.clone(),
+        Span::raw(format!("step {}", s.step)),
+        sep.clone(),
+        Span::raw(strain),
+        sep.clone(),
+        Span::raw(fps_text(r.fps)),
+        sep.clone(),
+        Span::styled(
+            format!(
+                "{} {} · {} η {:.3}",
+                s.phase,
+                s.method.to_uppercase(),
+                s.family.letter(),
+                s.eta
+            ),
+            bold,
+        ),
+    ];
+    if let Some(n) = r.typed {
+        spans.push(sep.clone());
+        spans.push(Span::styled(format!("go to {n}…"), Style::new().fg(ACCENT)));
+    }
+    if !r.warnings.is_empty() {
+        spans.push(sep);
+        spans.push(Span::styled(
+            "⚠ session partly unreadable",
+            Style::new().fg(Color::Yellow),
+        ));
+    }
+    f.render_widget(
+        Paragraph::new(Line::from(spans)).wrap(Wrap { trim: true }),
+        area,
+    );
+}
+
 fn message_line(m: &Model, f: &mut Frame, area: Rect) {
     let hint = " ? help  q quit ";
     let [text, keys] = Layout::horizontal([
@@ -292,14 +383,25 @@ fn message_line(m: &Model, f: &mut Frame, area: Rect) {
             Level::Warning => Style::new().fg(Color::Yellow),
             Level::Error => Style::new().fg(Color::Red).add_modifier(Modifier::BOLD),
         };
-        f.render_widget(Paragraph::new(st.text.as_str()).style(style), text);
+        let mut p = Paragraph::new(st.text.as_str()).style(style);
+        if text.height > 1 {
+            p = p.wrap(Wrap { trim: true });
+        }
+        f.render_widget(p, text);
     }
     f.render_widget(Paragraph::new(hint).style(DIM), keys);
 }
 
-/// The lines of the help overlay: one per binding, its keys then what they do.
+/// The lines of the live explorer's help overlay: one per binding, its keys then what
+/// they do.
 pub fn help_lines() -> Vec<Line<'static>> {
-    KEYMAP
+    help_lines_for(Mode::Live)
+}
+
+/// The lines of the help overlay of a mode: one per binding of its key map, its keys
+/// then what they do (and, in a replay, what the live keys do there).
+pub fn help_lines_for(mode: Mode) -> Vec<Line<'static>> {
+    let mut lines: Vec<Line<'static>> = keymap(mode)
         .iter()
         .map(|b| {
             Line::from(vec![
@@ -310,11 +412,15 @@ pub fn help_lines() -> Vec<Line<'static>> {
                 Span::raw(b.description),
             ])
         })
-        .collect()
+        .collect();
+    if mode == Mode::Replay {
+        lines.push(Line::from(Span::styled(REPLAY_LIVE_KEYS, DIM)));
+    }
+    lines
 }
 
-fn help_overlay(f: &mut Frame, area: Rect) {
-    let lines = help_lines();
+fn help_overlay(mode: Mode, f: &mut Frame, area: Rect) {
+    let lines = help_lines_for(mode);
     let n = lines.len() as u16;
     // One column when it fits, two side by side otherwise.
     let columns: u16 = if n + 2 <= area.height { 1 } else { 2 };

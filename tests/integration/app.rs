@@ -5,7 +5,8 @@
 //! recorded), so these tests check the explorer, not the physics.
 
 use grains::app::{
-    self, Command, Effect, Engine, Level, Message, Model, Worker, WorkerSettings, WorkerUpdate,
+    self, Command, Effect, Engine, Level, Message, Mode, Model, ReplayEngine, Worker,
+    WorkerSettings, WorkerUpdate,
 };
 use grains::math::{Real, Vec2};
 use grains::measure::{Gauges, Strains};
@@ -13,15 +14,17 @@ use grains::packing::{
     DEFAULT_RMIN, DiskPacking, Packing, default_width, deposit, inscribe, sample_radii,
 };
 use grains::scene::Scene;
+use grains::session::GaugeTable;
 use grains::shape::Family;
 use grains::sim::{Action, MethodKind, Snapshot};
 use grains::solver::{Knob, StepReport};
-use grains::ui::keys::{KEYMAP, Key};
+use grains::ui::keys::{KEYMAP, Key, REPLAY_KEYMAP};
 use grains::ui::{self, Events, RunOptions};
 use ratatui::Terminal;
 use ratatui::backend::TestBackend;
 use ratatui::crossterm::event::{Event, KeyCode, KeyEvent, KeyModifiers};
 use std::collections::VecDeque;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -274,6 +277,10 @@ fn event_of(k: Key) -> Event {
         Key::Left => key(KeyCode::Left),
         Key::Right => key(KeyCode::Right),
         Key::Esc => key(KeyCode::Esc),
+        Key::Home => key(KeyCode::Home),
+        Key::End => key(KeyCode::End),
+        Key::PageUp => key(KeyCode::PageUp),
+        Key::PageDown => key(KeyCode::PageDown),
     }
 }
 
@@ -1002,4 +1009,421 @@ fn the_end_of_a_phase_is_announced_with_what_to_do_next() {
     );
     let s = screen(&draw(&m, 120, 40));
     assert!(s.contains("compaction (done)"), "{s}");
+}
+
+// ------------------------------------------------------------------ replay mode
+
+/// The demo session committed in the repository.
+fn demo_session() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/demo")
+}
+
+/// A session opened in replay mode: the model and the worker playing it (paused).
+fn replaying(dir: &Path) -> (Model, Worker) {
+    let e = ReplayEngine::open(dir, None).unwrap();
+    let m = Model::replaying(&e.info());
+    let w = Worker::spawn(e, app::replay_settings(app::REPLAY_FPS));
+    (m, w)
+}
+
+/// A key as the replay's event loop handles it: mapped in replay mode, the model
+/// updated, the effects carried out.
+fn press_replay(m: &mut Model, w: &Worker, ev: Event) {
+    let msg = ui::message_in(&ev, m.mode()).unwrap_or_else(|| panic!("no message for {ev:?}"));
+    app::update(m, msg);
+    app::perform(m, w, Path::new("."));
+}
+
+/// Feeds the worker's updates to the model until it shows frame `k` and has seen
+/// every command sent.
+fn wait_frame(m: &mut Model, w: &Worker, k: usize) {
+    let t = Instant::now();
+    loop {
+        if let Some(u) = w.take() {
+            app::update(m, Message::Worker(Box::new(u)));
+        }
+        let shown = m.latest.as_ref().and_then(|l| l.position).map(|p| p.index);
+        if shown == Some(k) && m.replay.as_ref().unwrap().target.is_none() {
+            return;
+        }
+        assert!(
+            t.elapsed() < Duration::from_secs(10),
+            "frame {k} never shown (at {shown:?}): {:?}",
+            m.status
+        );
+        std::thread::sleep(Duration::from_millis(2));
+    }
+}
+
+fn status_text(m: &Model) -> String {
+    m.status
+        .as_ref()
+        .map(|s| s.text.clone())
+        .unwrap_or_default()
+}
+
+/// The gauges the model shows are the session's recorded row at the frame's step (if
+/// it has one), and the screen shows them; true if there was a row.
+fn shows_recorded_gauges(m: &Model, table: &GaugeTable, screen_text: &str) -> bool {
+    let l = m.latest.as_ref().unwrap();
+    let Some(row) = table.at(l.snapshot.step) else {
+        return false;
+    };
+    assert_eq!(l.gauges, row.gauges, "step {}", l.snapshot.step);
+    let g = &row.gauges;
+    let mut values = vec![
+        format!("{:.3}", g.sin_phi),
+        format!("{:.3}", g.sin_phi_walls),
+        format!("{:.3}", g.z),
+        format!("{:.3}", g.zc),
+        format!("{:.4}", g.packing_fraction),
+    ];
+    values.extend(g.mobilization.map(|v| format!("{v:.3}")));
+    for v in values {
+        assert!(
+            screen_text.contains(&v),
+            "step {}: no {v} in\n{screen_text}",
+            l.snapshot.step
+        );
+    }
+    true
+}
+
+#[test]
+fn every_key_of_the_replay_map_sends_its_message_and_no_key_is_bound_twice() {
+    let mut seen = Vec::new();
+    for b in REPLAY_KEYMAP {
+        for &k in b.keys {
+            assert!(!seen.contains(&k), "{k:?} is bound twice");
+            seen.push(k);
+            let msg = ui::message_in(&event_of(k), Mode::Replay).unwrap();
+            assert_eq!(
+                std::mem::discriminant(&msg),
+                std::mem::discriminant(&b.message),
+                "{k:?}"
+            );
+        }
+    }
+    // Digits send their own value; → steps a frame in a replay but changes the family
+    // live; a live key the replay does not rebind still sends its message.
+    assert!(matches!(
+        ui::message_in(&ch('7'), Mode::Replay),
+        Some(Message::Digit(7))
+    ));
+    assert!(matches!(
+        ui::message_in(&key(KeyCode::Right), Mode::Replay),
+        Some(Message::StepForward)
+    ));
+    assert!(matches!(
+        ui::message_of(&key(KeyCode::Right)),
+        Some(Message::NextFamily)
+    ));
+    assert!(matches!(
+        ui::message_in(&key(KeyCode::Up), Mode::Replay),
+        Some(Message::EtaUp)
+    ));
+    assert!(ui::message_of(&ch('7')).is_none(), "digits do nothing live");
+}
+
+#[test]
+fn the_demo_replays_with_play_pause_step_seek_and_speed_keys() {
+    let dir = demo_session();
+    let table = grains::session::read_gauges(&dir).unwrap();
+    let (mut m, w) = replaying(&dir);
+    assert_eq!(m.mode(), Mode::Replay);
+    wait_frame(&mut m, &w, 0);
+    let s = screen(&draw(&m, 120, 40));
+    for word in ["replay", "frame 0/10", "step 0", "4 frames/s", "paused"] {
+        assert!(s.contains(word), "no {word:?} in\n{s}");
+    }
+    assert!(
+        s.contains("replay of") && s.contains("sessions/demo"),
+        "{s}"
+    );
+    assert!(shows_recorded_gauges(&m, &table, &s));
+
+    // Step back from the first frame stays there and says so, sending nothing.
+    let sent_before = m.commands_sent;
+    press_replay(&mut m, &w, key(KeyCode::Left));
+    assert_eq!(m.commands_sent, sent_before);
+    assert!(
+        status_text(&m).contains("already at the first frame"),
+        "{:?}",
+        m.status
+    );
+
+    // One step forward: frame 1, step 1500 (a frame without a gauge row at its step:
+    // its gauges are computed from the frame).
+    press_replay(&mut m, &w, key(KeyCode::Right));
+    wait_frame(&mut m, &w, 1);
+    let s = screen(&draw(&m, 120, 40));
+    assert!(s.contains("frame 1/10") && s.contains("step 1500"), "{s}");
+
+    // End, then the gauges shown are the recorded ones of the last frame, in shear.
+    press_replay(&mut m, &w, key(KeyCode::End));
+    wait_frame(&mut m, &w, 10);
+    let s = screen(&draw(&m, 120, 40));
+    for word in ["frame 10/10", "step 13035", "shear", "εyy 0.0200"] {
+        assert!(s.contains(word), "no {word:?} in\n{s}");
+    }
+    assert!(shows_recorded_gauges(&m, &table, &s));
+    assert!(!m.chart.is_empty(), "the recorded shear curve is drawn");
+    assert_eq!(m.chart[0].0, 0.0);
+    // Step forward at the end stays there.
+    press_replay(&mut m, &w, key(KeyCode::Right));
+    assert!(
+        status_text(&m).contains("already at the last frame"),
+        "{:?}",
+        m.status
+    );
+
+    // A typed frame number past the end clamps to the last frame.
+    press_replay(&mut m, &w, key(KeyCode::Home));
+    wait_frame(&mut m, &w, 0);
+    for c in ['4', '2', 'g'] {
+        press_replay(&mut m, &w, ch(c));
+    }
+    assert!(
+        status_text(&m).contains("frame 42 is past the end"),
+        "{:?}",
+        m.status
+    );
+    wait_frame(&mut m, &w, 10);
+    // A typed number in range, and PgUp / PgDn by a tenth (here 2 frames of 11).
+    for c in ['5', 'g'] {
+        press_replay(&mut m, &w, ch(c));
+    }
+    wait_frame(&mut m, &w, 5);
+    let s = screen(&draw(&m, 120, 40));
+    assert!(s.contains("frame 5/10") && s.contains("step 7500"), "{s}");
+    press_replay(&mut m, &w, key(KeyCode::PageDown));
+    wait_frame(&mut m, &w, 7);
+    press_replay(&mut m, &w, key(KeyCode::PageUp));
+    press_replay(&mut m, &w, key(KeyCode::PageUp));
+    wait_frame(&mut m, &w, 3);
+
+    // Speed: × 2 up to the fastest, ÷ 2; shown on screen.
+    press_replay(&mut m, &w, ch('+'));
+    assert_eq!(m.replay.as_ref().unwrap().fps, 8.0);
+    assert!(screen(&draw(&m, 120, 40)).contains("8 frames/s"));
+    for _ in 0..4 {
+        press_replay(&mut m, &w, ch('+'));
+    }
+    assert_eq!(m.replay.as_ref().unwrap().fps, app::REPLAY_FPS_MAX);
+    press_replay(&mut m, &w, ch('+'));
+    assert!(status_text(&m).contains("fastest"), "{:?}", m.status);
+    assert!(sent(&m).is_empty(), "effects were carried out");
+
+    // Play to the end at 128 frames/s; the end is announced.
+    press_replay(&mut m, &w, ch(' '));
+    assert!(!m.paused);
+    assert!(screen(&draw(&m, 120, 40)).contains("playing"));
+    wait_frame(&mut m, &w, 10);
+    let t = Instant::now();
+    while !status_text(&m).contains("end of the recording") {
+        assert!(t.elapsed() < Duration::from_secs(5), "{:?}", m.status);
+        wait_update(&mut m, &w);
+    }
+    assert!(screen(&draw(&m, 120, 40)).contains("end"));
+    // Space at the end plays again from the start; space pauses.
+    press_replay(&mut m, &w, ch(' '));
+    assert!(status_text(&m).contains("from the start"), "{:?}", m.status);
+    press_replay(&mut m, &w, ch(' '));
+    assert!(m.paused);
+    // Let the worker catch up (it may have played a frame or two) before seeking.
+    let t = Instant::now();
+    while m.replay.as_ref().unwrap().target.is_some() {
+        assert!(t.elapsed() < Duration::from_secs(5));
+        wait_update(&mut m, &w);
+    }
+    press_replay(&mut m, &w, key(KeyCode::Home));
+    wait_frame(&mut m, &w, 0);
+    press_replay(&mut m, &w, ch('-'));
+    assert_eq!(m.replay.as_ref().unwrap().fps, 64.0);
+}
+
+#[test]
+fn live_keys_in_a_replay_say_how_to_branch_and_change_nothing() {
+    let (mut m, w) = replaying(&demo_session());
+    wait_frame(&mut m, &w, 0);
+    press_replay(&mut m, &w, ch('3'));
+    press_replay(&mut m, &w, ch('g'));
+    wait_frame(&mut m, &w, 3);
+    let sent_before = m.commands_sent;
+    for (ev, flag) in [
+        (key(KeyCode::Up), "--eta X"),
+        (key(KeyCode::Down), "--eta X"),
+        (ch('f'), "--family F"),
+        (ch('F'), "--family F"),
+        (ch('c'), "--compact"),
+        (ch('s'), "--shear"),
+        (ch('m'), "--method"),
+        (ch('{'), "--dt X"),
+        (ch('}'), "--dt X"),
+        (ch('k'), "--stiffness X"),
+        (ch('K'), "--stiffness X"),
+    ] {
+        press_replay(&mut m, &w, ev.clone());
+        let st = m.status.clone().unwrap();
+        assert_eq!(st.level, Level::Warning, "{ev:?}");
+        assert!(
+            st.text.contains("recorded")
+                && st.text.contains("--resume-frame 3 --branch")
+                && st.text.contains(flag),
+            "{ev:?}: {}",
+            st.text
+        );
+    }
+    // The whole message fits on screen (two rows at 120 columns).
+    let s = screen(&draw(&m, 120, 40));
+    assert!(s.contains("--stiffness X"), "{s}");
+    press_replay(&mut m, &w, ch('w'));
+    assert!(status_text(&m).contains("read-only"), "{:?}", m.status);
+    assert_eq!(m.commands_sent, sent_before, "nothing reached the worker");
+    // Esc forgets a typed number.
+    press_replay(&mut m, &w, ch('9'));
+    press_replay(&mut m, &w, key(KeyCode::Esc));
+    assert_eq!(m.replay.as_ref().unwrap().typed, None);
+    press_replay(&mut m, &w, ch('g'));
+    assert!(status_text(&m).contains("type a frame number first"));
+}
+
+#[test]
+fn a_replay_shows_the_recorded_gauges_at_every_frame_that_has_a_row() {
+    let dir = demo_session();
+    let table = grains::session::read_gauges(&dir).unwrap();
+    let frames = grains::session::SessionReader::open(&dir)
+        .unwrap()
+        .frames()
+        .len();
+    let (mut m, w) = replaying(&dir);
+    wait_frame(&mut m, &w, 0);
+    let mut with_row = 0;
+    for k in 0..frames {
+        if k > 0 {
+            press_replay(&mut m, &w, key(KeyCode::Right));
+        }
+        wait_frame(&mut m, &w, k);
+        let s = screen(&draw(&m, 120, 40));
+        assert!(s.contains(&format!("frame {k}/{}", frames - 1)), "{s}");
+        if shows_recorded_gauges(&m, &table, &s) {
+            with_row += 1;
+        }
+    }
+    assert!(with_row >= 5, "{with_row} frames with a gauge row");
+}
+
+#[test]
+fn the_replay_help_lists_its_keys_and_a_small_terminal_says_so() {
+    let (mut m, w) = replaying(&demo_session());
+    wait_frame(&mut m, &w, 0);
+    press_replay(&mut m, &w, ch('?'));
+    for (cols, rows) in [(80, 24), (120, 40)] {
+        let s = screen(&draw(&m, cols, rows));
+        for b in REPLAY_KEYMAP {
+            assert!(
+                s.contains(b.label),
+                "{cols}×{rows}: no key {:?} in\n{s}",
+                b.label
+            );
+            assert!(
+                s.contains(b.description),
+                "{cols}×{rows}: no {:?} in\n{s}",
+                b.description
+            );
+        }
+        assert!(s.contains(ui::keys::REPLAY_LIVE_KEYS), "{s}");
+    }
+    let s = screen(&draw(&m, 50, 15));
+    assert!(
+        s.contains("grains replay: this terminal is too small"),
+        "{s}"
+    );
+    assert!(s.contains("60×20") && s.contains("50×15"), "{s}");
+    // The 80×24 screen still shows the status.
+    press_replay(&mut m, &w, ch('?'));
+    let s = screen(&draw(&m, 80, 24));
+    assert!(s.contains("frame 0/10") && s.contains("step 0"), "{s}");
+}
+
+#[test]
+fn the_run_loop_plays_a_replay_with_its_own_key_map() {
+    let (mut m, w) = replaying(&demo_session());
+    let mut t = Terminal::new(TestBackend::new(120, 40)).unwrap();
+    let mut script = Script::new(
+        vec![
+            None,
+            Some(key(KeyCode::End)),
+            None,
+            Some(key(KeyCode::Left)),
+            None,
+            Some(key(KeyCode::Left)),
+            None,
+        ],
+        Duration::from_millis(150),
+    );
+    ui::run(&mut t, &mut m, &w, &mut script, &RunOptions::default()).unwrap();
+    assert!(m.quit);
+    let s = screen(&t);
+    assert!(s.contains("frame 8/10") && s.contains("step 12000"), "{s}");
+    assert_eq!(
+        m.family,
+        Family::Trimer,
+        "← stepped a frame, not the family"
+    );
+}
+
+#[test]
+fn a_torn_session_plays_its_complete_frames_with_the_warning_shown() {
+    let dir = std::env::temp_dir().join(format!("grains-app-torn-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for f in ["manifest.json", "log.bin", "gauges.csv"] {
+        std::fs::copy(demo_session().join(f), dir.join(f)).unwrap();
+    }
+    let log = dir.join("log.bin");
+    let bytes = std::fs::read(&log).unwrap();
+    std::fs::write(&log, &bytes[..bytes.len() - 100]).unwrap();
+    let e = ReplayEngine::open(&dir, None).unwrap();
+    let info = e.info();
+    assert_eq!(info.frames, 10, "the torn last frame is left out");
+    assert_eq!(info.warnings.len(), 1);
+    let (mut m, w) = (
+        Model::replaying(&info),
+        Worker::spawn(e, app::replay_settings(4.0)),
+    );
+    let st = m.status.clone().unwrap();
+    assert_eq!(st.level, Level::Warning);
+    assert!(
+        st.text.contains("log.bin")
+            && st.text.contains("byte")
+            && st.text.contains("10 complete frames"),
+        "{}",
+        st.text
+    );
+    wait_frame(&mut m, &w, 0);
+    press_replay(&mut m, &w, key(KeyCode::End));
+    wait_frame(&mut m, &w, 9);
+    let s = screen(&draw(&m, 120, 40));
+    assert!(s.contains("frame 9/9") && s.contains("step 12023"), "{s}");
+    assert!(s.contains("⚠"), "{s}");
+    drop(w);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn p_in_a_replay_writes_the_frame_shown_with_its_frame_in_the_caption() {
+    let (mut m, w) = replaying(&demo_session());
+    wait_frame(&mut m, &w, 0);
+    press_replay(&mut m, &w, ch('2'));
+    press_replay(&mut m, &w, ch('g'));
+    wait_frame(&mut m, &w, 2);
+    let dir = std::env::temp_dir().join(format!("grains-app-replay-png-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    app::update(&mut m, Message::SavePng);
+    app::perform(&mut m, &w, &dir);
+    let png = dir.join("snapshot-3000.png");
+    assert!(png.exists(), "{:?}", m.status);
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+    std::fs::remove_dir_all(&dir).unwrap();
 }

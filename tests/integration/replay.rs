@@ -160,7 +160,7 @@ fn demo_copy(name: &str) -> PathBuf {
 #[test]
 fn the_demo_session_replays_and_verifies() {
     let d = demo();
-    let out = grains(&["replay", d.to_str().unwrap()]);
+    let out = grains(&["replay", d.to_str().unwrap(), "--summary"]);
     assert!(out.status.success(), "{}", text(&out.stderr));
     let s = text(&out.stdout);
     assert!(s.contains("scene demo") && s.contains("frames"), "{s}");
@@ -257,7 +257,7 @@ fn bad_sessions_exit_2_with_one_message_naming_the_file() {
     let at = bytes.len() / 2;
     bytes[at] ^= 0x10;
     std::fs::write(&log, bytes).unwrap();
-    for extra in [&[][..], &["--verify"][..]] {
+    for extra in [&["--summary"][..], &["--verify"][..]] {
         assert_bad_session(&flipped, extra, "log.bin");
     }
     // A wrong format version.
@@ -396,4 +396,46 @@ fn a_recorded_frame_renders_to_png_and_vtk() {
     assert_eq!(bad.status.code(), Some(2));
     assert!(text(&bad.stderr).contains("--frame 999"));
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `grains replay DIR` plays the session in the terminal; without one (as here: output
+/// captured, input closed) it must not hang but say so, naming what works without a
+/// terminal, after checking the session (a bad folder is named first).
+#[test]
+fn replay_without_a_terminal_says_so_and_names_the_headless_actions() {
+    let d = demo();
+    for extra in [&[][..], &["--view"][..], &["--view", "--frame", "3"][..]] {
+        let mut args = vec!["replay", d.to_str().unwrap()];
+        args.extend_from_slice(extra);
+        let out = Command::new(env!("CARGO_BIN_EXE_grains"))
+            .args(&args)
+            .stdin(std::process::Stdio::null())
+            .output()
+            .unwrap();
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
+        for alt in [
+            "interactive terminal",
+            "--summary",
+            "--verify",
+            "--png",
+            "--gif",
+        ] {
+            assert!(err.contains(alt), "{args:?}: no {alt} in {err}");
+        }
+        assert!(out.stdout.is_empty(), "{}", text(&out.stdout));
+    }
+    // A bad folder, a frame outside the session and a conflicting flag are named
+    // before the terminal is looked at.
+    let missing = temp("view-missing");
+    assert_bad_session(&missing, &["--view"], missing.to_str().unwrap());
+    assert_bad_session(&d, &["--frame", "11"], "frames 0 to 10");
+    let out = grains(&["replay", d.to_str().unwrap(), "--view", "--verify"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("--verify"),
+        "{}",
+        text(&out.stderr)
+    );
 }
