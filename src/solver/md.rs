@@ -53,7 +53,7 @@ use crate::law::md::{Tangential, contact_time, dashpot, normal_force, tangential
 use crate::math::{Real, Vec2, cross, cross_scalar, perp, rotate_cs};
 use crate::shape::{Family, Geometry, Shape, trimer_lobe_centres};
 use crate::solver::StepReport;
-use crate::world::{Drive, Side, WALL_BASE, World, is_wall};
+use crate::world::{Bodies, BodyId, Drive, Side, WALL_BASE, Wall, World, is_wall};
 use rayon::prelude::*;
 
 /// Default `kn / p0`. **(choice)** 10⁴: the typical overlap is `δ / ⟨d⟩ ≈ p0 / kn =
@@ -170,36 +170,98 @@ struct PointForce {
     torque_b: Real,
 }
 
-/// Scratch space, never saved.
+/// One entry of the neighbour list: a pair of bodies whose surfaces were closer than the
+/// skin at the last rebuild.
+#[derive(Clone, Copy, Debug)]
+struct Neighbour {
+    a: BodyId,
+    b: BodyId,
+    /// The pair's normal dashpot `cn = 2ζ√(m* kn)` (force · time / length), computed at
+    /// the rebuild: a pure function of the pair, so where it is computed does not matter.
+    cn: Real,
+}
+
+/// The force and torque of one contact on a body of a later chunk of the force pass,
+/// added after the pass in chunk order.
+#[derive(Clone, Copy, Debug)]
+struct Halo {
+    body: BodyId,
+    force: Vec2,
+    torque: Real,
+}
+
+/// What one chunk of the force pass adds up besides the bodies' forces.
+#[derive(Clone, Copy, Debug, Default)]
+struct Totals {
+    /// Particles' force on each wall along its axis (force).
+    reaction: [Real; 4],
+    /// Largest overlap (length).
+    max_overlap: Real,
+}
+
+impl Totals {
+    fn add(&mut self, t: &Totals) {
+        for k in 0..4 {
+            self.reaction[k] += t.reaction[k];
+        }
+        self.max_overlap = self.max_overlap.max(t.max_overlap);
+    }
+}
+
+/// Output buffers of one chunk of the force pass when chunks run in parallel.
+#[derive(Debug, Default)]
+struct ChunkOut {
+    points: Vec<ContactPoint>,
+    state: Vec<PointState>,
+    halo: Vec<Halo>,
+    scratch: Vec<ContactPoint>,
+    totals: Totals,
+}
+
+/// Scratch space, never saved: nothing in it changes a result, only which pairs are
+/// tested (see the module docs).
 #[derive(Debug, Default)]
 struct Workspace {
-    pairs: Vec<(u32, u32)>,
+    /// The neighbour list, sorted by `(a, b)`: for each `a`, particles then walls, the
+    /// order of contact keys.
+    pairs: Vec<Neighbour>,
+    /// `pairs[chunk_first[c]..chunk_first[c + 1]]` are the pairs whose `a` lies in body
+    /// chunk `c`.
+    chunk_first: Vec<usize>,
     list_set: ContactSet,
     ref_position: Vec<Vec2>,
     ref_angle: Vec<Real>,
     ref_wall: [Real; 4],
     valid: bool,
     rebuilds: u64,
-    chunks: Vec<Vec<ContactPoint>>,
-    fresh: Vec<ContactPoint>,
-    old_state: Vec<PointState>,
-    point_force: Vec<PointForce>,
-    force: Vec<Vec2>,
-    torque: Vec<Real>,
     lever: Vec<Real>,
     /// Radius of each disk, or a negative value for other families (fast path).
     disk_radius: Vec<Real>,
-    /// Each body's circles this step (disks and trimer lobes), for the direct path.
-    circles: Vec<Circles>,
     /// True if every particle is a disk (cached with `disk_radius`).
     all_disks: bool,
+    /// Each body's circles this step (disks and trimer lobes), unless all are disks.
+    circles: Vec<Circles>,
+    /// The next contact set, swapped with the caller's after the force pass.
+    points: Vec<ContactPoint>,
+    state: Vec<PointState>,
+    /// One-thread path: the chunks' halos, in chunk order, and a narrow-phase buffer.
+    halo: Vec<Halo>,
+    scratch: Vec<ContactPoint>,
+    /// Parallel path: one output per chunk.
+    outs: Vec<ChunkOut>,
+    force: Vec<Vec2>,
+    torque: Vec<Real>,
 }
 
-/// Pairs per narrow-phase chunk and points per force chunk (fixed, independent of the
-/// thread count).
-const PAIR_CHUNK: usize = 2048;
-const POINT_CHUNK: usize = 2048;
-const BODY_CHUNK: usize = 2048;
+/// Bodies per chunk of the force pass. **(choice)** 256: fixed, so that the grouping of
+/// the force sums depends neither on the thread count nor on the neighbour list; small
+/// enough that N = 1 000 gives four chunks to share between threads, large enough that
+/// few contacts cross into a later chunk (≈ 20 % at N = 5 000 in deposit order).
+const BODY_CHUNK: usize = 256;
+
+/// Bodies per chunk of the per-body passes (circles, integration): any size gives the
+/// same result.
+const INTEGRATION_CHUNK: usize = 1024;
 
 /// The MD solver: parameters resolved into stiffnesses and a time step, and its
 /// workspace.
@@ -320,9 +382,8 @@ impl MdSolver {
             });
         }
         let new_skin = p.skin_ratio * self.mean_diameter;
-        if new_skin != self.skin {
-            self.ws.valid = false;
-        }
+        // The list holds each pair's dashpot (ζ, kn) and was built for the old skin.
+        self.ws.valid = false;
         self.params = params;
         self.kn = kn;
         self.kt = kt;
@@ -388,9 +449,7 @@ impl MdSolver {
         effects: &Effects,
     ) -> StepReport {
         let dt = self.dt;
-        let n = world.bodies.len();
         self.update_neighbours(world, detector);
-        self.narrow(world, contacts);
 
         let friction = effects.friction;
         let rotate = friction.is_some() || !self.ws.all_disks;
@@ -401,55 +460,14 @@ impl MdSolver {
             kn: self.kn,
             kt: self.kt,
             kt_over_kn_sqrt: (self.kt / self.kn).sqrt(),
-            zeta: self.params.damping_ratio,
             dt,
             mu_particle: effects.mu(false),
             mu_wall: effects.mu(true),
-            friction: friction.is_some(),
-            rotate,
             wall_velocity,
         };
-
-        // Per-point forces, in fixed chunks.
+        let totals = self.forces(world, contacts, &coefs, friction.is_some(), rotate);
+        let (reaction, max_overlap) = (totals.reaction, totals.max_overlap);
         let ws = &mut self.ws;
-        ws.point_force.clear();
-        ws.point_force
-            .resize(contacts.points.len(), PointForce::default());
-        let bodies = &world.bodies;
-        let max_overlap = contacts
-            .points
-            .par_chunks(POINT_CHUNK)
-            .zip(contacts.state.par_chunks_mut(POINT_CHUNK))
-            .zip(ws.point_force.par_chunks_mut(POINT_CHUNK))
-            .map(|((pts, st), pf)| {
-                let mut max_overlap: Real = 0.0;
-                for ((p, s), f) in pts.iter().zip(st.iter_mut()).zip(pf.iter_mut()) {
-                    max_overlap = max_overlap.max(-p.gap);
-                    *f = point_force(p, s, bodies, &coefs);
-                }
-                max_overlap
-            })
-            .reduce(|| 0.0, Real::max);
-
-        // Sum on bodies in contact order (deterministic).
-        ws.force.clear();
-        ws.force.resize(n, Vec2::zeros());
-        ws.torque.clear();
-        ws.torque.resize(n, 0.0);
-        let mut reaction = [0.0; 4];
-        for (p, f) in contacts.points.iter().zip(&ws.point_force) {
-            let a = p.a as usize;
-            ws.force[a] -= f.force;
-            ws.torque[a] += f.torque_a;
-            if is_wall(p.b) {
-                let side = Side::of(p.b);
-                reaction[side as usize] += f.force[side.axis()];
-            } else {
-                let b = p.b as usize;
-                ws.force[b] += f.force;
-                ws.torque[b] += f.torque_b;
-            }
-        }
 
         // Walls.
         let mut non_finite = false;
@@ -478,13 +496,13 @@ impl MdSolver {
         let (force, torque) = (&ws.force, &ws.torque);
         let body_non_finite = b
             .position
-            .par_chunks_mut(BODY_CHUNK)
-            .zip(b.velocity.par_chunks_mut(BODY_CHUNK))
-            .zip(b.angle.par_chunks_mut(BODY_CHUNK))
-            .zip(b.spin.par_chunks_mut(BODY_CHUNK))
+            .par_chunks_mut(INTEGRATION_CHUNK)
+            .zip(b.velocity.par_chunks_mut(INTEGRATION_CHUNK))
+            .zip(b.angle.par_chunks_mut(INTEGRATION_CHUNK))
+            .zip(b.spin.par_chunks_mut(INTEGRATION_CHUNK))
             .enumerate()
             .map(|(c, (((x, v), th), w))| {
-                let base = c * BODY_CHUNK;
+                let base = c * INTEGRATION_CHUNK;
                 let mut check: Real = 0.0;
                 for k in 0..x.len() {
                     let i = base + k;
@@ -561,12 +579,21 @@ impl MdSolver {
             ws.all_disks = ws.disk_radius.iter().all(|&r| r > 0.0);
         }
         if ws.valid {
-            let moved = (0..n)
-                .map(|i| {
-                    (b.position[i] - ws.ref_position[i]).norm()
-                        + ws.lever[i] * (b.angle[i] - ws.ref_angle[i]).abs()
-                })
-                .fold(0.0, Real::max);
+            let moved = if ws.all_disks {
+                b.position
+                    .iter()
+                    .zip(&ws.ref_position)
+                    .map(|(x, x0)| (x - x0).norm_squared())
+                    .fold(0.0, Real::max)
+                    .sqrt()
+            } else {
+                (0..n)
+                    .map(|i| {
+                        (b.position[i] - ws.ref_position[i]).norm()
+                            + ws.lever[i] * (b.angle[i] - ws.ref_angle[i]).abs()
+                    })
+                    .fold(0.0, Real::max)
+            };
             let wall_moved = (0..4)
                 .map(|k| (world.walls[k].coordinate - ws.ref_wall[k]).abs())
                 .fold(0.0, Real::max);
@@ -576,15 +603,32 @@ impl MdSolver {
             }
         }
         detector.detect(world, self.skin, &mut ws.list_set);
+        let (zeta, kn) = (self.params.damping_ratio, self.kn);
         ws.pairs.clear();
         let mut last = u64::MAX;
         for p in &ws.list_set.points {
             let k = pair_of_key(p.key);
             if k != last {
-                ws.pairs.push((p.a, p.b));
+                let ma = b.mass[p.a as usize];
+                let m_red = if is_wall(p.b) {
+                    ma
+                } else {
+                    let mb = b.mass[p.b as usize];
+                    ma * mb / (ma + mb)
+                };
+                ws.pairs.push(Neighbour {
+                    a: p.a,
+                    b: p.b,
+                    cn: dashpot(zeta, m_red, kn),
+                });
                 last = k;
             }
         }
+        ws.chunk_first.clear();
+        ws.chunk_first.extend((0..=n.div_ceil(BODY_CHUNK)).map(|c| {
+            ws.pairs
+                .partition_point(|q| (q.a as usize) < c * BODY_CHUNK)
+        }));
         ws.ref_position.clone_from(&b.position);
         ws.ref_angle.clone_from(&b.angle);
         ws.ref_wall = std::array::from_fn(|k| world.walls[k].coordinate);
@@ -592,33 +636,109 @@ impl MdSolver {
         ws.rebuilds += 1;
     }
 
-    /// Exact contact points (alert 0) of the listed pairs, state carried over by key.
-    fn narrow(&mut self, world: &World, contacts: &mut ContactSet) {
+    /// The force pass: exact contact points (gap < 0) of the listed pairs, their state
+    /// carried over by key from `contacts`, their forces summed on the bodies
+    /// (`ws.force`, `ws.torque`); `contacts` then holds the new points and state.
+    fn forces(
+        &mut self,
+        world: &World,
+        contacts: &mut ContactSet,
+        coefs: &Coefs,
+        friction: bool,
+        rotate: bool,
+    ) -> Totals {
         let ws = &mut self.ws;
         let b = &world.bodies;
-        ws.circles.clear();
-        ws.circles
-            .extend((0..b.len()).map(|i| circles_of(&b.shape[i], b.position[i], b.angle[i])));
-        let circles = &ws.circles;
-        ws.fresh.clear();
-        if rayon::current_num_threads() == 1 {
-            // Same points in the same order as the chunked path, without the copy.
-            narrow_pairs(world, circles, &ws.pairs, &mut ws.fresh);
-        } else {
-            let nchunks = ws.pairs.len().div_ceil(PAIR_CHUNK);
-            ws.chunks.resize_with(nchunks, Vec::new);
-            ws.pairs
-                .par_chunks(PAIR_CHUNK)
-                .zip(ws.chunks.par_iter_mut())
-                .for_each(|(pairs, out)| {
-                    out.clear();
-                    narrow_pairs(world, circles, pairs, out);
+        let n = b.len();
+        if !ws.all_disks {
+            ws.circles.resize(n, Circles::NONE);
+            ws.circles
+                .par_chunks_mut(INTEGRATION_CHUNK)
+                .enumerate()
+                .for_each(|(c, out)| {
+                    let base = c * INTEGRATION_CHUNK;
+                    for (k, o) in out.iter_mut().enumerate() {
+                        let i = base + k;
+                        *o = circles_of(&b.shape[i], b.position[i], b.angle[i]);
+                    }
                 });
-            for c in &ws.chunks[..nchunks] {
-                ws.fresh.extend_from_slice(c);
+        }
+        ws.force.resize(n, Vec2::zeros());
+        ws.torque.resize(n, 0.0);
+        let pass = Pass {
+            bodies: b,
+            walls: &world.walls,
+            disk_radius: &ws.disk_radius,
+            circles: &ws.circles,
+            old_points: &contacts.points,
+            old_state: &contacts.state,
+            coefs: *coefs,
+        };
+        let run: ChunkFn = match (ws.all_disks, friction, rotate) {
+            (true, false, false) => run_chunk::<true, false, false>,
+            (true, false, true) => run_chunk::<true, false, true>,
+            (true, true, _) => run_chunk::<true, true, true>,
+            (false, false, _) => run_chunk::<false, false, true>,
+            (false, true, _) => run_chunk::<false, true, true>,
+        };
+        let first = &ws.chunk_first;
+        let pairs = |c: usize| &ws.pairs[first[c]..first[c + 1]];
+        let mut totals = Totals::default();
+        ws.points.clear();
+        ws.state.clear();
+        ws.halo.clear();
+        if rayon::current_num_threads() == 1 {
+            // The same chunks in order, writing straight into the new set.
+            let mut sink = Sink {
+                points: &mut ws.points,
+                state: &mut ws.state,
+                halo: &mut ws.halo,
+                scratch: &mut ws.scratch,
+            };
+            for (c, (f, t)) in ws
+                .force
+                .chunks_mut(BODY_CHUNK)
+                .zip(ws.torque.chunks_mut(BODY_CHUNK))
+                .enumerate()
+            {
+                totals.add(&run(&pass, pairs(c), c * BODY_CHUNK, f, t, &mut sink));
+            }
+        } else {
+            let nchunks = n.div_ceil(BODY_CHUNK);
+            ws.outs.resize_with(nchunks, ChunkOut::default);
+            ws.force
+                .par_chunks_mut(BODY_CHUNK)
+                .zip(ws.torque.par_chunks_mut(BODY_CHUNK))
+                .zip(ws.outs.par_iter_mut())
+                .enumerate()
+                .for_each(|(c, ((f, t), out))| {
+                    out.points.clear();
+                    out.state.clear();
+                    out.halo.clear();
+                    let mut sink = Sink {
+                        points: &mut out.points,
+                        state: &mut out.state,
+                        halo: &mut out.halo,
+                        scratch: &mut out.scratch,
+                    };
+                    out.totals = run(&pass, pairs(c), c * BODY_CHUNK, f, t, &mut sink);
+                });
+            for out in &ws.outs[..nchunks] {
+                ws.points.extend_from_slice(&out.points);
+                ws.state.extend_from_slice(&out.state);
+                ws.halo.extend_from_slice(&out.halo);
+                totals.add(&out.totals);
             }
         }
-        contacts.update(&mut ws.fresh, &mut ws.old_state);
+        // Contacts reaching into a later chunk, in chunk order.
+        for h in &ws.halo {
+            let i = h.body as usize;
+            ws.force[i] += h.force;
+            ws.torque[i] += h.torque;
+        }
+        std::mem::swap(&mut contacts.points, &mut ws.points);
+        std::mem::swap(&mut contacts.state, &mut ws.state);
+        totals
     }
 }
 
@@ -629,6 +749,14 @@ struct Circles {
     centre: [Vec2; 3],
     radius: Real,
     count: u8,
+}
+
+impl Circles {
+    const NONE: Circles = Circles {
+        centre: [Vec2::new(0.0, 0.0); 3],
+        radius: 0.0,
+        count: 0,
+    };
 }
 
 /// The same circles, in the same order, as the narrow phase's circle-based routines.
@@ -659,63 +787,224 @@ fn circles_of(shape: &Shape, pos: Vec2, angle: Real) -> Circles {
     }
 }
 
-/// The contact points (gap < 0) of `pairs`, in order. Disks and trimers take a direct
-/// path on circles computed once per body and step (the same points, features and
-/// order as `contact::narrow`); every other pair goes through the narrow-phase
-/// dispatcher.
-fn narrow_pairs(
-    world: &World,
-    circles: &[Circles],
-    pairs: &[(u32, u32)],
-    out: &mut Vec<ContactPoint>,
-) {
-    let b = &world.bodies;
-    for &(i, j) in pairs {
+/// The contact point of two circles if they overlap, with the arithmetic of the narrow
+/// phase's circle–circle routine at alert 0 (same point, bit for bit).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn circle_point(
+    ca: Vec2,
+    ra: Real,
+    cb: Vec2,
+    rb: Real,
+    a: BodyId,
+    b: BodyId,
+    fa: u32,
+    fb: u32,
+) -> Option<ContactPoint> {
+    let d = cb - ca;
+    let reach = ra + rb;
+    let l2 = d.norm_squared();
+    if l2 >= reach * reach {
+        return None;
+    }
+    let l = l2.sqrt();
+    let normal = if l > 0.0 { d / l } else { Vec2::new(1.0, 0.0) };
+    let gap = l - ra - rb;
+    Some(ContactPoint {
+        a,
+        b,
+        key: point_key(a, b, fa, fb),
+        normal,
+        point: ca + normal * (ra + 0.5 * gap),
+        gap,
+    })
+}
+
+/// The contact point of a circle (feature `k` of body `a`) with a wall if they overlap.
+#[inline(always)]
+fn wall_point(c: Vec2, r: Real, wall: &Wall, a: BodyId, b: BodyId, k: u32) -> Option<ContactPoint> {
+    let m = wall.side.inward_normal();
+    let ax = wall.side.axis();
+    let gap = (c[ax] - wall.coordinate) * m[ax] - r;
+    (gap < 0.0).then(|| ContactPoint {
+        a,
+        b,
+        key: point_key(a, b, k, 0),
+        normal: -m,
+        point: c - m * (r + 0.5 * gap),
+        gap,
+    })
+}
+
+/// What every chunk of the force pass reads.
+struct Pass<'a> {
+    bodies: &'a Bodies,
+    walls: &'a [Wall; 4],
+    disk_radius: &'a [Real],
+    circles: &'a [Circles],
+    /// The previous step's contact set (sorted by key): the springs to carry over.
+    old_points: &'a [ContactPoint],
+    old_state: &'a [PointState],
+    coefs: Coefs,
+}
+
+/// Where a chunk of the force pass writes, in key order.
+struct Sink<'a> {
+    points: &'a mut Vec<ContactPoint>,
+    state: &'a mut Vec<PointState>,
+    halo: &'a mut Vec<Halo>,
+    scratch: &'a mut Vec<ContactPoint>,
+}
+
+type ChunkFn = fn(&Pass, &[Neighbour], usize, &mut [Vec2], &mut [Real], &mut Sink) -> Totals;
+
+/// One chunk's running state: its bodies `lo..lo + force.len()` and the cursor into the
+/// previous contact set.
+struct Acc<'a, 'b> {
+    lo: usize,
+    hi: usize,
+    force: &'a mut [Vec2],
+    torque: &'a mut [Real],
+    cursor: usize,
+    totals: Totals,
+    sink: &'a mut Sink<'b>,
+}
+
+impl Acc<'_, '_> {
+    /// Takes the spring of `p` from the previous set (an aligned walk: points come in key
+    /// order), computes its force and adds it to the bodies, then writes `p` and its state.
+    #[inline(always)]
+    fn emit<const FRICTION: bool, const ROTATE: bool>(
+        &mut self,
+        pass: &Pass,
+        p: ContactPoint,
+        cn: Real,
+    ) {
+        let old = pass.old_points;
+        while self.cursor < old.len() && old[self.cursor].key < p.key {
+            self.cursor += 1;
+        }
+        let mut s = if self.cursor < old.len() && old[self.cursor].key == p.key {
+            let mut s = pass.old_state[self.cursor];
+            s.age = s.age.saturating_add(1);
+            s
+        } else {
+            PointState::default()
+        };
+        self.totals.max_overlap = self.totals.max_overlap.max(-p.gap);
+        let f = point_force::<FRICTION, ROTATE>(&p, &mut s, pass.bodies, &pass.coefs, cn);
+        let a = p.a as usize - self.lo;
+        self.force[a] -= f.force;
+        if ROTATE {
+            self.torque[a] += f.torque_a;
+        }
+        if is_wall(p.b) {
+            let side = Side::of(p.b);
+            self.totals.reaction[side as usize] += f.force[side.axis()];
+        } else {
+            let b = p.b as usize;
+            if b < self.hi {
+                self.force[b - self.lo] += f.force;
+                if ROTATE {
+                    self.torque[b - self.lo] += f.torque_b;
+                }
+            } else {
+                self.sink.halo.push(Halo {
+                    body: p.b,
+                    force: f.force,
+                    torque: f.torque_b,
+                });
+            }
+        }
+        self.sink.points.push(p);
+        self.sink.state.push(s);
+    }
+
+    /// Emits the points of a general pair (left by the narrow phase in `scratch`), in
+    /// key order.
+    #[inline(never)]
+    fn emit_scratch<const FRICTION: bool, const ROTATE: bool>(&mut self, pass: &Pass, cn: Real) {
+        let mut pts = std::mem::take(self.sink.scratch);
+        pts.sort_unstable_by_key(|p| p.key);
+        for p in pts.drain(..) {
+            self.emit::<FRICTION, ROTATE>(pass, p, cn);
+        }
+        *self.sink.scratch = pts;
+    }
+}
+
+/// The force pass over the pairs of one body chunk (bodies `lo..lo + force.len()`):
+/// zeroes the chunk's forces, then for each pair in order finds its overlapping points
+/// and emits them. `DISKS`: every body is a disk (positions and radii read directly).
+fn run_chunk<const DISKS: bool, const FRICTION: bool, const ROTATE: bool>(
+    pass: &Pass,
+    pairs: &[Neighbour],
+    lo: usize,
+    force: &mut [Vec2],
+    torque: &mut [Real],
+    sink: &mut Sink,
+) -> Totals {
+    force.fill(Vec2::zeros());
+    torque.fill(0.0);
+    let hi = lo + force.len();
+    let cursor = pass.old_points.partition_point(|p| (p.a as usize) < lo);
+    let mut acc = Acc {
+        lo,
+        hi,
+        force,
+        torque,
+        cursor,
+        totals: Totals::default(),
+        sink,
+    };
+    let b = pass.bodies;
+    for nb in pairs {
+        let (i, j) = (nb.a, nb.b);
         let a = i as usize;
-        let ca = &circles[a];
-        if j >= WALL_BASE {
-            let wall = &world.walls[(j - WALL_BASE) as usize];
-            if ca.count == 0 {
-                narrow::collide_wall(&b.shape[a], b.position[a], b.angle[a], wall, i, 0.0, out);
+        if is_wall(j) {
+            let wall = &pass.walls[(j - WALL_BASE) as usize];
+            if DISKS {
+                if let Some(p) = wall_point(b.position[a], pass.disk_radius[a], wall, i, j, 0) {
+                    acc.emit::<FRICTION, ROTATE>(pass, p, nb.cn);
+                }
                 continue;
             }
-            let m = wall.side.inward_normal();
-            let ax = wall.side.axis();
+            let ca = &pass.circles[a];
+            if ca.count == 0 {
+                acc.sink.scratch.clear();
+                let s = &b.shape[a];
+                narrow::collide_wall(s, b.position[a], b.angle[a], wall, i, 0.0, acc.sink.scratch);
+                acc.emit_scratch::<FRICTION, ROTATE>(pass, nb.cn);
+                continue;
+            }
             for k in 0..ca.count as usize {
-                let gap = (ca.centre[k][ax] - wall.coordinate) * m[ax] - ca.radius;
-                if gap < 0.0 {
-                    out.push(ContactPoint {
-                        a: i,
-                        b: j,
-                        key: point_key(i, j, k as u32, 0),
-                        normal: -m,
-                        point: ca.centre[k] - m * (ca.radius + 0.5 * gap),
-                        gap,
-                    });
+                if let Some(p) = wall_point(ca.centre[k], ca.radius, wall, i, j, k as u32) {
+                    acc.emit::<FRICTION, ROTATE>(pass, p, nb.cn);
                 }
             }
             continue;
         }
         let c = j as usize;
-        let cb = &circles[c];
+        if DISKS {
+            let (ra, rb) = (pass.disk_radius[a], pass.disk_radius[c]);
+            if let Some(p) = circle_point(b.position[a], ra, b.position[c], rb, i, j, 0, 0) {
+                acc.emit::<FRICTION, ROTATE>(pass, p, nb.cn);
+            }
+            continue;
+        }
+        let (ca, cb) = (&pass.circles[a], &pass.circles[c]);
         if ca.count > 0 && cb.count > 0 {
             for k in 0..ca.count as usize {
                 for l in 0..cb.count as usize {
-                    narrow::contact_circle_circle(
-                        ca.centre[k],
-                        ca.radius,
-                        cb.centre[l],
-                        cb.radius,
-                        i,
-                        j,
-                        k as u32,
-                        l as u32,
-                        0.0,
-                        out,
-                    );
+                    let (fa, fb) = (k as u32, l as u32);
+                    let (pa, pb) = (ca.centre[k], cb.centre[l]);
+                    if let Some(p) = circle_point(pa, ca.radius, pb, cb.radius, i, j, fa, fb) {
+                        acc.emit::<FRICTION, ROTATE>(pass, p, nb.cn);
+                    }
                 }
             }
         } else {
+            acc.sink.scratch.clear();
             narrow::collide(
                 &b.shape[a],
                 b.position[a],
@@ -726,10 +1015,12 @@ fn narrow_pairs(
                 i,
                 j,
                 0.0,
-                out,
+                acc.sink.scratch,
             );
+            acc.emit_scratch::<FRICTION, ROTATE>(pass, nb.cn);
         }
     }
+    acc.totals
 }
 
 /// Constants of the force evaluation of one step.
@@ -738,22 +1029,22 @@ struct Coefs {
     kn: Real,
     kt: Real,
     kt_over_kn_sqrt: Real,
-    zeta: Real,
     dt: Real,
     mu_particle: Real,
     mu_wall: Real,
-    friction: bool,
-    rotate: bool,
     wall_velocity: [Real; 4],
 }
 
-/// The force on `b` of one contact point (and the torques), updating its state.
+/// The force on `b` of one contact point (and the torques), updating its state; `cn`
+/// is the pair's normal dashpot. `FRICTION`: friction is declared; `ROTATE`: bodies
+/// spin (otherwise spins and torques are left out).
 #[inline(always)]
-fn point_force(
+fn point_force<const FRICTION: bool, const ROTATE: bool>(
     p: &ContactPoint,
     s: &mut PointState,
-    bodies: &crate::world::Bodies,
+    bodies: &Bodies,
     c: &Coefs,
+    cn: Real,
 ) -> PointForce {
     let overlap = -p.gap;
     if overlap <= 0.0 {
@@ -767,31 +1058,28 @@ fn point_force(
     let n = p.normal;
     let ra = p.point - bodies.position[a];
     let mut va = bodies.velocity[a];
-    if c.rotate {
+    if ROTATE {
         va += cross_scalar(bodies.spin[a], ra);
     }
-    let ma = bodies.mass[a];
-    let (vb, m_red, rb, mu) = if is_wall(p.b) {
+    let (vb, rb, mu) = if is_wall(p.b) {
         let side = Side::of(p.b);
         let mut vb = Vec2::zeros();
         vb[side.axis()] = c.wall_velocity[side as usize];
-        (vb, ma, Vec2::zeros(), c.mu_wall)
+        (vb, Vec2::zeros(), c.mu_wall)
     } else {
         let b = p.b as usize;
         let rb = p.point - bodies.position[b];
         let mut vb = bodies.velocity[b];
-        if c.rotate {
+        if ROTATE {
             vb += cross_scalar(bodies.spin[b], rb);
         }
-        let mb = bodies.mass[b];
-        (vb, ma * mb / (ma + mb), rb, c.mu_particle)
+        (vb, rb, c.mu_particle)
     };
     let vrel = vb - va;
-    let cn = dashpot(c.zeta, m_red, c.kn);
     let fn_ = normal_force(overlap, -vrel.dot(&n), c.kn, cn);
     let mut force = n * fn_;
     let mut ft = 0.0;
-    if c.friction && mu > 0.0 {
+    if FRICTION && mu > 0.0 {
         let t = perp(n);
         let law = Tangential {
             kt: c.kt,
@@ -806,7 +1094,7 @@ fn point_force(
     }
     s.normal_impulse = fn_ * c.dt;
     s.tangent_impulse = ft * c.dt;
-    if c.rotate {
+    if ROTATE {
         PointForce {
             force,
             torque_a: -cross(ra, force),
@@ -857,10 +1145,9 @@ mod tests {
             }
             let mut solver = MdSolver::new(MdParams::default(), &w, 1.0).unwrap();
             let (mut mine, mut reference) = (ContactSet::default(), ContactSet::default());
-            let mut det = Detector::new();
-            solver.update_neighbours(&w, &mut det);
-            solver.narrow(&w, &mut mine);
-            det.detect(&w, 0.0, &mut reference);
+            let before = w.clone();
+            solver.step(&mut w, &mut mine, &mut Detector::new(), &Effects::default());
+            Detector::new().detect(&before, 0.0, &mut reference);
             assert!(mine.len() > 10);
             assert_eq!(mine.points, reference.points);
         }

@@ -362,28 +362,33 @@ fn a_stiff_compaction_does_not_blow_up() {
     assert!(run.world.frame_area() < area0);
 }
 
+/// Determinism contract: same seed, same build ⇒ the same bits, whatever the thread
+/// count. N = 700 spans three chunks of the force pass, so contacts cross from one chunk
+/// into the next and the parallel path really runs in parallel.
 #[test]
 fn runs_are_bit_identical_across_runs_and_thread_counts() {
-    let run_with = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
-            let mut run = md_compaction(200, Family::Trimer, 0.3, 5, MdParams::default(), 1.0, 0.5);
-            for _ in 0..1500 {
-                run.step();
-            }
-            (run.world, run.contacts)
-        })
-    };
-    let (w1, c1) = run_with(1);
-    let (w1b, c1b) = run_with(1);
-    let (w2, c2) = run_with(2);
-    assert!(!c1.is_empty());
-    assert!(c1.state.iter().any(|s| s.tangent_spring != 0.0));
-    assert!(w1 == w1b && c1 == c1b, "two runs differ");
-    assert!(w1 == w2 && c1 == c2, "1 and 2 threads differ");
+    for (family, eta) in [(Family::Trimer, 0.3), (Family::Disk, 0.0)] {
+        let run_with = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                let mut run = md_compaction(700, family, eta, 5, MdParams::default(), 1.0, 0.5);
+                for _ in 0..1500 {
+                    run.step();
+                }
+                (run.world, run.contacts)
+            })
+        };
+        let (w1, c1) = run_with(1);
+        let (w1b, c1b) = run_with(1);
+        let (w2, c2) = run_with(2);
+        assert!(!c1.is_empty());
+        assert!(c1.state.iter().any(|s| s.tangent_spring != 0.0));
+        assert!(w1 == w1b && c1 == c1b, "{family:?}: two runs differ");
+        assert!(w1 == w2 && c1 == c2, "{family:?}: 1 and 2 threads differ");
+    }
 }
 
 #[test]
@@ -400,4 +405,144 @@ fn frictionless_disks_never_spin_and_undeclared_effects_do_not_run() {
             .iter()
             .all(|s| s.tangent_spring == 0.0 && s.tangent_impulse == 0.0)
     );
+}
+
+/// Issue 5: the Verlet list must not miss a contact that closes within the skin, and
+/// must not change a result. A frictional compaction from the loose deposit (grains
+/// and walls moving fast) is run twice: with the default skin and its rebuild schedule,
+/// and with a six times larger skin rebuilt at every step, i.e. a full detection every
+/// step testing far more pairs. Every step, the contact set must be exactly the full
+/// detection's at the positions the step started from, and the two runs must stay bit
+/// for bit identical (points, springs, positions, velocities, walls).
+#[test]
+fn the_neighbour_list_misses_no_contact_and_does_not_change_the_trajectory() {
+    for (family, eta) in [(Family::Disk, 0.0), (Family::Trimer, 0.3)] {
+        // Little damping, so that the stirred grains keep moving.
+        let listed = MdParams {
+            damping_ratio: 0.05,
+            ..MdParams::default()
+        };
+        let full = MdParams {
+            skin_ratio: 0.3,
+            ..listed
+        };
+        let mut a = md_compaction(150, family, eta, 7, listed, 1.0, 0.5);
+        let mut b = md_compaction(150, family, eta, 7, full, 1.0, 0.5);
+        // Stir: random velocities and spins moving a grain by up to 5 % of the skin
+        // per step, so that pairs close fast and the list really has to be right.
+        let speed = 0.05 * a.solver.skin() / a.solver.dt();
+        let hash = |k: usize| ((k as Real * 12.9898).sin() * 43758.5453).fract();
+        for run in [&mut a, &mut b] {
+            let bodies = &mut run.world.bodies;
+            for i in 0..bodies.len() {
+                bodies.velocity[i] = speed * Vec2::new(hash(3 * i), hash(3 * i + 1));
+                bodies.spin[i] = 2.0 * speed * hash(3 * i + 2);
+            }
+        }
+        let mut reference = ContactSet::default();
+        let mut detector = Detector::new();
+        let mut touched = 0;
+        for step in 0..3000 {
+            let before = a.world.clone();
+            a.step();
+            b.solver.invalidate();
+            b.step();
+            detector.detect(&before, 0.0, &mut reference);
+            assert_eq!(
+                a.contacts.points, reference.points,
+                "{family:?}: step {step}: the contact set is not the full detection's"
+            );
+            assert!(
+                a.contacts == b.contacts && a.world == b.world,
+                "{family:?}: step {step}: the listed run departs from the full detection"
+            );
+            touched = touched.max(a.contacts.len());
+        }
+        println!(
+            "{family:?}: 3000 steps, {} list rebuilds (vs 3000), up to {touched} contact points",
+            a.solver.rebuilds()
+        );
+        assert!(a.solver.rebuilds() < 1000 && touched > 50);
+        assert!(a.contacts.state.iter().any(|s| s.tangent_spring != 0.0));
+    }
+}
+
+/// State apart from workspace: a run resumed from its world and contact set alone (a
+/// new solver, hence a new neighbour list and rebuild schedule) continues bit for bit,
+/// on one thread and on two.
+#[test]
+fn a_resumed_run_is_bit_identical_to_an_uninterrupted_one() {
+    for threads in [1, 2] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            for (family, eta) in [(Family::Disk, 0.0), (Family::Trimer, 0.3)] {
+                let params = MdParams::default();
+                let mut run = md_compaction(300, family, eta, 9, params, 1.0, 0.5);
+                for _ in 0..700 {
+                    run.step();
+                }
+                let mut resumed = MdRun::new(run.world.clone(), params, 1.0, run.effects);
+                resumed.contacts = run.contacts.clone();
+                for _ in 0..700 {
+                    run.step();
+                    resumed.step();
+                }
+                assert!(!run.contacts.is_empty());
+                assert!(
+                    run.world == resumed.world && run.contacts == resumed.contacts,
+                    "{family:?}, {threads} threads: the resumed run differs"
+                );
+            }
+        });
+    }
+}
+
+/// Regression guard on the rebuild rule (`2 × max displacement < skin`): pairs of disks
+/// fly head-on at each other from gaps just above the skin, each disk moving s/7 per
+/// step; the list must be rebuilt before any of them can touch unseen. A rule half as
+/// strict (a single displacement < skin) misses some of these first contacts.
+#[test]
+fn head_on_pairs_are_caught_when_they_close_within_the_skin() {
+    let pairs = 30;
+    let r = 0.5;
+    let mut shapes = Vec::new();
+    let mut centres = Vec::new();
+    let skin = MdParams::default().skin_ratio * 2.0 * r;
+    for k in 0..pairs {
+        let gap = skin * (0.9 + 0.07 * k as Real);
+        let y = 2.0 + 2.0 * k as Real;
+        shapes.extend([disk(r), disk(r)]);
+        centres.extend([Vec2::new(4.0, y), Vec2::new(4.0 + 2.0 * r + gap, y)]);
+    }
+    let n = centres.len();
+    let w = world_of(
+        shapes,
+        centres,
+        vec![0.0; n],
+        [0.0, 10.0, 0.0, 2.0 * pairs as Real + 2.0],
+    );
+    let mut run = MdRun::new(w, MdParams::default(), 1.0, Effects::default());
+    assert!((run.solver.skin() - skin).abs() < 1e-12);
+    let v = skin / 7.0 / run.solver.dt();
+    for k in 0..pairs {
+        run.world.bodies.velocity[2 * k] = Vec2::new(v, 0.0);
+        run.world.bodies.velocity[2 * k + 1] = Vec2::new(-v, 0.0);
+    }
+    let mut reference = ContactSet::default();
+    let mut detector = Detector::new();
+    for step in 0..60 {
+        let before = run.world.clone();
+        run.step();
+        detector.detect(&before, 0.0, &mut reference);
+        assert_eq!(
+            run.contacts.points.len(),
+            reference.points.len(),
+            "step {step}: a contact was missed"
+        );
+        assert_eq!(run.contacts.points, reference.points, "step {step}");
+    }
+    assert!(run.solver.rebuilds() > 3);
 }
