@@ -46,7 +46,7 @@
 //! criteria of a phase (the scene does), or clip the dashpot (see `law::md`).
 
 use crate::contact::{
-    ContactPoint, ContactSet, Detector, PointState, narrow, pair_of_key, point_key,
+    ContactPoint, ContactSet, Detector, PointState, broad, narrow, pair_of_key, point_key,
 };
 use crate::effect::{EffectMask, Effects};
 use crate::law::md::{Tangential, contact_time, dashpot, normal_force, tangential_force};
@@ -228,7 +228,11 @@ struct Workspace {
     /// `pairs[chunk_first[c]..chunk_first[c + 1]]` are the pairs whose `a` lies in body
     /// chunk `c`.
     chunk_first: Vec<usize>,
+    /// Rebuild buffers: the list as contact points (general shapes), or the grid and its
+    /// candidate pairs (disks).
     list_set: ContactSet,
+    grid: broad::Grid,
+    candidates: Vec<(u32, u32)>,
     ref_position: Vec<Vec2>,
     ref_angle: Vec<Real>,
     ref_wall: [Real; 4],
@@ -562,6 +566,7 @@ impl MdSolver {
     fn update_neighbours(&mut self, world: &World, detector: &mut Detector) {
         let ws = &mut self.ws;
         let b = &world.bodies;
+        let bodies = b;
         let n = b.len();
         if ws.lever.len() != n || ws.ref_position.len() != n {
             ws.valid = false;
@@ -602,26 +607,52 @@ impl MdSolver {
                 return;
             }
         }
-        detector.detect(world, self.skin, &mut ws.list_set);
         let (zeta, kn) = (self.params.damping_ratio, self.kn);
+        let dashpot_of = |a: BodyId, b: BodyId| {
+            let ma = bodies.mass[a as usize];
+            let m_red = if is_wall(b) {
+                ma
+            } else {
+                let mb = bodies.mass[b as usize];
+                ma * mb / (ma + mb)
+            };
+            Neighbour {
+                a,
+                b,
+                cn: dashpot(zeta, m_red, kn),
+            }
+        };
         ws.pairs.clear();
-        let mut last = u64::MAX;
-        for p in &ws.list_set.points {
-            let k = pair_of_key(p.key);
-            if k != last {
-                let ma = b.mass[p.a as usize];
-                let m_red = if is_wall(p.b) {
-                    ma
-                } else {
-                    let mb = b.mass[p.b as usize];
-                    ma * mb / (ma + mb)
-                };
-                ws.pairs.push(Neighbour {
-                    a: p.a,
-                    b: p.b,
-                    cn: dashpot(zeta, m_red, kn),
-                });
-                last = k;
+        if ws.all_disks {
+            // Disks: the grid's bounding-circle test is the surface-gap test; for each
+            // `a`, its particle pairs then the walls, in wall id order (key order).
+            broad::candidates(world, self.skin, &mut ws.grid, &mut ws.candidates);
+            let mut k = 0;
+            for a in 0..n {
+                while k < ws.candidates.len() && ws.candidates[k].0 as usize == a {
+                    ws.pairs.push(dashpot_of(a as BodyId, ws.candidates[k].1));
+                    k += 1;
+                }
+                for (side, w) in world.walls.iter().enumerate() {
+                    let m = w.side.inward_normal();
+                    let ax = w.side.axis();
+                    if (bodies.position[a][ax] - w.coordinate) * m[ax] - ws.disk_radius[a]
+                        < self.skin
+                    {
+                        ws.pairs
+                            .push(dashpot_of(a as BodyId, WALL_BASE + side as BodyId));
+                    }
+                }
+            }
+        } else {
+            detector.detect(world, self.skin, &mut ws.list_set);
+            let mut last = u64::MAX;
+            for p in &ws.list_set.points {
+                let k = pair_of_key(p.key);
+                if k != last {
+                    ws.pairs.push(dashpot_of(p.a, p.b));
+                    last = k;
+                }
             }
         }
         ws.chunk_first.clear();
@@ -684,10 +715,10 @@ impl MdSolver {
         let first = &ws.chunk_first;
         let pairs = |c: usize| &ws.pairs[first[c]..first[c + 1]];
         let mut totals = Totals::default();
-        ws.points.clear();
-        ws.state.clear();
-        ws.halo.clear();
         if rayon::current_num_threads() == 1 {
+            ws.points.clear();
+            ws.state.clear();
+            ws.halo.clear();
             // The same chunks in order, writing straight into the new set.
             let mut sink = Sink {
                 points: &mut ws.points,
@@ -703,6 +734,7 @@ impl MdSolver {
             {
                 totals.add(&run(&pass, pairs(c), c * BODY_CHUNK, f, t, &mut sink));
             }
+            apply_halo(&ws.halo, &mut ws.force, &mut ws.torque);
         } else {
             let nchunks = n.div_ceil(BODY_CHUNK);
             ws.outs.resize_with(nchunks, ChunkOut::default);
@@ -723,23 +755,59 @@ impl MdSolver {
                     };
                     out.totals = run(&pass, pairs(c), c * BODY_CHUNK, f, t, &mut sink);
                 });
-            for out in &ws.outs[..nchunks] {
-                ws.points.extend_from_slice(&out.points);
-                ws.state.extend_from_slice(&out.state);
-                ws.halo.extend_from_slice(&out.halo);
+            // The new set is the chunks' outputs end to end, copied in parallel; the
+            // buffers hold the set of two steps ago, of about the same length, so the
+            // resize writes little.
+            let outs = &ws.outs[..nchunks];
+            let total = outs.iter().map(|o| o.points.len()).sum();
+            let filler = ContactPoint {
+                a: 0,
+                b: 0,
+                key: 0,
+                normal: Vec2::zeros(),
+                point: Vec2::zeros(),
+                gap: 0.0,
+            };
+            ws.points.resize(total, filler);
+            ws.state.resize(total, PointState::default());
+            concatenate(outs, &mut ws.points, &mut ws.state);
+            for out in outs {
                 totals.add(&out.totals);
+                apply_halo(&out.halo, &mut ws.force, &mut ws.torque);
             }
-        }
-        // Contacts reaching into a later chunk, in chunk order.
-        for h in &ws.halo {
-            let i = h.body as usize;
-            ws.force[i] += h.force;
-            ws.torque[i] += h.torque;
         }
         std::mem::swap(&mut contacts.points, &mut ws.points);
         std::mem::swap(&mut contacts.state, &mut ws.state);
         totals
     }
+}
+
+/// Adds the contacts that reached into a later chunk to their bodies, in order.
+fn apply_halo(halo: &[Halo], force: &mut [Vec2], torque: &mut [Real]) {
+    for h in halo {
+        let i = h.body as usize;
+        force[i] += h.force;
+        torque[i] += h.torque;
+    }
+}
+
+/// Copies the chunks' points and states end to end into `points` and `state` (of the
+/// total length), halving the chunk list between two threads at each level.
+fn concatenate(outs: &[ChunkOut], points: &mut [ContactPoint], state: &mut [PointState]) {
+    match outs {
+        [] => return,
+        [out] => {
+            points.copy_from_slice(&out.points);
+            state.copy_from_slice(&out.state);
+            return;
+        }
+        _ => {}
+    }
+    let (left, right) = outs.split_at(outs.len() / 2);
+    let len = left.iter().map(|o| o.points.len()).sum();
+    let (pl, pr) = points.split_at_mut(len);
+    let (sl, sr) = state.split_at_mut(len);
+    rayon::join(|| concatenate(left, pl, sl), || concatenate(right, pr, sr));
 }
 
 /// Up to three circles of a body in world coordinates (a disk, a trimer's lobes);
