@@ -1,17 +1,25 @@
-//! MD step cost: time per step of compacted packings of N = 1 000 and 5 000 disks and
-//! trimers (η = 0.3), on one thread and on all cores. Divide the median by N for the
-//! time per particle-step. Each packing is compacted once in the setup (isotropic,
-//! frictionless, pressure-driven walls, kn/p0 = 1e4); the measured steps then use
-//! friction μ = 0.5 between particles, as in the biaxial test.
+//! MD cost per particle-step: compacted packings of N = 1 000 and 5 000 disks and
+//! trimers (A, η = 0.3), on one thread and on all cores. The reported "time" is the time
+//! of one step divided by N, i.e. **ns per particle-step** (the unit; LAMMPS
+//! `gran/hooke/history` serial takes ≈ 240 ns per particle-step on this kind of machine).
+//!
+//! Each packing is compacted once (isotropic, frictionless, pressure-driven walls,
+//! kn/p0 = 1e4) until the scene's end criterion, kinetic energy per particle below
+//! 1e-6 p0⟨d⟩²; that takes 10⁵ steps and more, so the compacted state is cached in the
+//! benchmarks' temporary folder under the target directory and reused by later runs
+//! (delete it to compact again). The measured steps then use friction μ = 0.5 between
+//! particles, as in the biaxial test, after 2 000 steps to load the tangential springs.
+//! One line per packing on stderr gives its contacts, neighbour pairs and rebuilds.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use grains::contact::{ContactSet, Detector};
 use grains::effect::{Effects, Friction};
 use grains::packing::{DEFAULT_RMIN, default_width, deposit, inscribe, sample_radii};
 use grains::shape::Family;
-use grains::solver::md::{MdParams, MdSolver};
+use grains::solver::md::{MdParams, MdSolver, kinetic_energy};
 use grains::world::{Drive, Side, World};
 use std::hint::black_box;
+use std::path::PathBuf;
 
 struct State {
     world: World,
@@ -21,39 +29,92 @@ struct State {
     effects: Effects,
 }
 
-fn compacted(n: usize, family: Family, eta: f64) -> State {
+/// The scene's compaction end criterion (kinetic energy per particle, p0 ⟨d⟩²).
+const KINETIC_ENERGY: f64 = 1e-6;
+/// A cap on the compaction, in steps.
+const MAX_STEPS: usize = 1_000_000;
+
+fn cache_file(n: usize, name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("md-bench-{name}-{n}-v1.bin"))
+}
+
+/// The compacted (frictionless) packing: from the cache, or compacted now and cached.
+fn compacted_state(n: usize, family: Family, eta: f64, name: &str) -> (World, ContactSet) {
+    let file = cache_file(n, name);
+    if let Some(s) = std::fs::read(&file)
+        .ok()
+        .and_then(|b| postcard::from_bytes::<(World, ContactSet)>(&b).ok())
+        .filter(|(w, _)| w.bodies.len() == n)
+    {
+        return s;
+    }
     let radii = sample_radii(n, DEFAULT_RMIN, 1).unwrap();
     let reference = deposit(&radii, default_width(&radii)).unwrap();
     let packing = inscribe(&reference, family, eta, 1).unwrap();
     let mut world = World::from_packing(&packing, 1.0, 1);
     world.walls[Side::Right as usize].drive = Drive::Pressure(1.0);
     world.walls[Side::Top as usize].drive = Drive::Pressure(1.0);
-    let mut effects = Effects {
+    let effects = Effects {
         wall_drives: true,
+        ..Effects::default()
+    };
+    let mut solver = MdSolver::new(MdParams::default(), &world, 1.0).unwrap();
+    let (mut contacts, mut detector) = (ContactSet::default(), Detector::new());
+    let start = std::time::Instant::now();
+    for k in 1..=MAX_STEPS {
+        solver.step(&mut world, &mut contacts, &mut detector, &effects);
+        if k % 1000 == 0 && kinetic_energy(&world) / (n as f64) < KINETIC_ENERGY {
+            eprintln!(
+                "{name} N={n}: compacted in {k} steps ({:.0} s)",
+                start.elapsed().as_secs_f64()
+            );
+            break;
+        }
+    }
+    if let Ok(bytes) = postcard::to_stdvec(&(&world, &contacts)) {
+        let _ = std::fs::write(&file, bytes);
+    }
+    (world, contacts)
+}
+
+fn compacted(n: usize, family: Family, eta: f64, name: &str) -> State {
+    let (world, contacts) = compacted_state(n, family, eta, name);
+    let effects = Effects {
+        wall_drives: true,
+        friction: Some(Friction {
+            particle: 0.5,
+            wall: 0.0,
+        }),
         ..Effects::default()
     };
     let solver = MdSolver::new(MdParams::default(), &world, 1.0).unwrap();
     let mut s = State {
         world,
         solver,
-        contacts: ContactSet::default(),
+        contacts,
         detector: Detector::new(),
         effects,
     };
-    for _ in 0..6000 {
+    for _ in 0..2000 {
         s.solver
             .step(&mut s.world, &mut s.contacts, &mut s.detector, &s.effects);
     }
-    effects.friction = Some(Friction {
-        particle: 0.5,
-        wall: 0.0,
-    });
-    s.effects = effects;
+    let rebuilds = s.solver.rebuilds();
+    for _ in 0..1000 {
+        s.solver
+            .step(&mut s.world, &mut s.contacts, &mut s.detector, &s.effects);
+    }
+    eprintln!(
+        "{name} N={n}: {} contact points, {} neighbour pairs, {} list rebuilds per 1 000 steps",
+        s.contacts.len(),
+        s.solver.neighbour_pairs(),
+        s.solver.rebuilds() - rebuilds
+    );
     s
 }
 
 fn bench(c: &mut Criterion) {
-    let mut group = c.benchmark_group("md_step");
+    let mut group = c.benchmark_group("md_particle_step");
     group.sample_size(20);
     group.measurement_time(std::time::Duration::from_secs(4));
     let all = std::thread::available_parallelism().map_or(1, |n| n.get());
@@ -62,7 +123,7 @@ fn bench(c: &mut Criterion) {
         (Family::Trimer, 0.3, "trimers"),
     ] {
         for n in [1000, 5000] {
-            let mut s = compacted(n, family, eta);
+            let mut s = compacted(n, family, eta, name);
             for threads in [1, all] {
                 let pool = rayon::ThreadPoolBuilder::new()
                     .num_threads(threads)
@@ -70,7 +131,8 @@ fn bench(c: &mut Criterion) {
                     .unwrap();
                 let id = format!("{name}/N={n}/threads={threads}");
                 group.bench_function(&id, |b| {
-                    // The timing loop runs inside the pool, so the steps use its threads.
+                    // The timing loop runs inside the pool, so the steps use its threads;
+                    // the elapsed time is divided by N: time per particle-step.
                     b.iter_custom(|iters| {
                         pool.install(|| {
                             let start = std::time::Instant::now();
@@ -82,7 +144,7 @@ fn bench(c: &mut Criterion) {
                                     &s.effects,
                                 ));
                             }
-                            start.elapsed()
+                            start.elapsed() / n as u32
                         })
                     })
                 });

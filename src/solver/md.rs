@@ -4,17 +4,29 @@
 //! # What a step does
 //!
 //! 1. **Neighbour list (Verlet skin).** Pairs of bodies (particle–particle and
-//!    particle–wall) whose surfaces are closer than a skin `s` are listed by a full
-//!    detection (`contact::Detector` with alert distance `s`). The list is rebuilt only
-//!    when some surface point may have moved by more than `s / 2` since (bound:
-//!    `|Δx| + R |Δθ|` per particle, `|Δx|` for disks; plus the walls' motion), so no
-//!    contact can be missed.
-//! 2. **Narrow phase every step** on the listed pairs with alert 0: the contact set holds
-//!    exactly the overlapping points, their state (tangential springs) carried over by
-//!    key. Each point of a side-to-side contact keeps its own spring.
-//! 3. **Forces** from `law::md`: `f_n = kn δ + cn δ̇`, `cn = 2ζ√(m* kn)`; tangential
-//!    spring capped by Coulomb, only if friction is declared (otherwise no tangential
-//!    work at all). Gravity only if declared, global viscous damping only if declared.
+//!    particle–wall) whose surfaces are closer than a skin `s` are listed, sorted by
+//!    `(a, b)` — the order of contact keys. Disks are listed straight from the broad
+//!    phase's grid (for a disk the bounding-circle test is the surface-gap test) and a
+//!    wall test; other shapes by a full detection (`contact::Detector` with alert
+//!    distance `s`). The list is rebuilt only when some surface point may have moved by
+//!    more than `s / 2` since (bound: `|Δx| + R |Δθ|` per particle, `R` the circumradius,
+//!    `|Δx|` for disks; particle + wall motion below `s` for particle–wall pairs): a pair
+//!    left out was at least `s` apart and cannot have closed, so no contact is missed.
+//!    The check runs at the start of every step, so bodies moved by hand are covered.
+//! 2. **One force pass over the listed pairs, in fixed chunks of bodies.** For each pair
+//!    in order: its exact contact points (gap < 0, alert 0) — disk–disk and disk–wall
+//!    on positions and radii read directly, trimer lobes on circles placed once per step
+//!    (the same points, features and arithmetic as `contact::narrow`), any other shape
+//!    through the narrow-phase dispatcher; each point's state (tangential spring, age)
+//!    taken from the previous contact set by an aligned walk (both are in key order, so
+//!    a cursor that only moves forward finds it: no search, no sort, no merge); its
+//!    force; the force and torques added to the two bodies at once; the point and its
+//!    state written to the new contact set. The contact set therefore holds exactly the
+//!    overlapping points. Each point of a side-to-side contact keeps its own spring.
+//! 3. **Forces** from `law::md`: `f_n = kn δ + cn δ̇`, `cn = 2ζ√(m* kn)` (computed per
+//!    pair when the list is built); tangential spring capped by Coulomb, only if
+//!    friction is declared (otherwise no tangential work at all). Gravity only if
+//!    declared, global viscous damping only if declared.
 //! 4. **Walls**: `Fixed`, `Velocity` (imposed), `Pressure` (a wall of mass `Wall::mass`
 //!    pushed inwards by `p × wall_length`, integrated by the same scheme);
 //!    `Wall::reaction` is the particles' force on the wall along its axis.
@@ -28,8 +40,9 @@
 //!    restitution coefficient: below 1 % for ζ ≤ 0.7 at `dt = T_c / 1000`; at the
 //!    default step −0.5 % at ζ = 0.05 to −5 % at ζ = 0.3, and 25–45 % of an already
 //!    small rebound (e < 0.17) for ζ ≥ 0.5 (the collisions are a little more
-//!    dissipative than the formula says; see the integration tests). Rotation (3 degrees of freedom
-//!    per body) is skipped when nothing can make a body spin: frictionless disks.
+//!    dissipative than the formula says; see the integration tests). Rotation (3 degrees
+//!    of freedom per body) is skipped when nothing can make a body spin: frictionless
+//!    disks.
 //!
 //! Contact forces are written into the contact state as impulses over the step
 //! (`normal_impulse = f_n dt`, `tangent_impulse = f_t dt`, on body `b`, along `n` and
@@ -37,13 +50,33 @@
 //! `StepReport::max_overlap` is the largest overlap seen by this step's force
 //! evaluation, i.e. at the positions the step started from.
 //!
-//! # Determinism and threads
-//! Per-point forces are pure functions of the state and are computed in fixed chunks
-//! (rayon); they are then added to the bodies serially in contact order, and the
-//! integration is per body. Results are bit-identical whatever the number of threads.
+//! # State, workspace and resuming
+//! The tangential springs live in the `ContactSet` (state); the neighbour list, its
+//! reference positions and every buffer live in the solver's workspace, never saved. A
+//! resumed run builds a new list at its first step, so its rebuild schedule differs from
+//! the uninterrupted run's — and that changes nothing: the list only decides which pairs
+//! are *tested*; the points found, their order and every sum are the same for any list
+//! that holds all touching pairs. This is tested bit for bit (a run rebuilding a much
+//! larger skin every step; a resumed run; 1 and 2 threads).
 //!
-//! This module does not: detect contacts itself (it calls `contact`), choose end
-//! criteria of a phase (the scene does), or clip the dashpot (see `law::md`).
+//! # Determinism and threads
+//! The force pass runs over fixed chunks of `BODY_CHUNK` (256) consecutive bodies (the pairs
+//! whose first body `a` lies in the chunk), in parallel with rayon when the pool has
+//! more than one thread. A chunk sums, in key order, the forces of its pairs on its own
+//! bodies (starting from zero); a contact whose second body lies in a later chunk is
+//! kept aside and added after the pass, chunk after chunk: a fixed grouping that
+//! depends neither on the thread count nor on the list. Wall reactions are summed per
+//! chunk then in chunk order; integration is per body. Results are bit-identical
+//! whatever the number of threads; on one thread the same chunks run in order and write
+//! the new contact set in place (on more, each chunk writes its own buffer and the
+//! buffers are copied end to end in parallel).
+//!
+//! This module does not: detect contacts itself beyond circles and walls (it calls
+//! `contact`), give shapes other than disks and trimers a fast path (they go through
+//! the narrow-phase dispatcher on listed pairs, without the side-to-side hysteresis
+//! history), adapt the skin, reorder bodies for locality (bodies keep their order; a
+//! deposited packing is spatially coherent), choose end criteria of a phase (the scene
+//! does), or clip the dashpot (see `law::md`).
 
 use crate::contact::{
     ContactPoint, ContactSet, Detector, PointState, broad, narrow, pair_of_key, point_key,
@@ -245,14 +278,20 @@ struct Workspace {
     all_disks: bool,
     /// Each body's circles this step (disks and trimer lobes), unless all are disks.
     circles: Vec<Circles>,
+    /// Unless all are disks: for each listed pair of circle-based bodies, bit `3k + l`
+    /// (particle pair) or `k` (wall) says circle `k` of `a` and circle `l` of `b` were
+    /// within the skin at the rebuild.
+    masks: Vec<u16>,
     /// The next contact set, swapped with the caller's after the force pass.
     points: Vec<ContactPoint>,
     state: Vec<PointState>,
     /// One-thread path: the chunks' halos, in chunk order, and a narrow-phase buffer.
     halo: Vec<Halo>,
     scratch: Vec<ContactPoint>,
-    /// Parallel path: one output per chunk.
+    /// Parallel path: one output per chunk; the first `pending` are yet to be gathered
+    /// into `points` and `state`.
     outs: Vec<ChunkOut>,
+    pending: usize,
     force: Vec<Vec2>,
     torque: Vec<Real>,
 }
@@ -498,40 +537,52 @@ impl MdSolver {
         let damping = effects.damping.map(|d| d.rate);
         let b = &mut world.bodies;
         let (force, torque) = (&ws.force, &ws.torque);
-        let body_non_finite = b
-            .position
-            .par_chunks_mut(INTEGRATION_CHUNK)
-            .zip(b.velocity.par_chunks_mut(INTEGRATION_CHUNK))
-            .zip(b.angle.par_chunks_mut(INTEGRATION_CHUNK))
-            .zip(b.spin.par_chunks_mut(INTEGRATION_CHUNK))
-            .enumerate()
-            .map(|(c, (((x, v), th), w))| {
-                let base = c * INTEGRATION_CHUNK;
-                let mut check: Real = 0.0;
-                for k in 0..x.len() {
-                    let i = base + k;
-                    let mut acc = force[i] / b.mass[i];
-                    if let Some(g) = gravity {
-                        acc += g;
-                    }
-                    if let Some(c) = damping {
-                        acc -= c * v[k];
-                    }
-                    v[k] += dt * acc;
-                    x[k] += dt * v[k];
-                    if rotate {
-                        let mut alpha = torque[i] / b.inertia[i];
-                        if let Some(c) = damping {
-                            alpha -= c * w[k];
+        let integrate = || {
+            b.position
+                .par_chunks_mut(INTEGRATION_CHUNK)
+                .zip(b.velocity.par_chunks_mut(INTEGRATION_CHUNK))
+                .zip(b.angle.par_chunks_mut(INTEGRATION_CHUNK))
+                .zip(b.spin.par_chunks_mut(INTEGRATION_CHUNK))
+                .enumerate()
+                .map(|(c, (((x, v), th), w))| {
+                    let base = c * INTEGRATION_CHUNK;
+                    let mut check: Real = 0.0;
+                    for k in 0..x.len() {
+                        let i = base + k;
+                        let mut acc = force[i] / b.mass[i];
+                        if let Some(g) = gravity {
+                            acc += g;
                         }
-                        w[k] += dt * alpha;
+                        if let Some(c) = damping {
+                            acc -= c * v[k];
+                        }
+                        v[k] += dt * acc;
+                        x[k] += dt * v[k];
+                        if rotate {
+                            let mut alpha = torque[i] / b.inertia[i];
+                            if let Some(c) = damping {
+                                alpha -= c * w[k];
+                            }
+                            w[k] += dt * alpha;
+                        }
+                        th[k] += dt * w[k];
+                        check += x[k].x + x[k].y + v[k].x + v[k].y + w[k];
                     }
-                    th[k] += dt * w[k];
-                    check += x[k].x + x[k].y + v[k].x + v[k].y + w[k];
-                }
-                !check.is_finite()
-            })
-            .reduce(|| false, |p, q| p | q);
+                    !check.is_finite()
+                })
+                .reduce(|| false, |p, q| p | q)
+        };
+        // The contact set's gathering (parallel path) and the integration are
+        // independent: one fork–join for both.
+        let (outs, points, state) = (&ws.outs[..ws.pending], &mut ws.points, &mut ws.state);
+        let gather = || {
+            if !outs.is_empty() {
+                gather(outs, points, state);
+            }
+        };
+        let ((), body_non_finite) = rayon::join(gather, integrate);
+        std::mem::swap(&mut contacts.points, &mut ws.points);
+        std::mem::swap(&mut contacts.state, &mut ws.state);
         non_finite |= body_non_finite || !max_overlap.is_finite();
 
         world.time += dt;
@@ -645,13 +696,24 @@ impl MdSolver {
                 }
             }
         } else {
+            // Other shapes: the full detection at alert `s`. For bodies made of
+            // circles (trimers; disks among other shapes) its points also say which
+            // circle pairs came within the skin: a circle's surface moves no more than
+            // its body's bound, so only those can touch before the next rebuild.
             detector.detect(world, self.skin, &mut ws.list_set);
+            ws.masks.clear();
             let mut last = u64::MAX;
             for p in &ws.list_set.points {
                 let k = pair_of_key(p.key);
                 if k != last {
                     ws.pairs.push(dashpot_of(p.a, p.b));
+                    ws.masks.push(0);
                     last = k;
+                }
+                let (fa, fb) = (((p.key >> 6) & 63) as u32, (p.key & 63) as u32);
+                let bit = if is_wall(p.b) { fa } else { 3 * fa + fb };
+                if fa < 3 && fb < 3 {
+                    *ws.masks.last_mut().unwrap() |= 1 << bit;
                 }
             }
         }
@@ -669,7 +731,8 @@ impl MdSolver {
 
     /// The force pass: exact contact points (gap < 0) of the listed pairs, their state
     /// carried over by key from `contacts`, their forces summed on the bodies
-    /// (`ws.force`, `ws.torque`); `contacts` then holds the new points and state.
+    /// (`ws.force`, `ws.torque`). The new points and states are in `ws.points` and
+    /// `ws.state` (one thread) or still in the first `ws.pending` chunk outputs.
     fn forces(
         &mut self,
         world: &World,
@@ -697,6 +760,8 @@ impl MdSolver {
         ws.force.resize(n, Vec2::zeros());
         ws.torque.resize(n, 0.0);
         let pass = Pass {
+            pairs: &ws.pairs,
+            masks: &ws.masks,
             bodies: b,
             walls: &world.walls,
             disk_radius: &ws.disk_radius,
@@ -713,9 +778,10 @@ impl MdSolver {
             (false, true, _) => run_chunk::<false, true, true>,
         };
         let first = &ws.chunk_first;
-        let pairs = |c: usize| &ws.pairs[first[c]..first[c + 1]];
+        let pairs = |c: usize| first[c]..first[c + 1];
         let mut totals = Totals::default();
         if rayon::current_num_threads() == 1 {
+            ws.pending = 0;
             ws.points.clear();
             ws.state.clear();
             ws.halo.clear();
@@ -755,31 +821,32 @@ impl MdSolver {
                     };
                     out.totals = run(&pass, pairs(c), c * BODY_CHUNK, f, t, &mut sink);
                 });
-            // The new set is the chunks' outputs end to end, copied in parallel; the
-            // buffers hold the set of two steps ago, of about the same length, so the
-            // resize writes little.
-            let outs = &ws.outs[..nchunks];
-            let total = outs.iter().map(|o| o.points.len()).sum();
-            let filler = ContactPoint {
-                a: 0,
-                b: 0,
-                key: 0,
-                normal: Vec2::zeros(),
-                point: Vec2::zeros(),
-                gap: 0.0,
-            };
-            ws.points.resize(total, filler);
-            ws.state.resize(total, PointState::default());
-            concatenate(outs, &mut ws.points, &mut ws.state);
-            for out in outs {
+            for out in &ws.outs[..nchunks] {
                 totals.add(&out.totals);
                 apply_halo(&out.halo, &mut ws.force, &mut ws.torque);
             }
+            ws.pending = nchunks;
         }
-        std::mem::swap(&mut contacts.points, &mut ws.points);
-        std::mem::swap(&mut contacts.state, &mut ws.state);
         totals
     }
+}
+
+/// The parallel path's new contact set: the chunks' outputs end to end, copied in
+/// parallel. The buffers hold the set of two steps ago, of about the same length, so
+/// the resize writes little.
+fn gather(outs: &[ChunkOut], points: &mut Vec<ContactPoint>, state: &mut Vec<PointState>) {
+    let total = outs.iter().map(|o| o.points.len()).sum();
+    let filler = ContactPoint {
+        a: 0,
+        b: 0,
+        key: 0,
+        normal: Vec2::zeros(),
+        point: Vec2::zeros(),
+        gap: 0.0,
+    };
+    points.resize(total, filler);
+    state.resize(total, PointState::default());
+    concatenate(outs, points, state);
 }
 
 /// Adds the contacts that reached into a later chunk to their bodies, in order.
@@ -906,6 +973,9 @@ fn wall_point(c: Vec2, r: Real, wall: &Wall, a: BodyId, b: BodyId, k: u32) -> Op
 
 /// What every chunk of the force pass reads.
 struct Pass<'a> {
+    /// The neighbour list and, for circle-based bodies, each pair's circle pairs.
+    pairs: &'a [Neighbour],
+    masks: &'a [u16],
     bodies: &'a Bodies,
     walls: &'a [Wall; 4],
     disk_radius: &'a [Real],
@@ -924,7 +994,8 @@ struct Sink<'a> {
     scratch: &'a mut Vec<ContactPoint>,
 }
 
-type ChunkFn = fn(&Pass, &[Neighbour], usize, &mut [Vec2], &mut [Real], &mut Sink) -> Totals;
+type ChunkFn =
+    fn(&Pass, std::ops::Range<usize>, usize, &mut [Vec2], &mut [Real], &mut Sink) -> Totals;
 
 /// One chunk's running state: its bodies `lo..lo + force.len()` and the cursor into the
 /// previous contact set.
@@ -1006,7 +1077,7 @@ impl Acc<'_, '_> {
 /// and emits them. `DISKS`: every body is a disk (positions and radii read directly).
 fn run_chunk<const DISKS: bool, const FRICTION: bool, const ROTATE: bool>(
     pass: &Pass,
-    pairs: &[Neighbour],
+    pairs: std::ops::Range<usize>,
     lo: usize,
     force: &mut [Vec2],
     torque: &mut [Real],
@@ -1026,7 +1097,8 @@ fn run_chunk<const DISKS: bool, const FRICTION: bool, const ROTATE: bool>(
         sink,
     };
     let b = pass.bodies;
-    for nb in pairs {
+    for idx in pairs {
+        let nb = &pass.pairs[idx];
         let (i, j) = (nb.a, nb.b);
         let a = i as usize;
         if is_wall(j) {
@@ -1045,7 +1117,11 @@ fn run_chunk<const DISKS: bool, const FRICTION: bool, const ROTATE: bool>(
                 acc.emit_scratch::<FRICTION, ROTATE>(pass, nb.cn);
                 continue;
             }
-            for k in 0..ca.count as usize {
+            // Only the circles that were within the skin at the rebuild.
+            let mut mask = pass.masks[idx];
+            while mask != 0 {
+                let k = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
                 if let Some(p) = wall_point(ca.centre[k], ca.radius, wall, i, j, k as u32) {
                     acc.emit::<FRICTION, ROTATE>(pass, p, nb.cn);
                 }
@@ -1062,13 +1138,17 @@ fn run_chunk<const DISKS: bool, const FRICTION: bool, const ROTATE: bool>(
         }
         let (ca, cb) = (&pass.circles[a], &pass.circles[c]);
         if ca.count > 0 && cb.count > 0 {
-            for k in 0..ca.count as usize {
-                for l in 0..cb.count as usize {
-                    let (fa, fb) = (k as u32, l as u32);
-                    let (pa, pb) = (ca.centre[k], cb.centre[l]);
-                    if let Some(p) = circle_point(pa, ca.radius, pb, cb.radius, i, j, fa, fb) {
-                        acc.emit::<FRICTION, ROTATE>(pass, p, nb.cn);
-                    }
+            // Only the circle pairs that were within the skin at the rebuild, in
+            // feature (key) order: bit 3k + l.
+            let mut mask = pass.masks[idx];
+            while mask != 0 {
+                let bit = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                let (k, l) = (bit / 3, bit % 3);
+                let (fa, fb) = (k as u32, l as u32);
+                let (pa, pb) = (ca.centre[k], cb.centre[l]);
+                if let Some(p) = circle_point(pa, ca.radius, pb, cb.radius, i, j, fa, fb) {
+                    acc.emit::<FRICTION, ROTATE>(pass, p, nb.cn);
                 }
             }
         } else {
