@@ -248,6 +248,7 @@ struct ChunkOut {
     state: Vec<PointState>,
     halo: Vec<Halo>,
     scratch: Vec<ContactPoint>,
+    cn: Vec<Real>,
     totals: Totals,
 }
 
@@ -288,6 +289,7 @@ struct Workspace {
     /// One-thread path: the chunks' halos, in chunk order, and a narrow-phase buffer.
     halo: Vec<Halo>,
     scratch: Vec<ContactPoint>,
+    cn: Vec<Real>,
     /// Parallel path: one output per chunk; the first `pending` are yet to be gathered
     /// into `points` and `state`.
     outs: Vec<ChunkOut>,
@@ -791,6 +793,7 @@ impl MdSolver {
                 state: &mut ws.state,
                 halo: &mut ws.halo,
                 scratch: &mut ws.scratch,
+                cn: &mut ws.cn,
             };
             for (c, (f, t)) in ws
                 .force
@@ -818,6 +821,7 @@ impl MdSolver {
                         state: &mut out.state,
                         halo: &mut out.halo,
                         scratch: &mut out.scratch,
+                        cn: &mut out.cn,
                     };
                     out.totals = run(&pass, pairs(c), c * BODY_CHUNK, f, t, &mut sink);
                 });
@@ -992,89 +996,61 @@ struct Sink<'a> {
     state: &'a mut Vec<PointState>,
     halo: &'a mut Vec<Halo>,
     scratch: &'a mut Vec<ContactPoint>,
+    /// The dashpot of each point of the current chunk.
+    cn: &'a mut Vec<Real>,
 }
 
 type ChunkFn =
     fn(&Pass, std::ops::Range<usize>, usize, &mut [Vec2], &mut [Real], &mut Sink) -> Totals;
 
-/// One chunk's running state: its bodies `lo..lo + force.len()` and the cursor into the
-/// previous contact set.
+/// One chunk's geometry pass: the cursor into the previous contact set and the
+/// largest overlap.
 struct Acc<'a, 'b> {
-    lo: usize,
-    hi: usize,
-    force: &'a mut [Vec2],
-    torque: &'a mut [Real],
     cursor: usize,
-    totals: Totals,
+    max_overlap: Real,
     sink: &'a mut Sink<'b>,
 }
 
 impl Acc<'_, '_> {
-    /// Takes the spring of `p` from the previous set (an aligned walk: points come in key
-    /// order), computes its force and adds it to the bodies, then writes `p` and its state.
+    /// Writes `p`, its state — the spring taken from the previous set by an aligned walk
+    /// (points come in key order) — and its pair's dashpot `cn`.
     #[inline(always)]
-    fn emit<const FRICTION: bool, const ROTATE: bool>(
-        &mut self,
-        pass: &Pass,
-        p: ContactPoint,
-        cn: Real,
-    ) {
+    fn emit(&mut self, pass: &Pass, p: ContactPoint, cn: Real) {
         let old = pass.old_points;
         while self.cursor < old.len() && old[self.cursor].key < p.key {
             self.cursor += 1;
         }
-        let mut s = if self.cursor < old.len() && old[self.cursor].key == p.key {
+        let s = if self.cursor < old.len() && old[self.cursor].key == p.key {
             let mut s = pass.old_state[self.cursor];
             s.age = s.age.saturating_add(1);
             s
         } else {
             PointState::default()
         };
-        self.totals.max_overlap = self.totals.max_overlap.max(-p.gap);
-        let f = point_force::<FRICTION, ROTATE>(&p, &mut s, pass.bodies, &pass.coefs, cn);
-        let a = p.a as usize - self.lo;
-        self.force[a] -= f.force;
-        if ROTATE {
-            self.torque[a] += f.torque_a;
-        }
-        if is_wall(p.b) {
-            let side = Side::of(p.b);
-            self.totals.reaction[side as usize] += f.force[side.axis()];
-        } else {
-            let b = p.b as usize;
-            if b < self.hi {
-                self.force[b - self.lo] += f.force;
-                if ROTATE {
-                    self.torque[b - self.lo] += f.torque_b;
-                }
-            } else {
-                self.sink.halo.push(Halo {
-                    body: p.b,
-                    force: f.force,
-                    torque: f.torque_b,
-                });
-            }
-        }
+        self.max_overlap = self.max_overlap.max(-p.gap);
         self.sink.points.push(p);
         self.sink.state.push(s);
+        self.sink.cn.push(cn);
     }
 
     /// Emits the points of a general pair (left by the narrow phase in `scratch`), in
     /// key order.
     #[inline(never)]
-    fn emit_scratch<const FRICTION: bool, const ROTATE: bool>(&mut self, pass: &Pass, cn: Real) {
+    fn emit_scratch(&mut self, pass: &Pass, cn: Real) {
         let mut pts = std::mem::take(self.sink.scratch);
         pts.sort_unstable_by_key(|p| p.key);
         for p in pts.drain(..) {
-            self.emit::<FRICTION, ROTATE>(pass, p, cn);
+            self.emit(pass, p, cn);
         }
         *self.sink.scratch = pts;
     }
 }
 
 /// The force pass over the pairs of one body chunk (bodies `lo..lo + force.len()`):
-/// zeroes the chunk's forces, then for each pair in order finds its overlapping points
-/// and emits them. `DISKS`: every body is a disk (positions and radii read directly).
+/// for each pair in order, its overlapping points and their states are written to the
+/// sink; then the chunk's forces are zeroed and each point's force is computed and
+/// added to its bodies, in the same (key) order. `DISKS`: every body is a disk
+/// (positions and radii read directly).
 fn run_chunk<const DISKS: bool, const FRICTION: bool, const ROTATE: bool>(
     pass: &Pass,
     pairs: std::ops::Range<usize>,
@@ -1083,17 +1059,11 @@ fn run_chunk<const DISKS: bool, const FRICTION: bool, const ROTATE: bool>(
     torque: &mut [Real],
     sink: &mut Sink,
 ) -> Totals {
-    force.fill(Vec2::zeros());
-    torque.fill(0.0);
-    let hi = lo + force.len();
-    let cursor = pass.old_points.partition_point(|p| (p.a as usize) < lo);
+    let first = sink.points.len();
+    sink.cn.clear();
     let mut acc = Acc {
-        lo,
-        hi,
-        force,
-        torque,
-        cursor,
-        totals: Totals::default(),
+        cursor: pass.old_points.partition_point(|p| (p.a as usize) < lo),
+        max_overlap: 0.0,
         sink,
     };
     let b = pass.bodies;
@@ -1105,7 +1075,7 @@ fn run_chunk<const DISKS: bool, const FRICTION: bool, const ROTATE: bool>(
             let wall = &pass.walls[(j - WALL_BASE) as usize];
             if DISKS {
                 if let Some(p) = wall_point(b.position[a], pass.disk_radius[a], wall, i, j, 0) {
-                    acc.emit::<FRICTION, ROTATE>(pass, p, nb.cn);
+                    acc.emit(pass, p, nb.cn);
                 }
                 continue;
             }
@@ -1114,7 +1084,7 @@ fn run_chunk<const DISKS: bool, const FRICTION: bool, const ROTATE: bool>(
                 acc.sink.scratch.clear();
                 let s = &b.shape[a];
                 narrow::collide_wall(s, b.position[a], b.angle[a], wall, i, 0.0, acc.sink.scratch);
-                acc.emit_scratch::<FRICTION, ROTATE>(pass, nb.cn);
+                acc.emit_scratch(pass, nb.cn);
                 continue;
             }
             // Only the circles that were within the skin at the rebuild.
@@ -1123,7 +1093,7 @@ fn run_chunk<const DISKS: bool, const FRICTION: bool, const ROTATE: bool>(
                 let k = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
                 if let Some(p) = wall_point(ca.centre[k], ca.radius, wall, i, j, k as u32) {
-                    acc.emit::<FRICTION, ROTATE>(pass, p, nb.cn);
+                    acc.emit(pass, p, nb.cn);
                 }
             }
             continue;
@@ -1132,7 +1102,7 @@ fn run_chunk<const DISKS: bool, const FRICTION: bool, const ROTATE: bool>(
         if DISKS {
             let (ra, rb) = (pass.disk_radius[a], pass.disk_radius[c]);
             if let Some(p) = circle_point(b.position[a], ra, b.position[c], rb, i, j, 0, 0) {
-                acc.emit::<FRICTION, ROTATE>(pass, p, nb.cn);
+                acc.emit(pass, p, nb.cn);
             }
             continue;
         }
@@ -1148,7 +1118,7 @@ fn run_chunk<const DISKS: bool, const FRICTION: bool, const ROTATE: bool>(
                 let (fa, fb) = (k as u32, l as u32);
                 let (pa, pb) = (ca.centre[k], cb.centre[l]);
                 if let Some(p) = circle_point(pa, ca.radius, pb, cb.radius, i, j, fa, fb) {
-                    acc.emit::<FRICTION, ROTATE>(pass, p, nb.cn);
+                    acc.emit(pass, p, nb.cn);
                 }
             }
         } else {
@@ -1165,10 +1135,48 @@ fn run_chunk<const DISKS: bool, const FRICTION: bool, const ROTATE: bool>(
                 0.0,
                 acc.sink.scratch,
             );
-            acc.emit_scratch::<FRICTION, ROTATE>(pass, nb.cn);
+            acc.emit_scratch(pass, nb.cn);
         }
     }
-    acc.totals
+    // Forces, in a second loop over the chunk's points: the geometry above and the
+    // force chain below each keep more iterations in flight than one fused loop.
+    let mut totals = Totals {
+        reaction: [0.0; 4],
+        max_overlap: acc.max_overlap,
+    };
+    force.fill(Vec2::zeros());
+    torque.fill(0.0);
+    let hi = lo + force.len();
+    let sink = acc.sink;
+    let points = &sink.points[first..];
+    let state = &mut sink.state[first..];
+    for ((p, s), &cn) in points.iter().zip(state.iter_mut()).zip(sink.cn.iter()) {
+        let f = point_force::<FRICTION, ROTATE>(p, s, pass.bodies, &pass.coefs, cn);
+        let a = p.a as usize - lo;
+        force[a] -= f.force;
+        if ROTATE {
+            torque[a] += f.torque_a;
+        }
+        if is_wall(p.b) {
+            let side = Side::of(p.b);
+            totals.reaction[side as usize] += f.force[side.axis()];
+        } else {
+            let b = p.b as usize;
+            if b < hi {
+                force[b - lo] += f.force;
+                if ROTATE {
+                    torque[b - lo] += f.torque_b;
+                }
+            } else {
+                sink.halo.push(Halo {
+                    body: p.b,
+                    force: f.force,
+                    torque: f.torque_b,
+                });
+            }
+        }
+    }
+    totals
 }
 
 /// Constants of the force evaluation of one step.
