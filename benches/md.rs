@@ -10,6 +10,14 @@
 //! (delete it to compact again). The measured steps then use friction μ = 0.5 between
 //! particles, as in the biaxial test, after 2 000 steps to load the tangential springs.
 //! One line per packing on stderr gives its contacts, neighbour pairs and rebuilds.
+//!
+//! Two groups: `md_particle_step` is wall-clock time; `md_particle_step_cpu` is the CPU
+//! time the process's threads spent (summed over threads, from the scheduler's
+//! statistics; Linux only, skipped elsewhere). On a machine shared with other work the
+//! wall-clock figure includes the time other processes held the core; the CPU figure
+//! does not (it still includes their effect on shared caches), and on one thread it is
+//! the cost of the code. With several threads, CPU time above the one-thread figure is
+//! the parallel overhead (copies, waits spent spinning).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use grains::contact::{ContactSet, Detector};
@@ -20,6 +28,7 @@ use grains::solver::md::{MdParams, MdSolver, kinetic_energy};
 use grains::world::{Drive, Side, World};
 use std::hint::black_box;
 use std::path::PathBuf;
+use std::time::{Duration, Instant};
 
 struct State {
     world: World,
@@ -60,7 +69,7 @@ fn compacted_state(n: usize, family: Family, eta: f64, name: &str) -> (World, Co
     };
     let mut solver = MdSolver::new(MdParams::default(), &world, 1.0).unwrap();
     let (mut contacts, mut detector) = (ContactSet::default(), Detector::new());
-    let start = std::time::Instant::now();
+    let start = Instant::now();
     for k in 1..=MAX_STEPS {
         solver.step(&mut world, &mut contacts, &mut detector, &effects);
         if k % 1000 == 0 && kinetic_energy(&world) / (n as f64) < KINETIC_ENERGY {
@@ -113,17 +122,41 @@ fn compacted(n: usize, family: Family, eta: f64, name: &str) -> State {
     s
 }
 
+/// CPU time used so far by all the process's threads, if the system says.
+fn cpu_time() -> Option<Duration> {
+    let mut ns = 0;
+    for task in std::fs::read_dir("/proc/self/task").ok()? {
+        let stat = std::fs::read_to_string(task.ok()?.path().join("schedstat")).ok()?;
+        ns += stat.split_whitespace().next()?.parse::<u64>().ok()?;
+    }
+    Some(Duration::from_nanos(ns))
+}
+
 fn bench(c: &mut Criterion) {
-    let mut group = c.benchmark_group("md_particle_step");
-    group.sample_size(20);
-    group.measurement_time(std::time::Duration::from_secs(4));
     let all = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let with_cpu = cpu_time().is_some();
+    let mut states = Vec::new();
     for (family, eta, name) in [
         (Family::Disk, 0.0, "disks"),
         (Family::Trimer, 0.3, "trimers"),
     ] {
         for n in [1000, 5000] {
-            let mut s = compacted(n, family, eta, name);
+            states.push((name, n, compacted(n, family, eta, name)));
+        }
+    }
+    for cpu in [false, true] {
+        if cpu && !with_cpu {
+            continue;
+        }
+        let mut group = c.benchmark_group(if cpu {
+            "md_particle_step_cpu"
+        } else {
+            "md_particle_step"
+        });
+        group.sample_size(20);
+        group.measurement_time(Duration::from_secs(4));
+        for (name, n, s) in &mut states {
+            let n = *n;
             for threads in [1, all] {
                 let pool = rayon::ThreadPoolBuilder::new()
                     .num_threads(threads)
@@ -132,10 +165,10 @@ fn bench(c: &mut Criterion) {
                 let id = format!("{name}/N={n}/threads={threads}");
                 group.bench_function(&id, |b| {
                     // The timing loop runs inside the pool, so the steps use its threads;
-                    // the elapsed time is divided by N: time per particle-step.
+                    // the time is divided by N: time per particle-step.
                     b.iter_custom(|iters| {
                         pool.install(|| {
-                            let start = std::time::Instant::now();
+                            let (start, cpu0) = (Instant::now(), cpu_time());
                             for _ in 0..iters {
                                 black_box(s.solver.step(
                                     &mut s.world,
@@ -144,14 +177,18 @@ fn bench(c: &mut Criterion) {
                                     &s.effects,
                                 ));
                             }
-                            start.elapsed() / n as u32
+                            let spent = match (cpu, cpu_time(), cpu0) {
+                                (true, Some(t1), Some(t0)) => t1.saturating_sub(t0),
+                                _ => start.elapsed(),
+                            };
+                            spent / n as u32
                         })
                     })
                 });
             }
         }
+        group.finish();
     }
-    group.finish();
 }
 
 criterion_group!(benches, bench);
