@@ -116,8 +116,11 @@ pub const DEFAULT_TIME_STEP_FRACTION: Real = 1.0 / 20.0;
 
 /// Default Verlet skin in units of the mean diameter ⟨d⟩. **(choice)** 0.05: with
 /// 5 000 disks still moving after a partial compaction, the list lasted ≈ 120 steps
-/// while holding ≈ 1.7 times as many pairs as there were contact points; a larger skin
-/// lists more pairs to test every step, a smaller one rebuilds more often.
+/// while holding ≈ 1.7 times as many pairs as there were contact points; compacted
+/// (N = 1 000 and 5 000 disks or trimers, friction 0.5), it is rebuilt about once per
+/// 1 000 steps and holds 1.25 (disks) or 0.9 (trimers, several points per pair) pairs
+/// per contact point. A larger skin lists more pairs to test every step, a smaller one
+/// rebuilds more often.
 pub const DEFAULT_SKIN_RATIO: Real = 0.05;
 
 /// How the time step is chosen.
@@ -301,7 +304,8 @@ struct Workspace {
 /// Bodies per chunk of the force pass. **(choice)** 256: fixed, so that the grouping of
 /// the force sums depends neither on the thread count nor on the neighbour list; small
 /// enough that N = 1 000 gives four chunks to share between threads, large enough that
-/// few contacts cross into a later chunk (≈ 20 % at N = 5 000 in deposit order).
+/// most contacts stay inside their chunk (≈ 20 % reach into a later one and are added
+/// after the pass, at N = 5 000 in deposit order).
 const BODY_CHUNK: usize = 256;
 
 /// Bodies per chunk of the per-body passes (circles, integration): any size gives the
