@@ -4,17 +4,29 @@
 //! # What a step does
 //!
 //! 1. **Neighbour list (Verlet skin).** Pairs of bodies (particle–particle and
-//!    particle–wall) whose surfaces are closer than a skin `s` are listed by a full
-//!    detection (`contact::Detector` with alert distance `s`). The list is rebuilt only
-//!    when some surface point may have moved by more than `s / 2` since (bound:
-//!    `|Δx| + R |Δθ|` per particle, `|Δx|` for disks; plus the walls' motion), so no
-//!    contact can be missed.
-//! 2. **Narrow phase every step** on the listed pairs with alert 0: the contact set holds
-//!    exactly the overlapping points, their state (tangential springs) carried over by
-//!    key. Each point of a side-to-side contact keeps its own spring.
-//! 3. **Forces** from `law::md`: `f_n = kn δ + cn δ̇`, `cn = 2ζ√(m* kn)`; tangential
-//!    spring capped by Coulomb, only if friction is declared (otherwise no tangential
-//!    work at all). Gravity only if declared, global viscous damping only if declared.
+//!    particle–wall) whose surfaces are closer than a skin `s` are listed, sorted by
+//!    `(a, b)` — the order of contact keys. Disks are listed straight from the broad
+//!    phase's grid (for a disk the bounding-circle test is the surface-gap test) and a
+//!    wall test; other shapes by a full detection (`contact::Detector` with alert
+//!    distance `s`). The list is rebuilt only when some surface point may have moved by
+//!    more than `s / 2` since (bound: `|Δx| + R |Δθ|` per particle, `R` the circumradius,
+//!    `|Δx|` for disks; particle + wall motion below `s` for particle–wall pairs): a pair
+//!    left out was at least `s` apart and cannot have closed, so no contact is missed.
+//!    The check runs at the start of every step, so bodies moved by hand are covered.
+//! 2. **One force pass over the listed pairs, in fixed chunks of bodies.** For each pair
+//!    in order: its exact contact points (gap < 0, alert 0) — disk–disk and disk–wall
+//!    on positions and radii read directly, trimer lobes on circles placed once per step
+//!    (the same points, features and arithmetic as `contact::narrow`), any other shape
+//!    through the narrow-phase dispatcher; each point's state (tangential spring, age)
+//!    taken from the previous contact set by an aligned walk (both are in key order, so
+//!    a cursor that only moves forward finds it: no search, no sort, no merge); its
+//!    force; the force and torques added to the two bodies at once; the point and its
+//!    state written to the new contact set. The contact set therefore holds exactly the
+//!    overlapping points. Each point of a side-to-side contact keeps its own spring.
+//! 3. **Forces** from `law::md`: `f_n = kn δ + cn δ̇`, `cn = 2ζ√(m* kn)` (computed per
+//!    pair when the list is built); tangential spring capped by Coulomb, only if
+//!    friction is declared (otherwise no tangential work at all). Gravity only if
+//!    declared, global viscous damping only if declared.
 //! 4. **Walls**: `Fixed`, `Velocity` (imposed), `Pressure` (a wall of mass `Wall::mass`
 //!    pushed inwards by `p × wall_length`, integrated by the same scheme);
 //!    `Wall::reaction` is the particles' force on the wall along its axis.
@@ -28,8 +40,9 @@
 //!    restitution coefficient: below 1 % for ζ ≤ 0.7 at `dt = T_c / 1000`; at the
 //!    default step −0.5 % at ζ = 0.05 to −5 % at ζ = 0.3, and 25–45 % of an already
 //!    small rebound (e < 0.17) for ζ ≥ 0.5 (the collisions are a little more
-//!    dissipative than the formula says; see the integration tests). Rotation (3 degrees of freedom
-//!    per body) is skipped when nothing can make a body spin: frictionless disks.
+//!    dissipative than the formula says; see the integration tests). Rotation (3 degrees
+//!    of freedom per body) is skipped when nothing can make a body spin: frictionless
+//!    disks.
 //!
 //! Contact forces are written into the contact state as impulses over the step
 //! (`normal_impulse = f_n dt`, `tangent_impulse = f_t dt`, on body `b`, along `n` and
@@ -37,23 +50,43 @@
 //! `StepReport::max_overlap` is the largest overlap seen by this step's force
 //! evaluation, i.e. at the positions the step started from.
 //!
-//! # Determinism and threads
-//! Per-point forces are pure functions of the state and are computed in fixed chunks
-//! (rayon); they are then added to the bodies serially in contact order, and the
-//! integration is per body. Results are bit-identical whatever the number of threads.
+//! # State, workspace and resuming
+//! The tangential springs live in the `ContactSet` (state); the neighbour list, its
+//! reference positions and every buffer live in the solver's workspace, never saved. A
+//! resumed run builds a new list at its first step, so its rebuild schedule differs from
+//! the uninterrupted run's — and that changes nothing: the list only decides which pairs
+//! are *tested*; the points found, their order and every sum are the same for any list
+//! that holds all touching pairs. This is tested bit for bit (a run rebuilding a much
+//! larger skin every step; a resumed run; 1 and 2 threads).
 //!
-//! This module does not: detect contacts itself (it calls `contact`), choose end
-//! criteria of a phase (the scene does), or clip the dashpot (see `law::md`).
+//! # Determinism and threads
+//! The force pass runs over fixed chunks of `BODY_CHUNK` (256) consecutive bodies (the pairs
+//! whose first body `a` lies in the chunk), in parallel with rayon when the pool has
+//! more than one thread. A chunk sums, in key order, the forces of its pairs on its own
+//! bodies (starting from zero); a contact whose second body lies in a later chunk is
+//! kept aside and added after the pass, chunk after chunk: a fixed grouping that
+//! depends neither on the thread count nor on the list. Wall reactions are summed per
+//! chunk then in chunk order; integration is per body. Results are bit-identical
+//! whatever the number of threads; on one thread the same chunks run in order and write
+//! the new contact set in place (on more, each chunk writes its own buffer and the
+//! buffers are copied end to end in parallel).
+//!
+//! This module does not: detect contacts itself beyond circles and walls (it calls
+//! `contact`), give shapes other than disks and trimers a fast path (they go through
+//! the narrow-phase dispatcher on listed pairs, without the side-to-side hysteresis
+//! history), adapt the skin, reorder bodies for locality (bodies keep their order; a
+//! deposited packing is spatially coherent), choose end criteria of a phase (the scene
+//! does), or clip the dashpot (see `law::md`).
 
 use crate::contact::{
-    ContactPoint, ContactSet, Detector, PointState, narrow, pair_of_key, point_key,
+    ContactPoint, ContactSet, Detector, PointState, broad, narrow, pair_of_key, point_key,
 };
 use crate::effect::{EffectMask, Effects};
 use crate::law::md::{Tangential, contact_time, dashpot, normal_force, tangential_force};
 use crate::math::{Real, Vec2, cross, cross_scalar, perp, rotate_cs};
 use crate::shape::{Family, Geometry, Shape, trimer_lobe_centres};
 use crate::solver::StepReport;
-use crate::world::{Drive, Side, WALL_BASE, World, is_wall};
+use crate::world::{Bodies, BodyId, Drive, Side, WALL_BASE, Wall, World, is_wall};
 use rayon::prelude::*;
 
 /// Default `kn / p0`. **(choice)** 10⁴: the typical overlap is `δ / ⟨d⟩ ≈ p0 / kn =
@@ -83,8 +116,11 @@ pub const DEFAULT_TIME_STEP_FRACTION: Real = 1.0 / 20.0;
 
 /// Default Verlet skin in units of the mean diameter ⟨d⟩. **(choice)** 0.05: with
 /// 5 000 disks still moving after a partial compaction, the list lasted ≈ 120 steps
-/// while holding ≈ 1.7 times as many pairs as there were contact points; a larger skin
-/// lists more pairs to test every step, a smaller one rebuilds more often.
+/// while holding ≈ 1.7 times as many pairs as there were contact points; compacted
+/// (N = 1 000 and 5 000 disks or trimers, friction 0.5), it is rebuilt about once per
+/// 1 000 steps and holds 1.25 (disks) or 0.9 (trimers, several points per pair) pairs
+/// per contact point. A larger skin lists more pairs to test every step, a smaller one
+/// rebuilds more often.
 pub const DEFAULT_SKIN_RATIO: Real = 0.05;
 
 /// How the time step is chosen.
@@ -170,36 +206,111 @@ struct PointForce {
     torque_b: Real,
 }
 
-/// Scratch space, never saved.
+/// One entry of the neighbour list: a pair of bodies whose surfaces were closer than the
+/// skin at the last rebuild.
+#[derive(Clone, Copy, Debug)]
+struct Neighbour {
+    a: BodyId,
+    b: BodyId,
+    /// The pair's normal dashpot `cn = 2ζ√(m* kn)` (force · time / length), computed at
+    /// the rebuild: a pure function of the pair, so where it is computed does not matter.
+    cn: Real,
+}
+
+/// The force and torque of one contact on a body of a later chunk of the force pass,
+/// added after the pass in chunk order.
+#[derive(Clone, Copy, Debug)]
+struct Halo {
+    body: BodyId,
+    force: Vec2,
+    torque: Real,
+}
+
+/// What one chunk of the force pass adds up besides the bodies' forces.
+#[derive(Clone, Copy, Debug, Default)]
+struct Totals {
+    /// Particles' force on each wall along its axis (force).
+    reaction: [Real; 4],
+    /// Largest overlap (length).
+    max_overlap: Real,
+}
+
+impl Totals {
+    fn add(&mut self, t: &Totals) {
+        for k in 0..4 {
+            self.reaction[k] += t.reaction[k];
+        }
+        self.max_overlap = self.max_overlap.max(t.max_overlap);
+    }
+}
+
+/// Output buffers of one chunk of the force pass when chunks run in parallel.
+#[derive(Debug, Default)]
+struct ChunkOut {
+    points: Vec<ContactPoint>,
+    state: Vec<PointState>,
+    halo: Vec<Halo>,
+    scratch: Vec<ContactPoint>,
+    cn: Vec<Real>,
+    totals: Totals,
+}
+
+/// Scratch space, never saved: nothing in it changes a result, only which pairs are
+/// tested (see the module docs).
 #[derive(Debug, Default)]
 struct Workspace {
-    pairs: Vec<(u32, u32)>,
+    /// The neighbour list, sorted by `(a, b)`: for each `a`, particles then walls, the
+    /// order of contact keys.
+    pairs: Vec<Neighbour>,
+    /// `pairs[chunk_first[c]..chunk_first[c + 1]]` are the pairs whose `a` lies in body
+    /// chunk `c`.
+    chunk_first: Vec<usize>,
+    /// Rebuild buffers: the list as contact points (general shapes), or the grid and its
+    /// candidate pairs (disks).
     list_set: ContactSet,
+    grid: broad::Grid,
+    candidates: Vec<(u32, u32)>,
     ref_position: Vec<Vec2>,
     ref_angle: Vec<Real>,
     ref_wall: [Real; 4],
     valid: bool,
     rebuilds: u64,
-    chunks: Vec<Vec<ContactPoint>>,
-    fresh: Vec<ContactPoint>,
-    old_state: Vec<PointState>,
-    point_force: Vec<PointForce>,
-    force: Vec<Vec2>,
-    torque: Vec<Real>,
     lever: Vec<Real>,
     /// Radius of each disk, or a negative value for other families (fast path).
     disk_radius: Vec<Real>,
-    /// Each body's circles this step (disks and trimer lobes), for the direct path.
-    circles: Vec<Circles>,
     /// True if every particle is a disk (cached with `disk_radius`).
     all_disks: bool,
+    /// Each body's circles this step (disks and trimer lobes), unless all are disks.
+    circles: Vec<Circles>,
+    /// Unless all are disks: for each listed pair of circle-based bodies, bit `3k + l`
+    /// (particle pair) or `k` (wall) says circle `k` of `a` and circle `l` of `b` were
+    /// within the skin at the rebuild.
+    masks: Vec<u16>,
+    /// The next contact set, swapped with the caller's after the force pass.
+    points: Vec<ContactPoint>,
+    state: Vec<PointState>,
+    /// One-thread path: the chunks' halos, in chunk order, and a narrow-phase buffer.
+    halo: Vec<Halo>,
+    scratch: Vec<ContactPoint>,
+    cn: Vec<Real>,
+    /// Parallel path: one output per chunk; the first `pending` are yet to be gathered
+    /// into `points` and `state`.
+    outs: Vec<ChunkOut>,
+    pending: usize,
+    force: Vec<Vec2>,
+    torque: Vec<Real>,
 }
 
-/// Pairs per narrow-phase chunk and points per force chunk (fixed, independent of the
-/// thread count).
-const PAIR_CHUNK: usize = 2048;
-const POINT_CHUNK: usize = 2048;
-const BODY_CHUNK: usize = 2048;
+/// Bodies per chunk of the force pass. **(choice)** 256: fixed, so that the grouping of
+/// the force sums depends neither on the thread count nor on the neighbour list; small
+/// enough that N = 1 000 gives four chunks to share between threads, large enough that
+/// most contacts stay inside their chunk (≈ 20 % reach into a later one and are added
+/// after the pass, at N = 5 000 in deposit order).
+const BODY_CHUNK: usize = 256;
+
+/// Bodies per chunk of the per-body passes (circles, integration): any size gives the
+/// same result.
+const INTEGRATION_CHUNK: usize = 1024;
 
 /// The MD solver: parameters resolved into stiffnesses and a time step, and its
 /// workspace.
@@ -320,9 +431,8 @@ impl MdSolver {
             });
         }
         let new_skin = p.skin_ratio * self.mean_diameter;
-        if new_skin != self.skin {
-            self.ws.valid = false;
-        }
+        // The list holds each pair's dashpot (ζ, kn) and was built for the old skin.
+        self.ws.valid = false;
         self.params = params;
         self.kn = kn;
         self.kt = kt;
@@ -388,9 +498,7 @@ impl MdSolver {
         effects: &Effects,
     ) -> StepReport {
         let dt = self.dt;
-        let n = world.bodies.len();
         self.update_neighbours(world, detector);
-        self.narrow(world, contacts);
 
         let friction = effects.friction;
         let rotate = friction.is_some() || !self.ws.all_disks;
@@ -401,55 +509,14 @@ impl MdSolver {
             kn: self.kn,
             kt: self.kt,
             kt_over_kn_sqrt: (self.kt / self.kn).sqrt(),
-            zeta: self.params.damping_ratio,
             dt,
             mu_particle: effects.mu(false),
             mu_wall: effects.mu(true),
-            friction: friction.is_some(),
-            rotate,
             wall_velocity,
         };
-
-        // Per-point forces, in fixed chunks.
+        let totals = self.forces(world, contacts, &coefs, friction.is_some(), rotate);
+        let (reaction, max_overlap) = (totals.reaction, totals.max_overlap);
         let ws = &mut self.ws;
-        ws.point_force.clear();
-        ws.point_force
-            .resize(contacts.points.len(), PointForce::default());
-        let bodies = &world.bodies;
-        let max_overlap = contacts
-            .points
-            .par_chunks(POINT_CHUNK)
-            .zip(contacts.state.par_chunks_mut(POINT_CHUNK))
-            .zip(ws.point_force.par_chunks_mut(POINT_CHUNK))
-            .map(|((pts, st), pf)| {
-                let mut max_overlap: Real = 0.0;
-                for ((p, s), f) in pts.iter().zip(st.iter_mut()).zip(pf.iter_mut()) {
-                    max_overlap = max_overlap.max(-p.gap);
-                    *f = point_force(p, s, bodies, &coefs);
-                }
-                max_overlap
-            })
-            .reduce(|| 0.0, Real::max);
-
-        // Sum on bodies in contact order (deterministic).
-        ws.force.clear();
-        ws.force.resize(n, Vec2::zeros());
-        ws.torque.clear();
-        ws.torque.resize(n, 0.0);
-        let mut reaction = [0.0; 4];
-        for (p, f) in contacts.points.iter().zip(&ws.point_force) {
-            let a = p.a as usize;
-            ws.force[a] -= f.force;
-            ws.torque[a] += f.torque_a;
-            if is_wall(p.b) {
-                let side = Side::of(p.b);
-                reaction[side as usize] += f.force[side.axis()];
-            } else {
-                let b = p.b as usize;
-                ws.force[b] += f.force;
-                ws.torque[b] += f.torque_b;
-            }
-        }
 
         // Walls.
         let mut non_finite = false;
@@ -476,40 +543,52 @@ impl MdSolver {
         let damping = effects.damping.map(|d| d.rate);
         let b = &mut world.bodies;
         let (force, torque) = (&ws.force, &ws.torque);
-        let body_non_finite = b
-            .position
-            .par_chunks_mut(BODY_CHUNK)
-            .zip(b.velocity.par_chunks_mut(BODY_CHUNK))
-            .zip(b.angle.par_chunks_mut(BODY_CHUNK))
-            .zip(b.spin.par_chunks_mut(BODY_CHUNK))
-            .enumerate()
-            .map(|(c, (((x, v), th), w))| {
-                let base = c * BODY_CHUNK;
-                let mut check: Real = 0.0;
-                for k in 0..x.len() {
-                    let i = base + k;
-                    let mut acc = force[i] / b.mass[i];
-                    if let Some(g) = gravity {
-                        acc += g;
-                    }
-                    if let Some(c) = damping {
-                        acc -= c * v[k];
-                    }
-                    v[k] += dt * acc;
-                    x[k] += dt * v[k];
-                    if rotate {
-                        let mut alpha = torque[i] / b.inertia[i];
-                        if let Some(c) = damping {
-                            alpha -= c * w[k];
+        let integrate = || {
+            b.position
+                .par_chunks_mut(INTEGRATION_CHUNK)
+                .zip(b.velocity.par_chunks_mut(INTEGRATION_CHUNK))
+                .zip(b.angle.par_chunks_mut(INTEGRATION_CHUNK))
+                .zip(b.spin.par_chunks_mut(INTEGRATION_CHUNK))
+                .enumerate()
+                .map(|(c, (((x, v), th), w))| {
+                    let base = c * INTEGRATION_CHUNK;
+                    let mut check: Real = 0.0;
+                    for k in 0..x.len() {
+                        let i = base + k;
+                        let mut acc = force[i] / b.mass[i];
+                        if let Some(g) = gravity {
+                            acc += g;
                         }
-                        w[k] += dt * alpha;
+                        if let Some(c) = damping {
+                            acc -= c * v[k];
+                        }
+                        v[k] += dt * acc;
+                        x[k] += dt * v[k];
+                        if rotate {
+                            let mut alpha = torque[i] / b.inertia[i];
+                            if let Some(c) = damping {
+                                alpha -= c * w[k];
+                            }
+                            w[k] += dt * alpha;
+                        }
+                        th[k] += dt * w[k];
+                        check += x[k].x + x[k].y + v[k].x + v[k].y + w[k];
                     }
-                    th[k] += dt * w[k];
-                    check += x[k].x + x[k].y + v[k].x + v[k].y + w[k];
-                }
-                !check.is_finite()
-            })
-            .reduce(|| false, |p, q| p | q);
+                    !check.is_finite()
+                })
+                .reduce(|| false, |p, q| p | q)
+        };
+        // The contact set's gathering (parallel path) and the integration are
+        // independent: one fork–join for both.
+        let (outs, points, state) = (&ws.outs[..ws.pending], &mut ws.points, &mut ws.state);
+        let gather = || {
+            if !outs.is_empty() {
+                gather(outs, points, state);
+            }
+        };
+        let ((), body_non_finite) = rayon::join(gather, integrate);
+        std::mem::swap(&mut contacts.points, &mut ws.points);
+        std::mem::swap(&mut contacts.state, &mut ws.state);
         non_finite |= body_non_finite || !max_overlap.is_finite();
 
         world.time += dt;
@@ -544,6 +623,7 @@ impl MdSolver {
     fn update_neighbours(&mut self, world: &World, detector: &mut Detector) {
         let ws = &mut self.ws;
         let b = &world.bodies;
+        let bodies = b;
         let n = b.len();
         if ws.lever.len() != n || ws.ref_position.len() != n {
             ws.valid = false;
@@ -561,12 +641,21 @@ impl MdSolver {
             ws.all_disks = ws.disk_radius.iter().all(|&r| r > 0.0);
         }
         if ws.valid {
-            let moved = (0..n)
-                .map(|i| {
-                    (b.position[i] - ws.ref_position[i]).norm()
-                        + ws.lever[i] * (b.angle[i] - ws.ref_angle[i]).abs()
-                })
-                .fold(0.0, Real::max);
+            let moved = if ws.all_disks {
+                b.position
+                    .iter()
+                    .zip(&ws.ref_position)
+                    .map(|(x, x0)| (x - x0).norm_squared())
+                    .fold(0.0, Real::max)
+                    .sqrt()
+            } else {
+                (0..n)
+                    .map(|i| {
+                        (b.position[i] - ws.ref_position[i]).norm()
+                            + ws.lever[i] * (b.angle[i] - ws.ref_angle[i]).abs()
+                    })
+                    .fold(0.0, Real::max)
+            };
             let wall_moved = (0..4)
                 .map(|k| (world.walls[k].coordinate - ws.ref_wall[k]).abs())
                 .fold(0.0, Real::max);
@@ -575,16 +664,70 @@ impl MdSolver {
                 return;
             }
         }
-        detector.detect(world, self.skin, &mut ws.list_set);
+        let (zeta, kn) = (self.params.damping_ratio, self.kn);
+        let dashpot_of = |a: BodyId, b: BodyId| {
+            let ma = bodies.mass[a as usize];
+            let m_red = if is_wall(b) {
+                ma
+            } else {
+                let mb = bodies.mass[b as usize];
+                ma * mb / (ma + mb)
+            };
+            Neighbour {
+                a,
+                b,
+                cn: dashpot(zeta, m_red, kn),
+            }
+        };
         ws.pairs.clear();
-        let mut last = u64::MAX;
-        for p in &ws.list_set.points {
-            let k = pair_of_key(p.key);
-            if k != last {
-                ws.pairs.push((p.a, p.b));
-                last = k;
+        if ws.all_disks {
+            // Disks: the grid's bounding-circle test is the surface-gap test; for each
+            // `a`, its particle pairs then the walls, in wall id order (key order).
+            broad::candidates(world, self.skin, &mut ws.grid, &mut ws.candidates);
+            let mut k = 0;
+            for a in 0..n {
+                while k < ws.candidates.len() && ws.candidates[k].0 as usize == a {
+                    ws.pairs.push(dashpot_of(a as BodyId, ws.candidates[k].1));
+                    k += 1;
+                }
+                for (side, w) in world.walls.iter().enumerate() {
+                    let m = w.side.inward_normal();
+                    let ax = w.side.axis();
+                    if (bodies.position[a][ax] - w.coordinate) * m[ax] - ws.disk_radius[a]
+                        < self.skin
+                    {
+                        ws.pairs
+                            .push(dashpot_of(a as BodyId, WALL_BASE + side as BodyId));
+                    }
+                }
+            }
+        } else {
+            // Other shapes: the full detection at alert `s`. For bodies made of
+            // circles (trimers; disks among other shapes) its points also say which
+            // circle pairs came within the skin: a circle's surface moves no more than
+            // its body's bound, so only those can touch before the next rebuild.
+            detector.detect(world, self.skin, &mut ws.list_set);
+            ws.masks.clear();
+            let mut last = u64::MAX;
+            for p in &ws.list_set.points {
+                let k = pair_of_key(p.key);
+                if k != last {
+                    ws.pairs.push(dashpot_of(p.a, p.b));
+                    ws.masks.push(0);
+                    last = k;
+                }
+                let (fa, fb) = (((p.key >> 6) & 63) as u32, (p.key & 63) as u32);
+                let bit = if is_wall(p.b) { fa } else { 3 * fa + fb };
+                if fa < 3 && fb < 3 {
+                    *ws.masks.last_mut().unwrap() |= 1 << bit;
+                }
             }
         }
+        ws.chunk_first.clear();
+        ws.chunk_first.extend((0..=n.div_ceil(BODY_CHUNK)).map(|c| {
+            ws.pairs
+                .partition_point(|q| (q.a as usize) < c * BODY_CHUNK)
+        }));
         ws.ref_position.clone_from(&b.position);
         ws.ref_angle.clone_from(&b.angle);
         ws.ref_wall = std::array::from_fn(|k| world.walls[k].coordinate);
@@ -592,34 +735,154 @@ impl MdSolver {
         ws.rebuilds += 1;
     }
 
-    /// Exact contact points (alert 0) of the listed pairs, state carried over by key.
-    fn narrow(&mut self, world: &World, contacts: &mut ContactSet) {
+    /// The force pass: exact contact points (gap < 0) of the listed pairs, their state
+    /// carried over by key from `contacts`, their forces summed on the bodies
+    /// (`ws.force`, `ws.torque`). The new points and states are in `ws.points` and
+    /// `ws.state` (one thread) or still in the first `ws.pending` chunk outputs.
+    fn forces(
+        &mut self,
+        world: &World,
+        contacts: &mut ContactSet,
+        coefs: &Coefs,
+        friction: bool,
+        rotate: bool,
+    ) -> Totals {
         let ws = &mut self.ws;
         let b = &world.bodies;
-        ws.circles.clear();
-        ws.circles
-            .extend((0..b.len()).map(|i| circles_of(&b.shape[i], b.position[i], b.angle[i])));
-        let circles = &ws.circles;
-        ws.fresh.clear();
-        if rayon::current_num_threads() == 1 {
-            // Same points in the same order as the chunked path, without the copy.
-            narrow_pairs(world, circles, &ws.pairs, &mut ws.fresh);
-        } else {
-            let nchunks = ws.pairs.len().div_ceil(PAIR_CHUNK);
-            ws.chunks.resize_with(nchunks, Vec::new);
-            ws.pairs
-                .par_chunks(PAIR_CHUNK)
-                .zip(ws.chunks.par_iter_mut())
-                .for_each(|(pairs, out)| {
-                    out.clear();
-                    narrow_pairs(world, circles, pairs, out);
+        let n = b.len();
+        if !ws.all_disks {
+            ws.circles.resize(n, Circles::NONE);
+            ws.circles
+                .par_chunks_mut(INTEGRATION_CHUNK)
+                .enumerate()
+                .for_each(|(c, out)| {
+                    let base = c * INTEGRATION_CHUNK;
+                    for (k, o) in out.iter_mut().enumerate() {
+                        let i = base + k;
+                        *o = circles_of(&b.shape[i], b.position[i], b.angle[i]);
+                    }
                 });
-            for c in &ws.chunks[..nchunks] {
-                ws.fresh.extend_from_slice(c);
-            }
         }
-        contacts.update(&mut ws.fresh, &mut ws.old_state);
+        ws.force.resize(n, Vec2::zeros());
+        ws.torque.resize(n, 0.0);
+        let pass = Pass {
+            pairs: &ws.pairs,
+            masks: &ws.masks,
+            bodies: b,
+            walls: &world.walls,
+            disk_radius: &ws.disk_radius,
+            circles: &ws.circles,
+            old_points: &contacts.points,
+            old_state: &contacts.state,
+            coefs: *coefs,
+        };
+        let run: ChunkFn = match (ws.all_disks, friction, rotate) {
+            (true, false, false) => run_chunk::<true, false, false>,
+            (true, false, true) => run_chunk::<true, false, true>,
+            (true, true, _) => run_chunk::<true, true, true>,
+            (false, false, _) => run_chunk::<false, false, true>,
+            (false, true, _) => run_chunk::<false, true, true>,
+        };
+        let first = &ws.chunk_first;
+        let pairs = |c: usize| first[c]..first[c + 1];
+        let mut totals = Totals::default();
+        if rayon::current_num_threads() == 1 {
+            ws.pending = 0;
+            ws.points.clear();
+            ws.state.clear();
+            ws.halo.clear();
+            // The same chunks in order, writing straight into the new set.
+            let mut sink = Sink {
+                points: &mut ws.points,
+                state: &mut ws.state,
+                halo: &mut ws.halo,
+                scratch: &mut ws.scratch,
+                cn: &mut ws.cn,
+            };
+            for (c, (f, t)) in ws
+                .force
+                .chunks_mut(BODY_CHUNK)
+                .zip(ws.torque.chunks_mut(BODY_CHUNK))
+                .enumerate()
+            {
+                totals.add(&run(&pass, pairs(c), c * BODY_CHUNK, f, t, &mut sink));
+            }
+            apply_halo(&ws.halo, &mut ws.force, &mut ws.torque);
+        } else {
+            let nchunks = n.div_ceil(BODY_CHUNK);
+            ws.outs.resize_with(nchunks, ChunkOut::default);
+            ws.force
+                .par_chunks_mut(BODY_CHUNK)
+                .zip(ws.torque.par_chunks_mut(BODY_CHUNK))
+                .zip(ws.outs.par_iter_mut())
+                .enumerate()
+                .for_each(|(c, ((f, t), out))| {
+                    out.points.clear();
+                    out.state.clear();
+                    out.halo.clear();
+                    let mut sink = Sink {
+                        points: &mut out.points,
+                        state: &mut out.state,
+                        halo: &mut out.halo,
+                        scratch: &mut out.scratch,
+                        cn: &mut out.cn,
+                    };
+                    out.totals = run(&pass, pairs(c), c * BODY_CHUNK, f, t, &mut sink);
+                });
+            for out in &ws.outs[..nchunks] {
+                totals.add(&out.totals);
+                apply_halo(&out.halo, &mut ws.force, &mut ws.torque);
+            }
+            ws.pending = nchunks;
+        }
+        totals
     }
+}
+
+/// The parallel path's new contact set: the chunks' outputs end to end, copied in
+/// parallel. The buffers hold the set of two steps ago, of about the same length, so
+/// the resize writes little.
+fn gather(outs: &[ChunkOut], points: &mut Vec<ContactPoint>, state: &mut Vec<PointState>) {
+    let total = outs.iter().map(|o| o.points.len()).sum();
+    let filler = ContactPoint {
+        a: 0,
+        b: 0,
+        key: 0,
+        normal: Vec2::zeros(),
+        point: Vec2::zeros(),
+        gap: 0.0,
+    };
+    points.resize(total, filler);
+    state.resize(total, PointState::default());
+    concatenate(outs, points, state);
+}
+
+/// Adds the contacts that reached into a later chunk to their bodies, in order.
+fn apply_halo(halo: &[Halo], force: &mut [Vec2], torque: &mut [Real]) {
+    for h in halo {
+        let i = h.body as usize;
+        force[i] += h.force;
+        torque[i] += h.torque;
+    }
+}
+
+/// Copies the chunks' points and states end to end into `points` and `state` (of the
+/// total length), halving the chunk list between two threads at each level.
+fn concatenate(outs: &[ChunkOut], points: &mut [ContactPoint], state: &mut [PointState]) {
+    match outs {
+        [] => return,
+        [out] => {
+            points.copy_from_slice(&out.points);
+            state.copy_from_slice(&out.state);
+            return;
+        }
+        _ => {}
+    }
+    let (left, right) = outs.split_at(outs.len() / 2);
+    let len = left.iter().map(|o| o.points.len()).sum();
+    let (pl, pr) = points.split_at_mut(len);
+    let (sl, sr) = state.split_at_mut(len);
+    rayon::join(|| concatenate(left, pl, sl), || concatenate(right, pr, sr));
 }
 
 /// Up to three circles of a body in world coordinates (a disk, a trimer's lobes);
@@ -629,6 +892,14 @@ struct Circles {
     centre: [Vec2; 3],
     radius: Real,
     count: u8,
+}
+
+impl Circles {
+    const NONE: Circles = Circles {
+        centre: [Vec2::new(0.0, 0.0); 3],
+        radius: 0.0,
+        count: 0,
+    };
 }
 
 /// The same circles, in the same order, as the narrow phase's circle-based routines.
@@ -659,63 +930,203 @@ fn circles_of(shape: &Shape, pos: Vec2, angle: Real) -> Circles {
     }
 }
 
-/// The contact points (gap < 0) of `pairs`, in order. Disks and trimers take a direct
-/// path on circles computed once per body and step (the same points, features and
-/// order as `contact::narrow`); every other pair goes through the narrow-phase
-/// dispatcher.
-fn narrow_pairs(
-    world: &World,
-    circles: &[Circles],
-    pairs: &[(u32, u32)],
-    out: &mut Vec<ContactPoint>,
-) {
-    let b = &world.bodies;
-    for &(i, j) in pairs {
+/// The contact point of two circles if they overlap, with the arithmetic of the narrow
+/// phase's circle–circle routine at alert 0 (same point, bit for bit).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn circle_point(
+    ca: Vec2,
+    ra: Real,
+    cb: Vec2,
+    rb: Real,
+    a: BodyId,
+    b: BodyId,
+    fa: u32,
+    fb: u32,
+) -> Option<ContactPoint> {
+    let d = cb - ca;
+    let reach = ra + rb;
+    let l2 = d.norm_squared();
+    if l2 >= reach * reach {
+        return None;
+    }
+    let l = l2.sqrt();
+    let normal = if l > 0.0 { d / l } else { Vec2::new(1.0, 0.0) };
+    let gap = l - ra - rb;
+    Some(ContactPoint {
+        a,
+        b,
+        key: point_key(a, b, fa, fb),
+        normal,
+        point: ca + normal * (ra + 0.5 * gap),
+        gap,
+    })
+}
+
+/// The contact point of a circle (feature `k` of body `a`) with a wall if they overlap.
+#[inline(always)]
+fn wall_point(c: Vec2, r: Real, wall: &Wall, a: BodyId, b: BodyId, k: u32) -> Option<ContactPoint> {
+    let m = wall.side.inward_normal();
+    let ax = wall.side.axis();
+    let gap = (c[ax] - wall.coordinate) * m[ax] - r;
+    (gap < 0.0).then(|| ContactPoint {
+        a,
+        b,
+        key: point_key(a, b, k, 0),
+        normal: -m,
+        point: c - m * (r + 0.5 * gap),
+        gap,
+    })
+}
+
+/// What every chunk of the force pass reads.
+struct Pass<'a> {
+    /// The neighbour list and, for circle-based bodies, each pair's circle pairs.
+    pairs: &'a [Neighbour],
+    masks: &'a [u16],
+    bodies: &'a Bodies,
+    walls: &'a [Wall; 4],
+    disk_radius: &'a [Real],
+    circles: &'a [Circles],
+    /// The previous step's contact set (sorted by key): the springs to carry over.
+    old_points: &'a [ContactPoint],
+    old_state: &'a [PointState],
+    coefs: Coefs,
+}
+
+/// Where a chunk of the force pass writes, in key order.
+struct Sink<'a> {
+    points: &'a mut Vec<ContactPoint>,
+    state: &'a mut Vec<PointState>,
+    halo: &'a mut Vec<Halo>,
+    scratch: &'a mut Vec<ContactPoint>,
+    /// The dashpot of each point of the current chunk.
+    cn: &'a mut Vec<Real>,
+}
+
+type ChunkFn =
+    fn(&Pass, std::ops::Range<usize>, usize, &mut [Vec2], &mut [Real], &mut Sink) -> Totals;
+
+/// One chunk's geometry pass: the cursor into the previous contact set and the
+/// largest overlap.
+struct Acc<'a, 'b> {
+    cursor: usize,
+    max_overlap: Real,
+    sink: &'a mut Sink<'b>,
+}
+
+impl Acc<'_, '_> {
+    /// Writes `p`, its state — the spring taken from the previous set by an aligned walk
+    /// (points come in key order) — and its pair's dashpot `cn`.
+    #[inline(always)]
+    fn emit(&mut self, pass: &Pass, p: ContactPoint, cn: Real) {
+        let old = pass.old_points;
+        while self.cursor < old.len() && old[self.cursor].key < p.key {
+            self.cursor += 1;
+        }
+        let s = if self.cursor < old.len() && old[self.cursor].key == p.key {
+            let mut s = pass.old_state[self.cursor];
+            s.age = s.age.saturating_add(1);
+            s
+        } else {
+            PointState::default()
+        };
+        self.max_overlap = self.max_overlap.max(-p.gap);
+        self.sink.points.push(p);
+        self.sink.state.push(s);
+        self.sink.cn.push(cn);
+    }
+
+    /// Emits the points of a general pair (left by the narrow phase in `scratch`), in
+    /// key order.
+    #[inline(never)]
+    fn emit_scratch(&mut self, pass: &Pass, cn: Real) {
+        let mut pts = std::mem::take(self.sink.scratch);
+        pts.sort_unstable_by_key(|p| p.key);
+        for p in pts.drain(..) {
+            self.emit(pass, p, cn);
+        }
+        *self.sink.scratch = pts;
+    }
+}
+
+/// The force pass over the pairs of one body chunk (bodies `lo..lo + force.len()`):
+/// for each pair in order, its overlapping points and their states are written to the
+/// sink; then the chunk's forces are zeroed and each point's force is computed and
+/// added to its bodies, in the same (key) order. `DISKS`: every body is a disk
+/// (positions and radii read directly).
+fn run_chunk<const DISKS: bool, const FRICTION: bool, const ROTATE: bool>(
+    pass: &Pass,
+    pairs: std::ops::Range<usize>,
+    lo: usize,
+    force: &mut [Vec2],
+    torque: &mut [Real],
+    sink: &mut Sink,
+) -> Totals {
+    let first = sink.points.len();
+    sink.cn.clear();
+    let mut acc = Acc {
+        cursor: pass.old_points.partition_point(|p| (p.a as usize) < lo),
+        max_overlap: 0.0,
+        sink,
+    };
+    let b = pass.bodies;
+    for idx in pairs {
+        let nb = &pass.pairs[idx];
+        let (i, j) = (nb.a, nb.b);
         let a = i as usize;
-        let ca = &circles[a];
-        if j >= WALL_BASE {
-            let wall = &world.walls[(j - WALL_BASE) as usize];
-            if ca.count == 0 {
-                narrow::collide_wall(&b.shape[a], b.position[a], b.angle[a], wall, i, 0.0, out);
+        if is_wall(j) {
+            let wall = &pass.walls[(j - WALL_BASE) as usize];
+            if DISKS {
+                if let Some(p) = wall_point(b.position[a], pass.disk_radius[a], wall, i, j, 0) {
+                    acc.emit(pass, p, nb.cn);
+                }
                 continue;
             }
-            let m = wall.side.inward_normal();
-            let ax = wall.side.axis();
-            for k in 0..ca.count as usize {
-                let gap = (ca.centre[k][ax] - wall.coordinate) * m[ax] - ca.radius;
-                if gap < 0.0 {
-                    out.push(ContactPoint {
-                        a: i,
-                        b: j,
-                        key: point_key(i, j, k as u32, 0),
-                        normal: -m,
-                        point: ca.centre[k] - m * (ca.radius + 0.5 * gap),
-                        gap,
-                    });
+            let ca = &pass.circles[a];
+            if ca.count == 0 {
+                acc.sink.scratch.clear();
+                let s = &b.shape[a];
+                narrow::collide_wall(s, b.position[a], b.angle[a], wall, i, 0.0, acc.sink.scratch);
+                acc.emit_scratch(pass, nb.cn);
+                continue;
+            }
+            // Only the circles that were within the skin at the rebuild.
+            let mut mask = pass.masks[idx];
+            while mask != 0 {
+                let k = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                if let Some(p) = wall_point(ca.centre[k], ca.radius, wall, i, j, k as u32) {
+                    acc.emit(pass, p, nb.cn);
                 }
             }
             continue;
         }
         let c = j as usize;
-        let cb = &circles[c];
+        if DISKS {
+            let (ra, rb) = (pass.disk_radius[a], pass.disk_radius[c]);
+            if let Some(p) = circle_point(b.position[a], ra, b.position[c], rb, i, j, 0, 0) {
+                acc.emit(pass, p, nb.cn);
+            }
+            continue;
+        }
+        let (ca, cb) = (&pass.circles[a], &pass.circles[c]);
         if ca.count > 0 && cb.count > 0 {
-            for k in 0..ca.count as usize {
-                for l in 0..cb.count as usize {
-                    narrow::contact_circle_circle(
-                        ca.centre[k],
-                        ca.radius,
-                        cb.centre[l],
-                        cb.radius,
-                        i,
-                        j,
-                        k as u32,
-                        l as u32,
-                        0.0,
-                        out,
-                    );
+            // Only the circle pairs that were within the skin at the rebuild, in
+            // feature (key) order: bit 3k + l.
+            let mut mask = pass.masks[idx];
+            while mask != 0 {
+                let bit = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                let (k, l) = (bit / 3, bit % 3);
+                let (fa, fb) = (k as u32, l as u32);
+                let (pa, pb) = (ca.centre[k], cb.centre[l]);
+                if let Some(p) = circle_point(pa, ca.radius, pb, cb.radius, i, j, fa, fb) {
+                    acc.emit(pass, p, nb.cn);
                 }
             }
         } else {
+            acc.sink.scratch.clear();
             narrow::collide(
                 &b.shape[a],
                 b.position[a],
@@ -726,10 +1137,50 @@ fn narrow_pairs(
                 i,
                 j,
                 0.0,
-                out,
+                acc.sink.scratch,
             );
+            acc.emit_scratch(pass, nb.cn);
         }
     }
+    // Forces, in a second loop over the chunk's points: the geometry above and the
+    // force chain below each keep more iterations in flight than one fused loop.
+    let mut totals = Totals {
+        reaction: [0.0; 4],
+        max_overlap: acc.max_overlap,
+    };
+    force.fill(Vec2::zeros());
+    torque.fill(0.0);
+    let hi = lo + force.len();
+    let sink = acc.sink;
+    let points = &sink.points[first..];
+    let state = &mut sink.state[first..];
+    for ((p, s), &cn) in points.iter().zip(state.iter_mut()).zip(sink.cn.iter()) {
+        let f = point_force::<FRICTION, ROTATE>(p, s, pass.bodies, &pass.coefs, cn);
+        let a = p.a as usize - lo;
+        force[a] -= f.force;
+        if ROTATE {
+            torque[a] += f.torque_a;
+        }
+        if is_wall(p.b) {
+            let side = Side::of(p.b);
+            totals.reaction[side as usize] += f.force[side.axis()];
+        } else {
+            let b = p.b as usize;
+            if b < hi {
+                force[b - lo] += f.force;
+                if ROTATE {
+                    torque[b - lo] += f.torque_b;
+                }
+            } else {
+                sink.halo.push(Halo {
+                    body: p.b,
+                    force: f.force,
+                    torque: f.torque_b,
+                });
+            }
+        }
+    }
+    totals
 }
 
 /// Constants of the force evaluation of one step.
@@ -738,22 +1189,22 @@ struct Coefs {
     kn: Real,
     kt: Real,
     kt_over_kn_sqrt: Real,
-    zeta: Real,
     dt: Real,
     mu_particle: Real,
     mu_wall: Real,
-    friction: bool,
-    rotate: bool,
     wall_velocity: [Real; 4],
 }
 
-/// The force on `b` of one contact point (and the torques), updating its state.
+/// The force on `b` of one contact point (and the torques), updating its state; `cn`
+/// is the pair's normal dashpot. `FRICTION`: friction is declared; `ROTATE`: bodies
+/// spin (otherwise spins and torques are left out).
 #[inline(always)]
-fn point_force(
+fn point_force<const FRICTION: bool, const ROTATE: bool>(
     p: &ContactPoint,
     s: &mut PointState,
-    bodies: &crate::world::Bodies,
+    bodies: &Bodies,
     c: &Coefs,
+    cn: Real,
 ) -> PointForce {
     let overlap = -p.gap;
     if overlap <= 0.0 {
@@ -767,31 +1218,28 @@ fn point_force(
     let n = p.normal;
     let ra = p.point - bodies.position[a];
     let mut va = bodies.velocity[a];
-    if c.rotate {
+    if ROTATE {
         va += cross_scalar(bodies.spin[a], ra);
     }
-    let ma = bodies.mass[a];
-    let (vb, m_red, rb, mu) = if is_wall(p.b) {
+    let (vb, rb, mu) = if is_wall(p.b) {
         let side = Side::of(p.b);
         let mut vb = Vec2::zeros();
         vb[side.axis()] = c.wall_velocity[side as usize];
-        (vb, ma, Vec2::zeros(), c.mu_wall)
+        (vb, Vec2::zeros(), c.mu_wall)
     } else {
         let b = p.b as usize;
         let rb = p.point - bodies.position[b];
         let mut vb = bodies.velocity[b];
-        if c.rotate {
+        if ROTATE {
             vb += cross_scalar(bodies.spin[b], rb);
         }
-        let mb = bodies.mass[b];
-        (vb, ma * mb / (ma + mb), rb, c.mu_particle)
+        (vb, rb, c.mu_particle)
     };
     let vrel = vb - va;
-    let cn = dashpot(c.zeta, m_red, c.kn);
     let fn_ = normal_force(overlap, -vrel.dot(&n), c.kn, cn);
     let mut force = n * fn_;
     let mut ft = 0.0;
-    if c.friction && mu > 0.0 {
+    if FRICTION && mu > 0.0 {
         let t = perp(n);
         let law = Tangential {
             kt: c.kt,
@@ -806,7 +1254,7 @@ fn point_force(
     }
     s.normal_impulse = fn_ * c.dt;
     s.tangent_impulse = ft * c.dt;
-    if c.rotate {
+    if ROTATE {
         PointForce {
             force,
             torque_a: -cross(ra, force),
@@ -857,10 +1305,9 @@ mod tests {
             }
             let mut solver = MdSolver::new(MdParams::default(), &w, 1.0).unwrap();
             let (mut mine, mut reference) = (ContactSet::default(), ContactSet::default());
-            let mut det = Detector::new();
-            solver.update_neighbours(&w, &mut det);
-            solver.narrow(&w, &mut mine);
-            det.detect(&w, 0.0, &mut reference);
+            let before = w.clone();
+            solver.step(&mut w, &mut mine, &mut Detector::new(), &Effects::default());
+            Detector::new().detect(&before, 0.0, &mut reference);
             assert!(mine.len() > 10);
             assert_eq!(mine.points, reference.points);
         }
