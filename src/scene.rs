@@ -303,7 +303,8 @@ impl Default for CdSettings {
 /// MD settings, in scene units.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct MdSettings {
-    /// kn / p0 (default 1e4: overlaps of 1e-4 ⟨d⟩ under p0, near the rigid limit).
+    /// kn / p0 (default 1e5: overlaps of 1e-5 ⟨d⟩ under p0; see
+    /// [`crate::solver::md::DEFAULT_STIFFNESS_RATIO`] for why not softer).
     pub stiffness: Real,
     /// Normal damping as a fraction of critical (default 0.9: restitution ≈ 1.5e-3).
     pub damping: Real,
@@ -363,7 +364,10 @@ pub struct EndCriteria {
     pub window: Real,
     /// Shear: final vertical strain (default 0.3).
     pub vertical_strain: Real,
-    /// Hard cap on the phase's steps (default 1 000 000).
+    /// Hard cap on the phase's steps (default 10 000 000: MD at the default kn/p0 = 1e5
+    /// needs about 1.2e6 steps for the benchmark's shear to ε_yy = 0.3 at N = 1 000;
+    /// a compaction that creeps instead of coming to rest is better cut by
+    /// `grains run --max-steps`).
     pub max_steps: u64,
 }
 
@@ -374,7 +378,7 @@ impl Default for EndCriteria {
             packing_fraction_change: 1e-4,
             window: 2.0,
             vertical_strain: 0.3,
-            max_steps: 1_000_000,
+            max_steps: 10_000_000,
         }
     }
 }

@@ -89,10 +89,12 @@ use crate::solver::StepReport;
 use crate::world::{Bodies, BodyId, Drive, Side, WALL_BASE, Wall, World, is_wall};
 use rayon::prelude::*;
 
-/// Default `kn / p0`. **(choice)** 10⁴: the typical overlap is `δ / ⟨d⟩ ≈ p0 / kn =
-/// 10⁻⁴`, close to the rigid limit the benchmark compares with CD (the CEGEO MD codes
-/// used ≥ 10³), while the cost, ∝ √(kn / p0) steps per unit of time, stays moderate.
-pub const DEFAULT_STIFFNESS_RATIO: Real = 1e4;
+/// Default `kn / p0`. **(choice)** 10⁵: the typical overlap is `δ / ⟨d⟩ ≈ p0 / kn =
+/// 10⁻⁵`. The shear strength still depends on the stiffness at 10⁴ and is at the rigid
+/// (CD) limit at 10⁵ — measured on the benchmark (trimers A, η = 0.3, N = 1 000,
+/// sin φ* over ε_yy 0.2–0.3): 0.381 at 10⁴, 0.410 at 10⁵, CD 0.411. The cost grows as
+/// √(kn / p0) steps per unit of time (1.5e6 steps for that run).
+pub const DEFAULT_STIFFNESS_RATIO: Real = 1e5;
 
 /// Default fraction ζ of critical damping. **(choice)** 0.9: restitution
 /// `e = exp(−ζπ/√(1−ζ²)) ≈ 1.5·10⁻³`, i.e. practically inelastic collisions, as the
@@ -1317,7 +1319,7 @@ mod tests {
     fn defaults_resolve_and_a_too_large_step_is_refused_with_the_limit() {
         let w = small_world();
         let s = MdSolver::new(MdParams::default(), &w, 1.0).unwrap();
-        assert!((s.kn() - 1e4).abs() < 1e-9);
+        assert!((s.kn() - DEFAULT_STIFFNESS_RATIO).abs() < 1e-9);
         assert!((s.dt() - s.contact_time() / 20.0).abs() < 1e-18);
         assert!(s.dt() < s.stability_limit());
         let params = MdParams {

@@ -417,9 +417,11 @@ fn frictionless_disks_never_spin_and_undeclared_effects_do_not_run() {
 #[test]
 fn the_neighbour_list_misses_no_contact_and_does_not_change_the_trajectory() {
     for (family, eta) in [(Family::Disk, 0.0), (Family::Trimer, 0.3)] {
-        // Little damping, so that the stirred grains keep moving.
+        // Little damping, so that the stirred grains keep moving; kn/p0 = 1e4 so that
+        // 3 000 steps cover enough time for springs to load.
         let listed = MdParams {
             damping_ratio: 0.05,
+            stiffness_ratio: 1e4,
             ..MdParams::default()
         };
         let full = MdParams {

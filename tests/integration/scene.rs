@@ -36,6 +36,9 @@ fn scene_text(packing: &str, method: &str, extra: &str, phases: &str) -> String 
 const PACKING: &str = "[packing]\nfamily = \"A\"\neta = 0.3\nn = 10\nseed = 1\n";
 const CD: &str = "[method]\nkind = \"cd\"\n";
 const MD: &str = "[method]\nkind = \"md\"\n";
+/// MD at kn/p0 = 1e4: √10 fewer steps per unit of time than the default 1e5, for tests
+/// of effects and gauges that run a fixed, small number of steps.
+const MD_SOFT: &str = "[method]\nkind = \"md\"\n[method.md]\nstiffness = 1e4\n";
 const COMPACTION: &str = "[[phase]]\nkind = \"compaction\"\n";
 
 /// A scene for the dynamic tests: `family` at `eta`, `n` particles, CD with time step
@@ -623,7 +626,7 @@ fn grains_run_with_a_bad_scene_file_exits_2_with_one_message() {
 /// friction, and then tangential impulses appear (the check can fail).
 #[test]
 fn only_declared_effects_run() {
-    for method in [cd_method(1e-2, 1.666e-4), MD.to_string()] {
+    for method in [cd_method(1e-2, 1.666e-4), MD_SOFT.to_string()] {
         let scene = dynamic_scene("A", 0.3, 60, &method, 1e-2, 0.02);
         let mut sim = Simulation::new(&scene).unwrap();
         sim.start_compaction();
@@ -692,7 +695,7 @@ fn state_bytes(sim: &Simulation) -> (Vec<u8>, Vec<u8>) {
 /// 50th step, through compaction and shear, for CD and MD.
 #[test]
 fn gauges_leave_the_trajectory_bit_identical() {
-    for method in [cd_method(1e-2, 1.666e-4), MD.to_string()] {
+    for method in [cd_method(1e-2, 1.666e-4), MD_SOFT.to_string()] {
         let scene = dynamic_scene("A", 0.3, 80, &method, 1e-2, 0.05);
         let mut measured = Simulation::new(&scene).unwrap();
         let mut blind = Simulation::new(&scene).unwrap();
