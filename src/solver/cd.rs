@@ -9,9 +9,8 @@
 //!    it, the push `p × wall_length` of pressure-driven walls, the imposed velocity of
 //!    velocity-driven walls, and the optional viscous damping (`v / (1 + c dt)`);
 //! 3. **build** one flat row per contact point (normal, lever arms, local Delassus
-//!    entries, inverse masses, body indices, anticipation term), in an order that
-//!    follows a space-filling (Morton) curve over the contact points, and apply the
-//!    warm-start impulses;
+//!    entries, inverse masses, body indices, anticipation term) in the sweep order
+//!    (below), and apply the warm-start impulses;
 //! 4. **NLGS** sweeps: at each point freeze all other impulses, solve the local 2×2
 //!    problem exactly (`law::cd`), and update the two bodies' velocities in place;
 //!    stop when the convergence norm falls below [`CdParams::tolerance`];
@@ -56,9 +55,61 @@
 //! ```
 //!
 //! the quadratic mean of the velocity corrections over the quadratic mean of the
-//! velocities the impulses carry. Converged when `ε < tolerance` (default 1.666e-4, the
-//! community's habit); a step without any impulse (`Σ |W r|² = 0` and no change) has
-//! `ε = 0`.
+//! velocities the impulses carry (LMGC90 divides both by the number of active points,
+//! which cancels, and evaluates them in a separate check pass; here the corrections are
+//! those the sweep itself made). Without friction only the normal parts enter.
+//! Converged when `ε < tolerance` (default 1.666e-4, the community's habit); a step
+//! without any impulse (`Σ |W r|² = 0` and no change) has `ε = 0`.
+//!
+//! What it does not say: `ε` is a change per sweep, and Gauss–Seidel's slowest
+//! (collective) modes change little per sweep while far from converged. Measured on
+//! 1 000 disks in biaxial shear: at `ε = 1.666e-4` the impulses still differ by 6–10 %
+//! (relative quadratic norm) from a solve converged to 1e-13.
+//!
+//! # Warm start
+//!
+//! Each point starts from the impulses it had at the end of the previous step (kept in
+//! the contact set by key). After [`CdSolver::set_time_step`] they are scaled once by
+//! `dt_new / dt_old`, so that they stand for the same forces. What warm starting buys
+//! depends on how much the solution moves between steps (measured, 1 000 disks, the
+//! benchmark's states): a frictional packing at rest needs 3–5 sweeps instead of
+//! ≈ 1 700; in biaxial shear at I = 1e-3 the converged impulses change by 20–45 % from
+//! one step to the next (also on a trajectory converged to 1e-9, with or without
+//! overlap correction, at dt = 1e-2 or 2e-3), and warm starting halves the sweeps
+//! (≈ 700 against ≈ 1 900), no more.
+//!
+//! # Sweep order
+//!
+//! Sweeps are latency-bound: a row reads two bodies' velocities, solves, and writes them
+//! back, a chain of some 60 cycles. When consecutive rows share a body these chains
+//! run one after the other; when they do not, the processor overlaps them. So rows are
+//! ordered in two levels: (1) by the Morton code of the contact point (cells of one
+//! mean diameter), which keeps the bodies a run of rows touches in cache; (2) within
+//! blocks of `COLOUR_BLOCK` (64) consecutive rows, by a greedy colour (the smallest colour
+//! that no earlier row of the block sharing a body has), stable within a colour, so
+//! that rows of one colour that follow each other share no body. Measured (1 000 disks,
+//! one core, side by side): the frictional sweep went from ≈ 26 to ≈ 17 ns per point,
+//! the frictionless one from ≈ 14 to ≈ 8.5; the number of sweeps per step did not
+//! change measurably. Disks have their own compact rows (`DiskRow`, `1 / w_nn` and
+//! `1 / w_tt` precomputed, no lever arms along n).
+//!
+//! # Two domains (parallel NLGS)
+//!
+//! The particles are split in two at the median of their centres across the longer
+//! side of the frame; a wall parallel to the cut belongs to the domain on its side, the
+//! two walls the cut crosses to neither. Rows whose two bodies lie in one domain are
+//! that domain's interior; all others (across the cut, or on a shared wall) are the
+//! interface. A sweep is always: domain 0's rows, domain 1's rows, then the interface
+//! rows (backwards: the reverse). Interior rows of the two domains touch disjoint sets
+//! of bodies, so sweeping the two domains at the same time on two threads gives the
+//! same bits as sweeping them one after the other; they are swept in parallel only
+//! when rayon has more than one thread and both have at least
+//! [`CdSolver::parallel_min_rows`] rows. The schedule itself never depends on the number of threads, so 1 and 2
+//! threads give bit-identical trajectories (tested). One synchronisation per sweep.
+//!
+//! What it does not do: it uses at most two threads (more cores would need more
+//! domains or a colouring, which would change the schedule), does not balance the two
+//! domains beyond the median split, and sweeps the interface on one thread.
 //!
 //! # Degrees of freedom
 //!
@@ -71,9 +122,11 @@
 //!
 //! # Determinism
 //!
-//! The sweep is sequential in a fixed order (Morton code of the contact point, ties by
-//! the point's index in the key-sorted contact set): same inputs, same build ⇒
-//! bit-identical results. There is no relaxation (ω = 1) and no randomised order.
+//! The schedule (domains, Morton order with ties broken by the point's index in the
+//! key-sorted contact set, colour blocks) depends only on the world and the contact
+//! set, and the convergence sums are combined in one fixed order: same inputs, same
+//! build ⇒ bit-identical results, whatever the number of threads. There is no
+//! relaxation (ω = 1) and no randomised order.
 //!
 //! This module does not measure (stress, Z: `measure`), does not decide when a phase
 //! ends (scenes), and does not detect contacts itself (`contact::Detector`).
@@ -156,7 +209,8 @@ struct Vel {
     _pad: Real,
 }
 
-/// One contact point as the sweeps see it: everything they need in one record.
+/// One contact point between general (non-circular) bodies as the sweeps see it:
+/// everything they need in one record, in the order the kernel reads it.
 #[derive(Clone, Copy, Debug, Default)]
 #[repr(C)]
 struct Row {
@@ -169,6 +223,14 @@ struct Row {
     ca_t: Real,
     cb_n: Real,
     cb_t: Real,
+    // Anticipation term of U_n (length / time).
+    bias: Real,
+    rn: Real,
+    rt: Real,
+    w_nn: Real,
+    w_nt: Real,
+    w_tt: Real,
+    mu: Real,
     // Inverse mass of a; of b along n and along t (a wall moves only along n).
     ima: Real,
     imb_n: Real,
@@ -178,14 +240,103 @@ struct Row {
     ka_t: Real,
     kb_n: Real,
     kb_t: Real,
-    w_nn: Real,
-    w_nt: Real,
-    w_tt: Real,
-    mu: Real,
-    // Anticipation term of U_n (length / time).
+}
+
+/// One contact point when every particle is a disk: the lever arms along `n` vanish
+/// (`w_nt = 0`), so the row drops them and carries `1 / w_nn`, `1 / w_tt` instead,
+/// which takes the two divisions off each local solve. 144 bytes, against 184 for
+/// [`Row`].
+#[derive(Clone, Copy, Debug, Default)]
+#[repr(C)]
+struct DiskRow {
+    a: u32,
+    b: u32,
+    nx: Real,
+    ny: Real,
+    // Lever arms along t: ca_t = (x_point − x_a) × t; same for b (0 on a wall).
+    ca_t: Real,
+    cb_t: Real,
     bias: Real,
     rn: Real,
     rt: Real,
+    inv_nn: Real,
+    inv_tt: Real,
+    mu: Real,
+    ima: Real,
+    imb_n: Real,
+    imb_t: Real,
+    // Inverse inertia times lever arm along t.
+    ka_t: Real,
+    kb_t: Real,
+    w_nn: Real,
+    w_tt: Real,
+}
+
+/// What the common stages (warm start, storing impulses, end gaps) need of a row.
+trait RowData: Copy + Send {
+    fn bodies(&self) -> (usize, usize);
+    fn impulses(&self) -> (Real, Real);
+    fn normal(&self) -> (Real, Real);
+    /// Normal relative velocity `u_n` of the point for the velocities `vel`.
+    fn normal_velocity(&self, vel: &[Vel]) -> Real;
+    /// Applies the impulse `(dn, dt)` to the row's bodies (`+` on b, `−` on a).
+    fn apply(&self, vel: &mut [Vel], dn: Real, dt: Real);
+}
+
+impl RowData for Row {
+    fn bodies(&self) -> (usize, usize) {
+        (self.a as usize, self.b as usize)
+    }
+    fn impulses(&self) -> (Real, Real) {
+        (self.rn, self.rt)
+    }
+    fn normal(&self) -> (Real, Real) {
+        (self.nx, self.ny)
+    }
+    fn normal_velocity(&self, vel: &[Vel]) -> Real {
+        let (va, vb) = (vel[self.a as usize], vel[self.b as usize]);
+        self.nx * (vb.x - va.x) + self.ny * (vb.y - va.y) + self.cb_n * vb.w - self.ca_n * va.w
+    }
+    fn apply(&self, vel: &mut [Vel], dn: Real, dtg: Real) {
+        let (px, py) = (dn * self.nx - dtg * self.ny, dn * self.ny + dtg * self.nx);
+        let va = &mut vel[self.a as usize];
+        va.x -= self.ima * px;
+        va.y -= self.ima * py;
+        va.w -= self.ka_n * dn + self.ka_t * dtg;
+        let vb = &mut vel[self.b as usize];
+        let (bn, bt) = (self.imb_n * dn, self.imb_t * dtg);
+        vb.x += bn * self.nx - bt * self.ny;
+        vb.y += bn * self.ny + bt * self.nx;
+        vb.w += self.kb_n * dn + self.kb_t * dtg;
+    }
+}
+
+impl RowData for DiskRow {
+    fn bodies(&self) -> (usize, usize) {
+        (self.a as usize, self.b as usize)
+    }
+    fn impulses(&self) -> (Real, Real) {
+        (self.rn, self.rt)
+    }
+    fn normal(&self) -> (Real, Real) {
+        (self.nx, self.ny)
+    }
+    fn normal_velocity(&self, vel: &[Vel]) -> Real {
+        let (va, vb) = (vel[self.a as usize], vel[self.b as usize]);
+        self.nx * (vb.x - va.x) + self.ny * (vb.y - va.y)
+    }
+    fn apply(&self, vel: &mut [Vel], dn: Real, dtg: Real) {
+        let (px, py) = (dn * self.nx - dtg * self.ny, dn * self.ny + dtg * self.nx);
+        let va = &mut vel[self.a as usize];
+        va.x -= self.ima * px;
+        va.y -= self.ima * py;
+        va.w -= self.ka_t * dtg;
+        let vb = &mut vel[self.b as usize];
+        let (bn, bt) = (self.imb_n * dn, self.imb_t * dtg);
+        vb.x += bn * self.nx - bt * self.ny;
+        vb.y += bn * self.ny + bt * self.nx;
+        vb.w += self.kb_t * dtg;
+    }
 }
 
 /// Which sweep kernel a step uses.
@@ -201,13 +352,40 @@ pub enum Kernel {
     Friction,
 }
 
+impl Kernel {
+    fn disks(self) -> bool {
+        matches!(self, Kernel::FrictionlessDisks | Kernel::FrictionDisks)
+    }
+}
+
+/// Rows per colour block (see the module docs, "Sweep order"): small enough that a
+/// block's rows stay close on the space-filling curve (they touch a few dozen bodies,
+/// all in cache), large enough that each colour holds several independent rows.
+const COLOUR_BLOCK: usize = 64;
+
+/// Default of [`CdSolver::parallel_min_rows`]: below about a thousand rows per domain
+/// one sweep lasts a few microseconds, about what handing work to another thread and
+/// waiting for it costs.
+pub const PARALLEL_MIN_ROWS: usize = 1024;
+
 /// Scratch space of the solver, never saved: rebuilt from the world each step.
 #[derive(Debug, Default)]
 struct Workspace {
+    /// Rows of the general kernels (some particle is not a disk).
     rows: Vec<Row>,
-    /// `rows[k]` is contact point `order[k]` of the contact set.
+    /// Rows of the disk kernels.
+    disk_rows: Vec<DiskRow>,
+    /// Row `k` (of whichever vector is in use) is contact point `order[k]` of the set.
     order: Vec<u32>,
+    /// Rows `..split[0]` are interior to domain 0, `split[0]..split[1]` to domain 1,
+    /// the rest are the interface rows.
+    split: [usize; 2],
     keys: Vec<u64>,
+    /// Domain of each body (particles, then the four walls): 0, 1, or 2 = shared.
+    domain: Vec<u8>,
+    coords: Vec<Real>,
+    colours: Vec<u64>,
+    block: Vec<(u8, u32)>,
     vel: Vec<Vel>,
     vel0: Vec<Vel>,
     /// Start-of-step normal velocity of each row (length / time).
@@ -216,7 +394,7 @@ struct Workspace {
 }
 
 /// The CD solver: parameters plus a workspace that is never saved.
-#[derive(Debug, Default)]
+#[derive(Debug)]
 pub struct CdSolver {
     /// Parameters.
     pub params: CdParams,
@@ -225,6 +403,30 @@ pub struct CdSolver {
     effects_run: EffectMask,
     local_fallbacks: u64,
     sweeps: u64,
+    /// Factor applied once to the stored impulses at the next warm start: the ratio of
+    /// the new to the old time step after [`CdSolver::set_time_step`], so that they
+    /// carry the same forces (an impulse is a force × dt).
+    warm_scale: Real,
+    /// Fewest rows in each spatial domain for the two domains to be swept on two
+    /// threads at once (default [`PARALLEL_MIN_ROWS`]). It decides only *how* the fixed
+    /// schedule runs, never the schedule, so it cannot change any result; tests lower
+    /// it to exercise the parallel path on small packings.
+    pub parallel_min_rows: usize,
+}
+
+impl Default for CdSolver {
+    fn default() -> Self {
+        CdSolver {
+            params: CdParams::default(),
+            ws: Workspace::default(),
+            kernel: None,
+            effects_run: EffectMask::default(),
+            local_fallbacks: 0,
+            sweeps: 0,
+            warm_scale: 1.0,
+            parallel_min_rows: PARALLEL_MIN_ROWS,
+        }
+    }
 }
 
 /// Outcome of an NLGS solve.
@@ -244,6 +446,16 @@ impl CdSolver {
         CdSolver {
             params,
             ..CdSolver::default()
+        }
+    }
+
+    /// Changes the time step (time units). The impulses stored in the contact set were
+    /// computed with the old step; the next warm start multiplies them by
+    /// `dt / old dt`, so that the forces they stand for carry over unchanged.
+    pub fn set_time_step(&mut self, dt: Real) {
+        if dt != self.params.dt {
+            self.warm_scale *= dt / self.params.dt;
+            self.params.dt = dt;
         }
     }
 
@@ -349,38 +561,16 @@ impl CdSolver {
         self.kernel = Some(kernel);
         self.effects_run = mask;
 
-        // Sweep order: Morton code of the contact point on a grid of about one grain,
-        // ties broken by the point's index (deterministic).
-        let pts = &contacts.points;
-        ws.keys.clear();
-        if !pts.is_empty() {
-            let (mut lo, mut hi) = (pts[0].point, pts[0].point);
-            for c in pts {
-                lo = lo.inf(&c.point);
-                hi = hi.sup(&c.point);
-            }
-            let cell = (world.mean_diameter()).max(1e-300);
-            let span = ((hi - lo) / cell).max();
-            // At most 2^16 cells per axis.
-            let scale = if span > 65_000.0 {
-                65_000.0 / span / cell
-            } else {
-                1.0 / cell
-            };
-            ws.keys.extend(pts.iter().enumerate().map(|(i, c)| {
-                let q = (c.point - lo) * scale;
-                let code = morton(q.x as u32, q.y as u32);
-                ((code as u64) << 32) | i as u64
-            }));
-            ws.keys.sort_unstable();
-        }
-        ws.order.clear();
-        ws.order.extend(ws.keys.iter().map(|k| *k as u32));
+        schedule(world, contacts, ws);
 
         // Rows.
         let rot = kernel != Kernel::FrictionlessDisks;
         let (theta, beta, slop) = (p.theta, p.overlap_correction, p.overlap_slop);
+        let warm = if p.warm_start { self.warm_scale } else { 0.0 };
+        self.warm_scale = 1.0;
+        let pts = &contacts.points;
         ws.rows.clear();
+        ws.disk_rows.clear();
         ws.un0.clear();
         ws.gap.clear();
         for &ci in &ws.order {
@@ -435,46 +625,82 @@ impl CdSolver {
             }
             let gs = c.gap + (1.0 - theta) * dt * un0;
             let bias = (gs.max(0.0) + beta * (gs + slop).min(0.0)) / dt;
-            let (rn, rt) = if p.warm_start {
+            let (rn, rt) = if warm != 0.0 {
                 (
-                    st.normal_impulse,
-                    if mu > 0.0 { st.tangent_impulse } else { 0.0 },
+                    warm * st.normal_impulse,
+                    if mu > 0.0 {
+                        warm * st.tangent_impulse
+                    } else {
+                        0.0
+                    },
                 )
             } else {
                 (0.0, 0.0)
             };
-            ws.rows.push(Row {
-                a: ia as u32,
-                b: ib as u32,
-                nx,
-                ny,
-                ca_n,
-                ca_t,
-                cb_n,
-                cb_t,
-                ima,
-                imb_n,
-                imb_t,
-                ka_n: iia * ca_n,
-                ka_t: iia * ca_t,
-                kb_n: iib * cb_n,
-                kb_t: iib * cb_t,
-                w_nn,
-                w_nt,
-                w_tt,
-                mu,
-                bias,
-                rn,
-                rt,
-            });
+            if all_disks {
+                ws.disk_rows.push(DiskRow {
+                    a: ia as u32,
+                    b: ib as u32,
+                    nx,
+                    ny,
+                    ca_t,
+                    cb_t,
+                    bias,
+                    rn,
+                    rt,
+                    inv_nn: 1.0 / w_nn,
+                    inv_tt: 1.0 / w_tt,
+                    mu,
+                    ima,
+                    imb_n,
+                    imb_t,
+                    ka_t: iia * ca_t,
+                    kb_t: iib * cb_t,
+                    w_nn,
+                    w_tt,
+                });
+            } else {
+                ws.rows.push(Row {
+                    a: ia as u32,
+                    b: ib as u32,
+                    nx,
+                    ny,
+                    ca_n,
+                    ca_t,
+                    cb_n,
+                    cb_t,
+                    bias,
+                    rn,
+                    rt,
+                    w_nn,
+                    w_nt,
+                    w_tt,
+                    mu,
+                    ima,
+                    imb_n,
+                    imb_t,
+                    ka_n: iia * ca_n,
+                    ka_t: iia * ca_t,
+                    kb_n: iib * cb_n,
+                    kb_t: iib * cb_t,
+                });
+            }
             ws.un0.push(un0);
             ws.gap.push(c.gap);
         }
         // Warm start: apply the initial impulses.
-        for r in &ws.rows {
-            if r.rn != 0.0 || r.rt != 0.0 {
-                apply(&mut ws.vel, r, r.rn, r.rt);
+        fn warm_start<R: RowData>(rows: &[R], vel: &mut [Vel]) {
+            for r in rows {
+                let (rn, rt) = r.impulses();
+                if rn != 0.0 || rt != 0.0 {
+                    r.apply(vel, rn, rt);
+                }
             }
+        }
+        if all_disks {
+            warm_start(&ws.disk_rows, &mut ws.vel);
+        } else {
+            warm_start(&ws.rows, &mut ws.vel);
         }
     }
 
@@ -484,23 +710,25 @@ impl CdSolver {
         let ws = &mut self.ws;
         let back = self.params.symmetric && self.sweeps % 2 == 1;
         self.sweeps += 1;
-        let (dv2, wr2, fallbacks) = match self.kernel {
-            Some(Kernel::FrictionlessDisks) => {
-                sweep::<false, false, false>(&mut ws.rows, &mut ws.vel, back)
-            }
-            Some(Kernel::Frictionless) => {
-                sweep::<false, true, false>(&mut ws.rows, &mut ws.vel, back)
-            }
-            Some(Kernel::FrictionDisks) => {
-                sweep::<true, true, false>(&mut ws.rows, &mut ws.vel, back)
-            }
-            Some(Kernel::Friction) => sweep::<true, true, true>(&mut ws.rows, &mut ws.vel, back),
-            None => (0.0, 0.0, 0),
+        let how = Schedule {
+            split: ws.split,
+            backward: back,
+            parallel_min_rows: self.parallel_min_rows,
         };
-        self.local_fallbacks += fallbacks;
-        if wr2 > 0.0 {
-            (dv2 / wr2).sqrt()
-        } else if dv2 > 0.0 {
+        let vel = &mut ws.vel;
+        let s = match self.kernel {
+            Some(Kernel::FrictionlessDisks) => {
+                run(&mut ws.disk_rows, vel, how, sweep_disks::<false>)
+            }
+            Some(Kernel::FrictionDisks) => run(&mut ws.disk_rows, vel, how, sweep_disks::<true>),
+            Some(Kernel::Frictionless) => run(&mut ws.rows, vel, how, sweep_general::<false>),
+            Some(Kernel::Friction) => run(&mut ws.rows, vel, how, sweep_general::<true>),
+            None => Sums::default(),
+        };
+        self.local_fallbacks += s.fallbacks;
+        if s.wr2 > 0.0 {
+            (s.dv2 / s.wr2).sqrt()
+        } else if s.dv2 > 0.0 {
             Real::INFINITY
         } else {
             0.0
@@ -542,34 +770,12 @@ impl CdSolver {
         let (dt, theta) = (p.dt, p.theta);
         let n = world.bodies.len();
         let ws = &self.ws;
-        let mut non_finite = false;
-        let mut max_overlap: Real = 0.0;
         let mut reaction = [0.0; 4];
-        let rot = self.kernel != Some(Kernel::FrictionlessDisks);
-        for (k, r) in ws.rows.iter().enumerate() {
-            let st = &mut contacts.state[ws.order[k] as usize];
-            st.normal_impulse = r.rn;
-            st.tangent_impulse = r.rt;
-            non_finite |= !(r.rn.is_finite() && r.rt.is_finite());
-            let (va, vb) = (ws.vel[r.a as usize], ws.vel[r.b as usize]);
-            let mut un = r.nx * (vb.x - va.x) + r.ny * (vb.y - va.y);
-            if rot {
-                un += r.cb_n * vb.w - r.ca_n * va.w;
-            }
-            let end_gap = ws.gap[k] + dt * ((1.0 - theta) * ws.un0[k] + theta * un);
-            max_overlap = max_overlap.max(-end_gap);
-            if r.b as usize >= n {
-                let side = r.b as usize - n;
-                let ax = Side::ALL[side].axis();
-                // Impulse on the wall (body b): r_n n + r_t t, t = perp(n).
-                let imp = if ax == 0 {
-                    r.rn * r.nx - r.rt * r.ny
-                } else {
-                    r.rn * r.ny + r.rt * r.nx
-                };
-                reaction[side] += imp;
-            }
-        }
+        let (mut non_finite, max_overlap) = if self.kernel.is_some_and(Kernel::disks) {
+            store(&ws.disk_rows, ws, contacts, n, dt, theta, &mut reaction)
+        } else {
+            store(&ws.rows, ws, contacts, n, dt, theta, &mut reaction)
+        };
         let b = &mut world.bodies;
         for i in 0..n {
             let (v0, v) = (ws.vel0[i], ws.vel[i]);
@@ -604,7 +810,7 @@ impl CdSolver {
             converged: out.converged,
             max_overlap,
             non_finite: non_finite || !out.residual.is_finite(),
-            contacts: ws.rows.len(),
+            contacts: ws.order.len(),
             effects: self.effects_run,
         }
     }
@@ -622,7 +828,184 @@ impl CdSolver {
 
     /// Number of rows (contact points) prepared.
     pub fn rows(&self) -> usize {
-        self.ws.rows.len()
+        self.ws.order.len()
+    }
+
+    /// How the prepared rows are split between the two spatial domains and their
+    /// interface (module docs, "Two domains"): `(domain 0, domain 1, interface)` row
+    /// counts.
+    pub fn domain_rows(&self) -> (usize, usize, usize) {
+        let [s0, s1] = self.ws.split;
+        (s0, s1 - s0, self.ws.order.len() - s1)
+    }
+
+    /// The current iterate's impulses `(r_n, r_t)` (force × time) of each prepared
+    /// contact point, in the order of the contact set (not the sweep order). For studies
+    /// of convergence; `finish` stores the same values in the contact set.
+    pub fn impulses(&self, out: &mut Vec<(Real, Real)>) {
+        fn fill<R: RowData>(rows: &[R], order: &[u32], out: &mut [(Real, Real)]) {
+            for (k, r) in rows.iter().enumerate() {
+                out[order[k] as usize] = r.impulses();
+            }
+        }
+        out.clear();
+        out.resize(self.ws.order.len(), (0.0, 0.0));
+        if self.kernel.is_some_and(Kernel::disks) {
+            fill(&self.ws.disk_rows, &self.ws.order, out);
+        } else {
+            fill(&self.ws.rows, &self.ws.order, out);
+        }
+    }
+}
+
+/// Stage 5 for the rows: stores the impulses in the contact set, adds the walls'
+/// impulses to `reaction`, and returns (non-finite impulse found, largest overlap at
+/// the end of the step).
+fn store<R: RowData>(
+    rows: &[R],
+    ws: &Workspace,
+    contacts: &mut ContactSet,
+    n: usize,
+    dt: Real,
+    theta: Real,
+    reaction: &mut [Real; 4],
+) -> (bool, Real) {
+    let mut non_finite = false;
+    let mut max_overlap: Real = 0.0;
+    for (k, r) in rows.iter().enumerate() {
+        let (rn, rt) = r.impulses();
+        let st = &mut contacts.state[ws.order[k] as usize];
+        st.normal_impulse = rn;
+        st.tangent_impulse = rt;
+        non_finite |= !(rn.is_finite() && rt.is_finite());
+        let un = r.normal_velocity(&ws.vel);
+        let end_gap = ws.gap[k] + dt * ((1.0 - theta) * ws.un0[k] + theta * un);
+        max_overlap = max_overlap.max(-end_gap);
+        let (_, b) = r.bodies();
+        if b >= n {
+            let side = b - n;
+            let (nx, ny) = r.normal();
+            // Impulse on the wall (body b): r_n n + r_t t, t = perp(n).
+            let imp = if Side::ALL[side].axis() == 0 {
+                rn * nx - rt * ny
+            } else {
+                rn * ny + rt * nx
+            };
+            reaction[side] += imp;
+        }
+    }
+    (non_finite, max_overlap)
+}
+
+/// Stage 3's order (module docs, "Sweep order" and "Two domains"): fills `ws.order`
+/// (row `k` is contact point `order[k]`) and `ws.split`.
+fn schedule(world: &World, contacts: &ContactSet, ws: &mut Workspace) {
+    let pts = &contacts.points;
+    let b = &world.bodies;
+    let n = b.len();
+    ws.keys.clear();
+    ws.order.clear();
+    ws.split = [0, 0];
+    if pts.is_empty() {
+        return;
+    }
+
+    // Domains: split the particles at the median centre coordinate across the longer
+    // side of the frame; each wall parallel to the cut belongs to the domain on its
+    // side, the two walls the cut crosses are shared.
+    let ax = if world.frame_width() >= world.frame_height() {
+        0
+    } else {
+        1
+    };
+    ws.coords.clear();
+    ws.coords.extend(b.position.iter().map(|x| x[ax]));
+    let cut = if n > 0 {
+        let mid = n / 2;
+        let (_, m, _) = ws.coords.select_nth_unstable_by(mid, |a, b| a.total_cmp(b));
+        *m
+    } else {
+        0.0
+    };
+    ws.domain.clear();
+    ws.domain
+        .extend(b.position.iter().map(|x| (x[ax] >= cut) as u8));
+    for side in Side::ALL {
+        ws.domain.push(match (side.axis() == ax, side) {
+            (true, Side::Left | Side::Bottom) => 0,
+            (true, _) => 1,
+            (false, _) => 2,
+        });
+    }
+    let body = |id: u32| {
+        if is_wall(id) {
+            n + Side::of(id) as usize
+        } else {
+            id as usize
+        }
+    };
+
+    // Morton code of the contact point on a grid of about one grain, within the class
+    // (domain 0, domain 1, interface); ties broken by the point's index.
+    let (mut lo, mut hi) = (pts[0].point, pts[0].point);
+    for c in pts {
+        lo = lo.inf(&c.point);
+        hi = hi.sup(&c.point);
+    }
+    let cell = (world.mean_diameter()).max(1e-300);
+    let span = ((hi - lo) / cell).max();
+    // At most 2^16 cells per axis.
+    let scale = if span > 65_000.0 {
+        65_000.0 / span / cell
+    } else {
+        1.0 / cell
+    };
+    let mut counts = [0usize; 3];
+    ws.keys.extend(pts.iter().enumerate().map(|(i, c)| {
+        let (da, db) = (ws.domain[body(c.a)], ws.domain[body(c.b)]);
+        let class = if da == db && da < 2 { da } else { 2 };
+        counts[class as usize] += 1;
+        let q = (c.point - lo) * scale;
+        let code = morton(q.x as u32, q.y as u32);
+        ((class as u64) << 62) | ((code as u64) << 30) | i as u64
+    }));
+    debug_assert!(pts.len() < 1 << 30);
+    ws.keys.sort_unstable();
+    ws.order
+        .extend(ws.keys.iter().map(|k| (*k & ((1 << 30) - 1)) as u32));
+    ws.split = [counts[0], counts[0] + counts[1]];
+
+    // Colour blocks: within each run of COLOUR_BLOCK rows of one class, give each row
+    // the smallest colour that no earlier row of the block touching one of its bodies
+    // has, then order the block by colour (stable): rows that follow each other within
+    // a colour share no body, so their updates do not wait on each other.
+    ws.colours.clear();
+    ws.colours.resize(n + 4, 0);
+    let bounds = [0, ws.split[0], ws.split[1], ws.order.len()];
+    for c in 0..3 {
+        let class = &mut ws.order[bounds[c]..bounds[c + 1]];
+        for block in class.chunks_mut(COLOUR_BLOCK) {
+            ws.block.clear();
+            for &ci in block.iter() {
+                let p = &pts[ci as usize];
+                let (ia, ib) = (body(p.a), body(p.b));
+                let used = ws.colours[ia] | ws.colours[ib];
+                // A block of at most 64 rows leaves a free colour below 64.
+                let colour = (!used).trailing_zeros().min(63);
+                ws.colours[ia] |= 1 << colour;
+                ws.colours[ib] |= 1 << colour;
+                ws.block.push((colour as u8, ci));
+            }
+            for &ci in block.iter() {
+                let p = &pts[ci as usize];
+                ws.colours[body(p.a)] = 0;
+                ws.colours[body(p.b)] = 0;
+            }
+            ws.block.sort_by_key(|e| e.0);
+            for (dst, e) in block.iter_mut().zip(&ws.block) {
+                *dst = e.1;
+            }
+        }
     }
 }
 
@@ -639,68 +1022,189 @@ fn morton(x: u32, y: u32) -> u32 {
     spread(x) | (spread(y) << 1)
 }
 
-/// Applies the impulse `(dn, dt)` of row `r` to its bodies (`+` on b, `−` on a).
-#[inline(always)]
-fn apply(vel: &mut [Vel], r: &Row, dn: Real, dtg: Real) {
-    let (px, py) = (dn * r.nx - dtg * r.ny, dn * r.ny + dtg * r.nx);
-    let va = &mut vel[r.a as usize];
-    va.x -= r.ima * px;
-    va.y -= r.ima * py;
-    va.w -= r.ka_n * dn + r.ka_t * dtg;
-    let vb = &mut vel[r.b as usize];
-    let (bn, bt) = (r.imb_n * dn, r.imb_t * dtg);
-    vb.x += bn * r.nx - bt * r.ny;
-    vb.y += bn * r.ny + bt * r.nx;
-    vb.w += r.kb_n * dn + r.kb_t * dtg;
+/// What a sweep over some rows returns: `Σ |W Δr|²`, `Σ |W r|²` (the two sums of the
+/// convergence norm) and the number of local fallbacks.
+#[derive(Clone, Copy, Debug, Default)]
+struct Sums {
+    dv2: Real,
+    wr2: Real,
+    fallbacks: u64,
 }
 
-/// One Gauss–Seidel sweep. `FRICTION`: tangential impulses; `ROT`: angular velocities
-/// take part; `COUPLED`: general 2×2 solve (`w_nt ≠ 0`). Returns `Σ |W Δr|²`, `Σ |W r|²`
-/// and the number of local fallbacks.
-#[inline(never)]
-fn sweep<const FRICTION: bool, const ROT: bool, const COUPLED: bool>(
-    rows: &mut [Row],
-    vel: &mut [Vel],
+/// The body velocities as the kernels see them: a raw pointer, so that the two
+/// domains can be swept at the same time. Sound because the rows of one domain only
+/// touch that domain's bodies (see [`schedule`]), and a kernel checks each index
+/// against `len` before any access.
+#[derive(Clone, Copy)]
+struct Vels {
+    ptr: *mut Vel,
+    len: usize,
+}
+
+// SAFETY: see the type's docs: concurrent kernels never touch the same body.
+unsafe impl Send for Vels {}
+unsafe impl Sync for Vels {}
+
+/// A sweep kernel over a slice of rows.
+type KernelFn<R> = fn(&mut [R], Vels, bool) -> Sums;
+
+/// How [`run`] goes through the rows.
+#[derive(Clone, Copy, Debug)]
+struct Schedule {
+    /// End of domain 0's rows, end of domain 1's rows (the interface follows).
+    split: [usize; 2],
     backward: bool,
-) -> (Real, Real, u64) {
+    parallel_min_rows: usize,
+}
+
+/// One sweep with the fixed schedule: domain 0, domain 1 (at the same time on two
+/// threads when both are large and rayon has more than one), then the interface rows;
+/// backwards: the same in reverse. The sums are combined in one fixed order, so the
+/// result does not depend on the number of threads.
+fn run<R: RowData>(rows: &mut [R], vel: &mut [Vel], how: Schedule, kernel: KernelFn<R>) -> Sums {
+    let Schedule {
+        split,
+        backward,
+        parallel_min_rows,
+    } = how;
+    let vels = Vels {
+        ptr: vel.as_mut_ptr(),
+        len: vel.len(),
+    };
+    let (d0, rest) = rows.split_at_mut(split[0]);
+    let (d1, iface) = rest.split_at_mut(split[1] - split[0]);
+    let parallel = d0.len() >= parallel_min_rows.max(1)
+        && d1.len() >= parallel_min_rows.max(1)
+        && rayon::current_num_threads() > 1;
+    let domains = |d0: &mut [R], d1: &mut [R]| {
+        if parallel {
+            rayon::join(|| kernel(d0, vels, backward), || kernel(d1, vels, backward))
+        } else {
+            (kernel(d0, vels, backward), kernel(d1, vels, backward))
+        }
+    };
+    let (s0, s1, si);
+    if backward {
+        si = kernel(iface, vels, true);
+        (s0, s1) = domains(d0, d1);
+    } else {
+        (s0, s1) = domains(d0, d1);
+        si = kernel(iface, vels, false);
+    }
+    Sums {
+        dv2: (s0.dv2 + s1.dv2) + si.dv2,
+        wr2: (s0.wr2 + s1.wr2) + si.wr2,
+        fallbacks: s0.fallbacks + s1.fallbacks + si.fallbacks,
+    }
+}
+
+/// One Gauss–Seidel sweep over disk rows. `FRICTION`: tangential impulses and
+/// rotations. With `w_nt = 0` the exact local solution is
+/// `r_n = max(0, r_n⁰ − U_n / w_nn)` and `r_t` the stick impulse `r_t⁰ − U_t / w_tt`
+/// projected on `[−μ r_n, μ r_n]`, `U` the current local velocity.
+#[inline(never)]
+fn sweep_disks<const FRICTION: bool>(rows: &mut [DiskRow], vel: Vels, backward: bool) -> Sums {
     let mut dv2 = 0.0;
     let mut wr2 = 0.0;
-    let mut fallbacks = 0;
-    let nv = vel.len();
     let len = rows.len();
     for k in 0..len {
         let r = &mut rows[if backward { len - 1 - k } else { k }];
         let (ia, ib) = (r.a as usize, r.b as usize);
-        assert!(ia < nv && ib < nv && ia != ib);
-        // SAFETY: both indices were checked just above (the check is hoisted out of the
-        // arithmetic; it costs one compare each and no branch misprediction) and differ.
-        let (va, vb) = unsafe { (*vel.get_unchecked(ia), *vel.get_unchecked(ib)) };
+        assert!(ia < vel.len && ib < vel.len && ia != ib);
+        // SAFETY: both indices were checked just above and differ; no other thread
+        // touches these bodies (see `Vels`).
+        let (va, vb) = unsafe { (*vel.ptr.add(ia), *vel.ptr.add(ib)) };
         let (dx, dy) = (vb.x - va.x, vb.y - va.y);
-        let mut un = r.nx * dx + r.ny * dy + r.bias;
-        if ROT {
-            un += r.cb_n * vb.w - r.ca_n * va.w;
+        let un = r.nx * dx + r.ny * dy + r.bias;
+        let (rn0, rt0) = (r.rn, r.rt);
+        let xn = rn0 - un * r.inv_nn;
+        // NaN passes through (reported by `finish`).
+        let rn = if xn <= 0.0 { 0.0 } else { xn };
+        let dn = rn - rn0;
+        r.rn = rn;
+        // SAFETY: as above.
+        unsafe {
+            let a = &mut *vel.ptr.add(ia);
+            let b = &mut *vel.ptr.add(ib);
+            if FRICTION {
+                let ut = r.nx * dy - r.ny * dx + r.cb_t * vb.w - r.ca_t * va.w;
+                let xt = rt0 - ut * r.inv_tt;
+                let bound = r.mu * rn;
+                let rt = if xt > bound {
+                    bound
+                } else if xt < -bound {
+                    -bound
+                } else {
+                    xt
+                };
+                let dtg = rt - rt0;
+                r.rt = rt;
+                let (px, py) = (dn * r.nx - dtg * r.ny, dn * r.ny + dtg * r.nx);
+                a.x -= r.ima * px;
+                a.y -= r.ima * py;
+                a.w -= r.ka_t * dtg;
+                let (bn, bt) = (r.imb_n * dn, r.imb_t * dtg);
+                b.x += bn * r.nx - bt * r.ny;
+                b.y += bn * r.ny + bt * r.nx;
+                b.w += r.kb_t * dtg;
+                let (en, et) = (r.w_nn * dn, r.w_tt * dtg);
+                let (fn_, ft) = (r.w_nn * rn, r.w_tt * rt);
+                dv2 += en * en + et * et;
+                wr2 += fn_ * fn_ + ft * ft;
+            } else {
+                a.x -= r.ima * dn * r.nx;
+                a.y -= r.ima * dn * r.ny;
+                let bn = r.imb_n * dn;
+                b.x += bn * r.nx;
+                b.y += bn * r.ny;
+                let (en, fn_) = (r.w_nn * dn, r.w_nn * rn);
+                dv2 += en * en;
+                wr2 += fn_ * fn_;
+            }
         }
+    }
+    Sums {
+        dv2,
+        wr2,
+        fallbacks: 0,
+    }
+}
+
+/// One Gauss–Seidel sweep over general rows (3 DOF per particle). `FRICTION`:
+/// tangential impulses and the general 2×2 exact solve (`w_nt ≠ 0`); otherwise the
+/// normal impulse only.
+#[inline(never)]
+fn sweep_general<const FRICTION: bool>(rows: &mut [Row], vel: Vels, backward: bool) -> Sums {
+    let mut dv2 = 0.0;
+    let mut wr2 = 0.0;
+    let mut fallbacks = 0;
+    let len = rows.len();
+    for k in 0..len {
+        let r = &mut rows[if backward { len - 1 - k } else { k }];
+        let (ia, ib) = (r.a as usize, r.b as usize);
+        assert!(ia < vel.len && ib < vel.len && ia != ib);
+        // SAFETY: both indices were checked just above and differ; no other thread
+        // touches these bodies (see `Vels`).
+        let (va, vb) = unsafe { (*vel.ptr.add(ia), *vel.ptr.add(ib)) };
+        let (dx, dy) = (vb.x - va.x, vb.y - va.y);
+        let un = r.nx * dx + r.ny * dy + r.bias + (r.cb_n * vb.w - r.ca_n * va.w);
         let (rn0, rt0) = (r.rn, r.rt);
         let (rn, rt);
         if FRICTION {
             let ut = r.nx * dy - r.ny * dx + r.cb_t * vb.w - r.ca_t * va.w;
             let qn = un - (r.w_nn * rn0 + r.w_nt * rt0);
             let qt = ut - (r.w_nt * rn0 + r.w_tt * rt0);
-            if COUPLED {
-                let (a, b, s) = law::solve(&law::LocalProblem {
-                    w_nn: r.w_nn,
-                    w_nt: r.w_nt,
-                    w_tt: r.w_tt,
-                    q_n: qn,
-                    q_t: qt,
-                    mu: r.mu,
-                });
-                fallbacks += (s == law::LocalState::Fallback) as u64;
-                rn = a;
-                rt = b;
-            } else {
-                (rn, rt) = law::solve_decoupled(r.w_nn, r.w_tt, qn, qt, r.mu);
-            }
+            let (a, b, s) = law::solve(&law::LocalProblem {
+                w_nn: r.w_nn,
+                w_nt: r.w_nt,
+                w_tt: r.w_tt,
+                q_n: qn,
+                q_t: qt,
+                mu: r.mu,
+            });
+            fallbacks += (s == law::LocalState::Fallback) as u64;
+            rn = a;
+            rt = b;
         } else {
             let qn = un - r.w_nn * rn0;
             rn = law::solve_frictionless(r.w_nn, qn);
@@ -714,25 +1218,16 @@ fn sweep<const FRICTION: bool, const ROT: bool, const COUPLED: bool>(
         let (bn, bt) = (r.imb_n * dn, r.imb_t * dtg);
         // SAFETY: as above.
         unsafe {
-            let a = vel.get_unchecked_mut(ia);
+            let a = &mut *vel.ptr.add(ia);
             a.x -= r.ima * px;
             a.y -= r.ima * py;
-            if ROT {
-                a.w -= r.ka_n * dn + r.ka_t * dtg;
-            }
-            let b = vel.get_unchecked_mut(ib);
-            if FRICTION {
-                b.x += bn * r.nx - bt * r.ny;
-                b.y += bn * r.ny + bt * r.nx;
-            } else {
-                b.x += bn * r.nx;
-                b.y += bn * r.ny;
-            }
-            if ROT {
-                b.w += r.kb_n * dn + r.kb_t * dtg;
-            }
+            a.w -= r.ka_n * dn + r.ka_t * dtg;
+            let b = &mut *vel.ptr.add(ib);
+            b.x += bn * r.nx - bt * r.ny;
+            b.y += bn * r.ny + bt * r.nx;
+            b.w += r.kb_n * dn + r.kb_t * dtg;
         }
-        // Convergence sums.
+        // Convergence sums (without friction, of the normal part only).
         if FRICTION {
             let (en, et) = (r.w_nn * dn + r.w_nt * dtg, r.w_nt * dn + r.w_tt * dtg);
             let (fn_, ft) = (r.w_nn * rn + r.w_nt * rt, r.w_nt * rn + r.w_tt * rt);
@@ -744,7 +1239,11 @@ fn sweep<const FRICTION: bool, const ROT: bool, const COUPLED: bool>(
             wr2 += fn_ * fn_;
         }
     }
-    (dv2, wr2, fallbacks)
+    Sums {
+        dv2,
+        wr2,
+        fallbacks,
+    }
 }
 
 #[cfg(test)]

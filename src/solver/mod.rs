@@ -219,7 +219,7 @@ impl Integrator for cd::CdSolver {
             // than the alert distance misses contacts: cap dt so that a grain at the
             // quasi-static speed scale (≈ 1 ⟨d⟩ per t0) moves less than the alert.
             Knob::TimeStep if value.is_finite() && value > 0.0 && value <= self.params.alert => {
-                self.params.dt = value;
+                self.set_time_step(value);
                 Ok(())
             }
             Knob::TimeStep => Err(format!(

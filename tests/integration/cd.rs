@@ -690,3 +690,89 @@ fn two_runs_are_bit_identical() {
     assert_eq!(imp(&c1), imp(&c2));
     assert!(w1.bodies.velocity.iter().any(|v| v.norm() > 0.0));
 }
+
+/// Rows per domain from which the bit-identity test sweeps the two domains on two
+/// threads.
+const MIN_ROWS: usize = 32;
+
+/// `steps` steps (dt = 1e-2) of `n` particles of `family` settling from their deposit
+/// under gravity, with friction and pressure-driven top and right walls, inside a rayon pool of `threads`
+/// threads. Returns the bits of every position, angle, velocity and spin, and the
+/// solver's `(domain 0, domain 1, interface)` row counts at the last step.
+fn run_in_pool(
+    family: Family,
+    eta: Real,
+    n: usize,
+    steps: usize,
+    threads: usize,
+) -> (Vec<u64>, (usize, usize, usize)) {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        let world = disk_packing(n, family, eta, 3);
+        let mut sim = Sim::new(
+            world,
+            CdParams {
+                dt: 1e-2,
+                ..CdParams::default()
+            },
+            Effects {
+                gravity: Some(Gravity {
+                    acceleration: Vec2::new(0.0, -1.0),
+                }),
+                friction: Some(Friction {
+                    particle: 0.5,
+                    wall: 0.0,
+                }),
+                wall_drives: true,
+                damping: None,
+            },
+        );
+        sim.world.walls[Side::Top as usize].drive = Drive::Pressure(1.0);
+        sim.world.walls[Side::Right as usize].drive = Drive::Pressure(1.0);
+        // Small packings: let two threads take the domains from 32 rows on.
+        sim.solver.parallel_min_rows = MIN_ROWS;
+        for _ in 0..steps {
+            let r = sim.step();
+            assert!(!r.non_finite, "{r:?}");
+        }
+        let b = &sim.world.bodies;
+        let bits = (0..b.len())
+            .flat_map(|i| {
+                [
+                    b.position[i].x,
+                    b.position[i].y,
+                    b.angle[i],
+                    b.velocity[i].x,
+                    b.velocity[i].y,
+                    b.spin[i],
+                ]
+            })
+            .map(Real::to_bits)
+            .collect();
+        (bits, sim.solver.domain_rows())
+    })
+}
+
+/// The parallel NLGS (two spatial domains swept at the same time, then their
+/// interface) follows a schedule that does not depend on the number of threads: one
+/// and two threads give bit-identical trajectories, for the disk kernel and for the
+/// general one (polygons).
+#[test]
+fn one_and_two_threads_are_bit_identical() {
+    for (family, eta, n) in [
+        (Family::Disk, 0.0, 300),
+        (Family::TruncatedTriangle, 0.3, 300),
+    ] {
+        let (one, rows) = run_in_pool(family, eta, n, 100, 1);
+        let (two, _) = run_in_pool(family, eta, n, 100, 2);
+        // Both domains large enough that two threads really sweep them at once.
+        assert!(
+            rows.0 >= MIN_ROWS && rows.1 >= MIN_ROWS,
+            "{family:?}: domain rows {rows:?}"
+        );
+        assert!(one == two, "{family:?}: 1 and 2 threads differ");
+    }
+}
