@@ -87,6 +87,103 @@ pub fn solve_decoupled(w_nn: Real, w_tt: Real, q_n: Real, q_t: Real, mu: Real) -
     (rn, rt)
 }
 
+/// The exact decoupled solution (`w_nt = 0`) from the stick impulses: given
+/// `x_n = −q_n / w_nn` and `x_t = −q_t / w_tt` (which a solver may get from the current
+/// local velocity as `r⁰ − U / w` without forming `q`), `r_n = max(0, x_n)` and `r_t`
+/// is `x_t` projected on `[−μ r_n, μ r_n]`. Branch-free (stick and slip alternate
+/// unpredictably in a sweep); a NaN `x_n` gives `r_n = 0`.
+#[inline(always)]
+pub fn decoupled_from_stick(x_n: Real, x_t: Real, mu: Real) -> (Real, Real) {
+    let rn = if x_n > 0.0 { x_n } else { 0.0 };
+    let bound = mu * rn;
+    let upper = if x_t < bound { x_t } else { bound };
+    let rt = if upper > -bound { upper } else { -bound };
+    (rn, rt)
+}
+
+/// The reciprocals the general solve needs that depend only on `W` and `μ`: a solver
+/// that solves the same point many times (NLGS sweeps) computes them once and
+/// multiplies instead of dividing ([`solve_prepared`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LocalInverses {
+    /// `1 / w_nn`.
+    pub inv_nn: Real,
+    /// `1 / det W`.
+    pub inv_det: Real,
+    /// `1 / (w_nn − s μ w_nt)` for sliding towards `+t` (`s = +1`, index 0) and
+    /// towards `−t` (`s = −1`, index 1); 0 when that denominator is not positive (no
+    /// such state).
+    pub inv_slide: [Real; 2],
+}
+
+impl LocalInverses {
+    /// The reciprocals for `W = [[w_nn, w_nt], [w_nt, w_tt]]` and friction `mu`.
+    pub fn new(w_nn: Real, w_nt: Real, w_tt: Real, mu: Real) -> LocalInverses {
+        let slide = |s: Real| {
+            let den = w_nn - s * mu * w_nt;
+            if den > 0.0 { 1.0 / den } else { 0.0 }
+        };
+        LocalInverses {
+            inv_nn: 1.0 / w_nn,
+            inv_det: 1.0 / (w_nn * w_tt - w_nt * w_nt),
+            inv_slide: [slide(1.0), slide(-1.0)],
+        }
+    }
+}
+
+/// [`solve`] with the reciprocals computed beforehand: the same states in the same
+/// order, products by `inv` instead of divisions (equal up to rounding; the stick
+/// impulses are bit for bit the same).
+#[inline(always)]
+pub fn solve_prepared(p: &LocalProblem, inv: &LocalInverses) -> (Real, Real, LocalState) {
+    let LocalProblem {
+        w_nn,
+        w_nt,
+        w_tt,
+        q_n,
+        q_t,
+        mu,
+    } = *p;
+    if q_n >= 0.0 {
+        return (0.0, 0.0, LocalState::Separation);
+    }
+    if mu == 0.0 {
+        return (-q_n * inv.inv_nn, 0.0, LocalState::Stick);
+    }
+    let rn = (w_nt * q_t - w_tt * q_n) * inv.inv_det;
+    let rt = (w_nt * q_n - w_nn * q_t) * inv.inv_det;
+    if rn >= 0.0 && rt.abs() <= mu * rn {
+        return (rn, rt, LocalState::Stick);
+    }
+    let first: Real = if rt > 0.0 { -1.0 } else { 1.0 };
+    let mut best = (0.0, 0.0, Real::INFINITY);
+    for s in [first, -first] {
+        let inv_den = inv.inv_slide[(s < 0.0) as usize];
+        if inv_den > 0.0 {
+            let rn = -q_n * inv_den;
+            let rt = -s * mu * rn;
+            let ut = q_t + w_nt * rn + w_tt * rt;
+            if s * ut >= 0.0 {
+                let state = if s > 0.0 {
+                    LocalState::SlidePositive
+                } else {
+                    LocalState::SlideNegative
+                };
+                return (rn, rt, state);
+            }
+            let violation = (s * ut).abs();
+            if violation < best.2 {
+                best = (rn, rt, violation);
+            }
+        }
+    }
+    if best.2.is_finite() {
+        (best.0, best.1, LocalState::Fallback)
+    } else {
+        (-q_n * inv.inv_nn, 0.0, LocalState::Fallback)
+    }
+}
+
 /// The exact solution `(r_n, r_t)` of the local Signorini–Coulomb problem, and its state.
 #[inline(always)]
 pub fn solve(p: &LocalProblem) -> (Real, Real, LocalState) {
@@ -241,6 +338,39 @@ mod tests {
             let (rn, rt, _) = solve(&p);
             prop_assert!(rn.is_finite() && rt.is_finite() && rn >= 0.0);
             prop_assert!(rt.abs() <= mu * rn * (1.0 + 1e-12) + 1e-300);
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(20_000))]
+
+        /// The prepared solve picks the same state as the reference one and the same
+        /// impulses up to rounding, and satisfies the law.
+        #[test]
+        fn the_prepared_solve_is_the_reference_one(
+            a in 0.1f64..3.0, b_frac in -1.0f64..1.0, c in 0.1f64..3.0,
+            q_n in -2.0f64..2.0, q_t in -2.0f64..2.0, mu in 0.0f64..1.5,
+        ) {
+            let b = b_frac * (0.999 * a / mu.max(1e-9)).min(3.0);
+            let (w_nn, w_nt, w_tt) = spd(a, b, c);
+            let p = LocalProblem { w_nn, w_nt, w_tt, q_n, q_t, mu };
+            let (rn, rt, state) = solve(&p);
+            let (rn2, rt2, state2) = solve_prepared(&p, &LocalInverses::new(w_nn, w_nt, w_tt, mu));
+            prop_assert_eq!(state, state2);
+            let scale = 1e-12 * (1.0 + rn.abs() + rt.abs());
+            prop_assert!((rn - rn2).abs() <= scale && (rt - rt2).abs() <= scale);
+            prop_assert!(violation(&p, rn2, rt2).is_none());
+        }
+
+        /// The decoupled solve from the stick impulses is the decoupled solve.
+        #[test]
+        fn decoupled_from_stick_is_the_decoupled_solve(
+            w_nn in 0.1f64..5.0, w_tt in 0.1f64..5.0,
+            q_n in -2.0f64..2.0, q_t in -2.0f64..2.0, mu in 0.0f64..1.5,
+        ) {
+            let (rn, rt) = solve_decoupled(w_nn, w_tt, q_n, q_t, mu);
+            let (rn2, rt2) = decoupled_from_stick(-q_n / w_nn, -q_t / w_tt, mu);
+            prop_assert_eq!((rn, rt), (rn2, rt2));
         }
     }
 

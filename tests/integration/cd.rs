@@ -252,6 +252,71 @@ fn a_column_of_disks_carries_the_weight_above_each_contact() {
     }
 }
 
+/// After a change of time step the stored impulses (force × old dt) are scaled to the
+/// new step before they warm-start it, so a column at rest stays converged: measured
+/// at tolerance 1e-8, 7 sweeps with the scaled warm start, 596 with the unscaled one
+/// (the time step changed behind the solver's back: impulses twice too large).
+#[test]
+fn a_time_step_change_scales_the_warm_start() {
+    let n = 10;
+    let r = 0.5;
+    let shape = Shape::new(Family::Disk, 0.0, r).unwrap();
+    let p = Packing {
+        shapes: vec![shape; n],
+        centres: (0..n)
+            .map(|k| Vec2::new(r * 1.001, r + 2.0 * r * k as Real))
+            .collect(),
+        angles: vec![0.0; n],
+        width: 2.0 * r * 1.002,
+        height: 2.0 * r * n as Real + 1.0,
+    };
+    let effects = Effects {
+        gravity: Some(Gravity {
+            acceleration: Vec2::new(0.0, -1.0),
+        }),
+        ..Effects::default()
+    };
+    let params = CdParams {
+        tolerance: 1e-8,
+        ..CdParams::default()
+    };
+    let mut sim = Sim::new(World::from_packing(&p, 1.0, 1), params, effects);
+    for _ in 0..200 {
+        sim.step();
+    }
+    let dt = sim.solver.params.dt;
+    let mut unscaled = Sim::new(sim.world.clone(), sim.solver.params, effects);
+    unscaled.contacts = sim.contacts.clone();
+    unscaled.solver.params.dt = dt / 2.0;
+    sim.solver.set_time_step(dt / 2.0);
+    assert_eq!(sim.solver.params.dt, dt / 2.0);
+    let stored: Vec<Real> = sim
+        .contacts
+        .state
+        .iter()
+        .map(|s| s.normal_impulse)
+        .collect();
+    sim.detector
+        .detect(&sim.world, sim.solver.params.alert, &mut sim.contacts);
+    sim.solver.prepare(&sim.world, &sim.contacts, &sim.effects);
+    let mut warm = Vec::new();
+    sim.solver.impulses(&mut warm);
+    for (w, s) in warm.iter().zip(&stored) {
+        assert_eq!(w.0, 0.5 * s);
+    }
+    let out = sim.solver.solve();
+    sim.solver.finish(&mut sim.world, &mut sim.contacts, out);
+    let scaled = out.iterations;
+    let not_scaled = unscaled.step().iterations;
+    eprintln!("sweeps after halving dt: {scaled} with the scaled warm start, {not_scaled} without");
+    assert!(
+        scaled <= 10 && not_scaled > 10 * scaled,
+        "{scaled} vs {not_scaled}"
+    );
+    // Once: the next step starts from impulses of the new step.
+    assert!(sim.step().iterations <= 10);
+}
+
 #[test]
 fn a_frictional_pile_settles_and_the_walls_carry_its_weight() {
     let world = disk_packing(150, Family::Disk, 0.0, 11);
