@@ -1019,6 +1019,17 @@ fn demo_session() -> PathBuf {
 }
 
 /// A session opened in replay mode: the model and the worker playing it (paused).
+/// The steps of a session's frames, read from the session itself (the demo session is
+/// re-recorded whenever the physics changes, so tests must not hard-code them).
+fn frame_steps(dir: &Path) -> Vec<u64> {
+    grains::session::SessionReader::open(dir)
+        .unwrap()
+        .frames()
+        .iter()
+        .map(|f| f.step)
+        .collect()
+}
+
 fn replaying(dir: &Path) -> (Model, Worker) {
     let e = ReplayEngine::open(dir, None).unwrap();
     let m = Model::replaying(&e.info());
@@ -1129,12 +1140,29 @@ fn every_key_of_the_replay_map_sends_its_message_and_no_key_is_bound_twice() {
 fn the_demo_replays_with_play_pause_step_seek_and_speed_keys() {
     let dir = demo_session();
     let table = grains::session::read_gauges(&dir).unwrap();
+    // The frames' steps, from the session itself (the demo is re-recorded whenever the
+    // physics changes).
+    let steps: Vec<u64> = grains::session::SessionReader::open(&dir)
+        .unwrap()
+        .frames()
+        .iter()
+        .map(|f| f.step)
+        .collect();
+    let last = steps.len() - 1;
+    assert!(last >= 8, "the demo has {} frames", steps.len());
+    let tenth = steps.len().div_ceil(10);
     let (mut m, w) = replaying(&dir);
     assert_eq!(m.mode(), Mode::Replay);
     wait_frame(&mut m, &w, 0);
     let s = screen(&draw(&m, 120, 40));
-    for word in ["replay", "frame 0/10", "step 0", "4 frames/s", "paused"] {
-        assert!(s.contains(word), "no {word:?} in\n{s}");
+    for word in [
+        "replay".to_string(),
+        format!("frame 0/{last}"),
+        "step 0".into(),
+        "4 frames/s".into(),
+        "paused".into(),
+    ] {
+        assert!(s.contains(&word), "no {word:?} in\n{s}");
     }
     assert!(
         s.contains("replay of") && s.contains("sessions/demo"),
@@ -1152,19 +1180,26 @@ fn the_demo_replays_with_play_pause_step_seek_and_speed_keys() {
         m.status
     );
 
-    // One step forward: frame 1, step 1500 (a frame without a gauge row at its step:
-    // its gauges are computed from the frame).
+    // One step forward: frame 1.
     press_replay(&mut m, &w, key(KeyCode::Right));
     wait_frame(&mut m, &w, 1);
     let s = screen(&draw(&m, 120, 40));
-    assert!(s.contains("frame 1/10") && s.contains("step 1500"), "{s}");
+    assert!(
+        s.contains(&format!("frame 1/{last}")) && s.contains(&format!("step {}", steps[1])),
+        "{s}"
+    );
 
     // End, then the gauges shown are the recorded ones of the last frame, in shear.
     press_replay(&mut m, &w, key(KeyCode::End));
-    wait_frame(&mut m, &w, 10);
+    wait_frame(&mut m, &w, last);
     let s = screen(&draw(&m, 120, 40));
-    for word in ["frame 10/10", "step 13035", "shear", "εyy 0.0200"] {
-        assert!(s.contains(word), "no {word:?} in\n{s}");
+    for word in [
+        format!("frame {last}/{last}"),
+        format!("step {}", steps[last]),
+        "shear".into(),
+        "εyy 0.0500".into(),
+    ] {
+        assert!(s.contains(&word), "no {word:?} in\n{s}");
     }
     assert!(shows_recorded_gauges(&m, &table, &s));
     assert!(!m.chart.is_empty(), "the recorded shear curve is drawn");
@@ -1188,19 +1223,22 @@ fn the_demo_replays_with_play_pause_step_seek_and_speed_keys() {
         "{:?}",
         m.status
     );
-    wait_frame(&mut m, &w, 10);
-    // A typed number in range, and PgUp / PgDn by a tenth (here 2 frames of 11).
+    wait_frame(&mut m, &w, last);
+    // A typed number in range, and PgUp / PgDn by a tenth of the frames (rounded up).
     for c in ['5', 'g'] {
         press_replay(&mut m, &w, ch(c));
     }
     wait_frame(&mut m, &w, 5);
     let s = screen(&draw(&m, 120, 40));
-    assert!(s.contains("frame 5/10") && s.contains("step 7500"), "{s}");
+    assert!(
+        s.contains(&format!("frame 5/{last}")) && s.contains(&format!("step {}", steps[5])),
+        "{s}"
+    );
     press_replay(&mut m, &w, key(KeyCode::PageDown));
-    wait_frame(&mut m, &w, 7);
+    wait_frame(&mut m, &w, 5 + tenth);
     press_replay(&mut m, &w, key(KeyCode::PageUp));
     press_replay(&mut m, &w, key(KeyCode::PageUp));
-    wait_frame(&mut m, &w, 3);
+    wait_frame(&mut m, &w, 5 - tenth);
 
     // Speed: × 2 up to the fastest, ÷ 2; shown on screen.
     press_replay(&mut m, &w, ch('+'));
@@ -1218,7 +1256,7 @@ fn the_demo_replays_with_play_pause_step_seek_and_speed_keys() {
     press_replay(&mut m, &w, ch(' '));
     assert!(!m.paused);
     assert!(screen(&draw(&m, 120, 40)).contains("playing"));
-    wait_frame(&mut m, &w, 10);
+    wait_frame(&mut m, &w, last);
     let t = Instant::now();
     while !status_text(&m).contains("end of the recording") {
         assert!(t.elapsed() < Duration::from_secs(5), "{:?}", m.status);
@@ -1343,7 +1381,11 @@ fn the_replay_help_lists_its_keys_and_a_small_terminal_says_so() {
     // The 80×24 screen still shows the status.
     press_replay(&mut m, &w, ch('?'));
     let s = screen(&draw(&m, 80, 24));
-    assert!(s.contains("frame 0/10") && s.contains("step 0"), "{s}");
+    let last = frame_steps(&demo_session()).len() - 1;
+    assert!(
+        s.contains(&format!("frame 0/{last}")) && s.contains("step 0"),
+        "{s}"
+    );
 }
 
 #[test]
@@ -1365,7 +1407,14 @@ fn the_run_loop_plays_a_replay_with_its_own_key_map() {
     ui::run(&mut t, &mut m, &w, &mut script, &RunOptions::default()).unwrap();
     assert!(m.quit);
     let s = screen(&t);
-    assert!(s.contains("frame 8/10") && s.contains("step 12000"), "{s}");
+    // End, then two frames back.
+    let steps = frame_steps(&demo_session());
+    let last = steps.len() - 1;
+    let shown = format!("frame {}/{last}", last - 2);
+    assert!(
+        s.contains(&shown) && s.contains(&format!("step {}", steps[last - 2])),
+        "{s}"
+    );
     assert_eq!(
         m.family,
         Family::Trimer,
@@ -1380,12 +1429,19 @@ fn a_torn_session_plays_its_complete_frames_with_the_warning_shown() {
     for f in ["manifest.json", "log.bin", "gauges.csv"] {
         std::fs::copy(demo_session().join(f), dir.join(f)).unwrap();
     }
+    let steps: Vec<u64> = grains::session::SessionReader::open(&dir)
+        .unwrap()
+        .frames()
+        .iter()
+        .map(|f| f.step)
+        .collect();
+    let complete = steps.len() - 1;
     let log = dir.join("log.bin");
     let bytes = std::fs::read(&log).unwrap();
     std::fs::write(&log, &bytes[..bytes.len() - 100]).unwrap();
     let e = ReplayEngine::open(&dir, None).unwrap();
     let info = e.info();
-    assert_eq!(info.frames, 10, "the torn last frame is left out");
+    assert_eq!(info.frames, complete, "the torn last frame is left out");
     assert_eq!(info.warnings.len(), 1);
     let (mut m, w) = (
         Model::replaying(&info),
@@ -1396,15 +1452,19 @@ fn a_torn_session_plays_its_complete_frames_with_the_warning_shown() {
     assert!(
         st.text.contains("log.bin")
             && st.text.contains("byte")
-            && st.text.contains("10 complete frames"),
+            && st.text.contains(&format!("{complete} complete frames")),
         "{}",
         st.text
     );
     wait_frame(&mut m, &w, 0);
     press_replay(&mut m, &w, key(KeyCode::End));
-    wait_frame(&mut m, &w, 9);
+    wait_frame(&mut m, &w, complete - 1);
     let s = screen(&draw(&m, 120, 40));
-    assert!(s.contains("frame 9/9") && s.contains("step 12023"), "{s}");
+    let shown = format!("frame {}/{}", complete - 1, complete - 1);
+    assert!(
+        s.contains(&shown) && s.contains(&format!("step {}", steps[complete - 1])),
+        "{s}"
+    );
     assert!(s.contains("⚠"), "{s}");
     drop(w);
     std::fs::remove_dir_all(&dir).unwrap();
@@ -1421,7 +1481,7 @@ fn p_in_a_replay_writes_the_frame_shown_with_its_frame_in_the_caption() {
     std::fs::create_dir_all(&dir).unwrap();
     app::update(&mut m, Message::SavePng);
     app::perform(&mut m, &w, &dir);
-    let png = dir.join("snapshot-3000.png");
+    let png = dir.join(format!("snapshot-{}.png", frame_steps(&demo_session())[2]));
     assert!(png.exists(), "{:?}", m.status);
     let bytes = std::fs::read(&png).unwrap();
     assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");

@@ -430,7 +430,15 @@ fn replay_without_a_terminal_says_so_and_names_the_headless_actions() {
     // before the terminal is looked at.
     let missing = temp("view-missing");
     assert_bad_session(&missing, &["--view"], missing.to_str().unwrap());
-    assert_bad_session(&d, &["--frame", "11"], "frames 0 to 10");
+    let frames = grains::session::SessionReader::open(&d)
+        .unwrap()
+        .frames()
+        .len();
+    assert_bad_session(
+        &d,
+        &["--frame", &frames.to_string()],
+        &format!("frames 0 to {}", frames - 1),
+    );
     let out = grains(&["replay", d.to_str().unwrap(), "--view", "--verify"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(
