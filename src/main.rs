@@ -5,6 +5,14 @@ use clap::Parser;
 use grains::cli::{Cli, run};
 
 fn main() {
+    // A closed output pipe (`grains replay DIR --summary | head`) ends the process
+    // quietly, as for any Unix tool, instead of a panic from `println!`.
+    #[cfg(unix)]
+    // SAFETY: called first thing in `main`, before any thread is started; SIG_DFL is a
+    // valid disposition for SIGPIPE.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {
