@@ -101,13 +101,30 @@
 //! side of the frame; a wall parallel to the cut belongs to the domain on its side, the
 //! two walls the cut crosses to neither. Rows whose two bodies lie in one domain are
 //! that domain's interior; all others (across the cut, or on a shared wall) are the
-//! interface. A sweep is always: domain 0's rows, domain 1's rows, then the interface
-//! rows (backwards: the reverse). Interior rows of the two domains touch disjoint sets
-//! of bodies, so sweeping the two domains at the same time on two threads gives the
-//! same bits as sweeping them one after the other; they are swept in parallel only
-//! when rayon has more than one thread and both have at least
-//! [`CdSolver::parallel_min_rows`] rows. The schedule itself never depends on the number of threads, so 1 and 2
-//! threads give bit-identical trajectories (tested). One synchronisation per sweep.
+//! interface (4 % of the rows for 1 000 disks, 2 % for 5 000). A sweep is always:
+//! domain 0's rows, domain 1's rows, then the interface rows (backwards: the reverse).
+//! Interior rows of the two domains touch disjoint sets of bodies, so sweeping the two
+//! domains at the same time on two threads gives the same bits as sweeping them one
+//! after the other. The schedule never depends on the number of threads, so 1 and 2
+//! threads give bit-identical trajectories (tested). The bodies' velocities are stored
+//! by domain (each domain's particles in the Morton order of their centres, its walls,
+//! then an empty slot), so the two threads never write one cache line.
+//!
+//! On two threads ([`CdSolver::solve`]) the caller sweeps domain 0 while a helper task
+//! on another rayon worker, alive for the whole solve and spinning between sweeps,
+//! sweeps domain 1; then the caller sweeps the interface and evaluates the norm: one
+//! hand-over of a few atomics per sweep, no thread wake-up. Domain 1's part of each
+//! sweep is claimed by compare-and-swap by whichever thread reaches it first, so the
+//! solve never waits for a helper that is not running.
+//!
+//! This runs only when rayon has more than one thread and both domains have at least
+//! [`CdSolver::parallel_min_rows`] rows, which is **off by default**: it was measured
+//! not to pay on the shared two-core machines at hand. Waking a rayon worker for each
+//! sweep (`rayon::join`) gave 0.79–0.88× the one-thread sweep speed and 0.84–1.10×
+//! on whole steps (1 000 and 5 000 disks, 1 000 hexagons); the persistent helper
+//! 0.98–1.04×, while two *independent* solves run at once gained no more (0.98–1.12×):
+//! the second core was not free. Set it (for example to [`PARALLEL_MIN_ROWS`]) where a
+//! core is.
 //!
 //! What it does not do: it uses at most two threads (more cores would need more
 //! domains or a colouring, which would change the schedule), does not balance the two
@@ -278,7 +295,6 @@ struct DiskRow {
 
 /// What the common stages (warm start, storing impulses, end gaps) need of a row.
 trait RowData: Copy + Send {
-    fn bodies(&self) -> (usize, usize);
     fn impulses(&self) -> (Real, Real);
     fn normal(&self) -> (Real, Real);
     /// Normal relative velocity `u_n` of the point for the velocities `vel`.
@@ -288,9 +304,6 @@ trait RowData: Copy + Send {
 }
 
 impl RowData for Row {
-    fn bodies(&self) -> (usize, usize) {
-        (self.a as usize, self.b as usize)
-    }
     fn impulses(&self) -> (Real, Real) {
         (self.rn, self.rt)
     }
@@ -316,9 +329,6 @@ impl RowData for Row {
 }
 
 impl RowData for DiskRow {
-    fn bodies(&self) -> (usize, usize) {
-        (self.a as usize, self.b as usize)
-    }
     fn impulses(&self) -> (Real, Real) {
         (self.rn, self.rt)
     }
@@ -367,9 +377,9 @@ impl Kernel {
 /// all in cache), large enough that each colour holds several independent rows.
 const COLOUR_BLOCK: usize = 64;
 
-/// Default of [`CdSolver::parallel_min_rows`]: below about a thousand rows per domain
-/// one sweep lasts a few microseconds, about what handing work to another thread and
-/// waiting for it costs.
+/// A value for [`CdSolver::parallel_min_rows`] when parallel sweeps are wanted: below
+/// about a thousand rows per domain a domain's sweep lasts a few microseconds, about
+/// what handing work to another thread and waiting for it costs.
 pub const PARALLEL_MIN_ROWS: usize = 1024;
 
 /// Scratch space of the solver, never saved: rebuilt from the world each step.
@@ -385,11 +395,17 @@ struct Workspace {
     /// the rest are the interface rows.
     split: [usize; 2],
     keys: Vec<u64>,
+    body_keys: Vec<u64>,
     /// Domain of each body (particles, then the four walls): 0, 1, or 2 = shared.
     domain: Vec<u8>,
+    /// Slot of each body (particles, then the four walls) in `vel` and `vel0`.
+    slot: Vec<u32>,
+    /// Length of `vel` and `vel0` (bodies and the empty slots between domains).
+    slots: usize,
     coords: Vec<Real>,
     colours: Vec<u64>,
     block: Vec<(u8, u32)>,
+    /// Velocities of the bodies by slot (start of step, `vel0`; current iterate, `vel`).
     vel: Vec<Vel>,
     vel0: Vec<Vel>,
     /// Start-of-step normal velocity of each row (length / time).
@@ -412,9 +428,9 @@ pub struct CdSolver {
     /// carry the same forces (an impulse is a force × dt).
     warm_scale: Real,
     /// Fewest rows in each spatial domain for the two domains to be swept on two
-    /// threads at once (default [`PARALLEL_MIN_ROWS`]). It decides only *how* the fixed
-    /// schedule runs, never the schedule, so it cannot change any result; tests lower
-    /// it to exercise the parallel path on small packings.
+    /// threads at once. Default `usize::MAX`, never: measured not to pay on shared
+    /// two-core machines (module docs, "Two domains"). It decides only *how* the fixed
+    /// schedule runs, never the schedule, so it cannot change any result.
     pub parallel_min_rows: usize,
 }
 
@@ -428,7 +444,7 @@ impl Default for CdSolver {
             local_fallbacks: 0,
             sweeps: 0,
             warm_scale: 1.0,
-            parallel_min_rows: PARALLEL_MIN_ROWS,
+            parallel_min_rows: usize::MAX,
         }
     }
 }
@@ -487,14 +503,10 @@ impl CdSolver {
         let ws = &mut self.ws;
         let mut mask = EffectMask::default();
 
-        // Free velocities of the particles.
-        ws.vel0.clear();
-        ws.vel0.extend((0..n).map(|i| Vel {
-            x: b.velocity[i].x,
-            y: b.velocity[i].y,
-            w: b.spin[i],
-            _pad: 0.0,
-        }));
+        // Sweep order and velocity slots (needs positions only).
+        schedule(world, contacts, ws);
+
+        // Free velocities of the particles, each in its slot.
         let g = effects.gravity.map(|g| g.acceleration);
         if g.is_some() {
             mask.insert(EffectMask::GRAVITY);
@@ -503,9 +515,18 @@ impl CdSolver {
         if damp.is_some() {
             mask.insert(EffectMask::DAMPING);
         }
+        ws.vel0.clear();
+        ws.vel0.resize(ws.slots, Vel::default());
         ws.vel.clear();
-        ws.vel.extend(ws.vel0.iter().map(|v| {
-            let mut f = *v;
+        ws.vel.resize(ws.slots, Vel::default());
+        for i in 0..n {
+            let v = Vel {
+                x: b.velocity[i].x,
+                y: b.velocity[i].y,
+                w: b.spin[i],
+                _pad: 0.0,
+            };
+            let mut f = v;
             if let Some(g) = g {
                 f.x += dt * g.x;
                 f.y += dt * g.y;
@@ -515,8 +536,10 @@ impl CdSolver {
                 f.y *= c;
                 f.w *= c;
             }
-            f
-        }));
+            let k = ws.slot[i] as usize;
+            ws.vel0[k] = v;
+            ws.vel[k] = f;
+        }
 
         // Walls: start velocity, free velocity and inverse mass along the axis.
         let mut wall_im = [0.0; 4];
@@ -544,8 +567,9 @@ impl CdSolver {
                 a.y = v0;
                 f.y = vf;
             }
-            ws.vel0.push(a);
-            ws.vel.push(f);
+            let k = ws.slot[n + side as usize] as usize;
+            ws.vel0[k] = a;
+            ws.vel[k] = f;
         }
 
         // Kernel.
@@ -564,8 +588,6 @@ impl CdSolver {
         }
         self.kernel = Some(kernel);
         self.effects_run = mask;
-
-        schedule(world, contacts, ws);
 
         // Rows.
         let rot = kernel != Kernel::FrictionlessDisks;
@@ -622,7 +644,8 @@ impl CdSolver {
             let w_nn = ima + imb_n + iia * ca_n * ca_n + iib * cb_n * cb_n;
             let w_tt = ima + imb_t + iia * ca_t * ca_t + iib * cb_t * cb_t;
             let w_nt = iia * ca_n * ca_t + iib * cb_n * cb_t;
-            let (va, vb) = (ws.vel0[ia], ws.vel0[ib]);
+            let (sa, sb) = (ws.slot[ia] as usize, ws.slot[ib] as usize);
+            let (va, vb) = (ws.vel0[sa], ws.vel0[sb]);
             let mut un0 = nx * (vb.x - va.x) + ny * (vb.y - va.y);
             if rot {
                 un0 += cb_n * vb.w - ca_n * va.w;
@@ -643,8 +666,8 @@ impl CdSolver {
             };
             if all_disks {
                 ws.disk_rows.push(DiskRow {
-                    a: ia as u32,
-                    b: ib as u32,
+                    a: sa as u32,
+                    b: sb as u32,
                     nx,
                     ny,
                     ca_t,
@@ -665,8 +688,8 @@ impl CdSolver {
                 });
             } else {
                 ws.rows.push(Row {
-                    a: ia as u32,
-                    b: ib as u32,
+                    a: sa as u32,
+                    b: sb as u32,
                     nx,
                     ny,
                     ca_n,
@@ -731,17 +754,52 @@ impl CdSolver {
             None => Sums::default(),
         };
         self.local_fallbacks += s.fallbacks;
-        if s.wr2 > 0.0 {
-            (s.dv2 / s.wr2).sqrt()
-        } else if s.dv2 > 0.0 {
-            Real::INFINITY
-        } else {
-            0.0
-        }
+        norm(s)
     }
 
     /// Sweeps until the norm is below the tolerance or the cap is reached.
+    ///
+    /// When the two domains are to be swept on two threads and the caller is not one of
+    /// rayon's workers, the whole loop runs inside the pool (one hand-over per solve,
+    /// not one per sweep: entering the pool from outside costs about as much as a
+    /// sweep of 1 000 disks).
     pub fn solve(&mut self) -> SolveOutcome {
+        if !self.parallel() {
+            return self.solve_here();
+        }
+        let p = self.params;
+        let ws = &mut self.ws;
+        let job = TwoThreads {
+            split: ws.split,
+            vels: Vels {
+                ptr: ws.vel.as_mut_ptr(),
+                len: ws.vel.len(),
+            },
+            tolerance: p.tolerance,
+            cap: p.max_iterations.max(1),
+            symmetric: p.symmetric,
+            first_sweep: self.sweeps,
+        };
+        let (out, fallbacks) = match self.kernel {
+            Some(Kernel::FrictionlessDisks) => job.solve(&mut ws.disk_rows, sweep_disks::<false>),
+            Some(Kernel::FrictionDisks) => job.solve(&mut ws.disk_rows, sweep_disks::<true>),
+            Some(Kernel::Frictionless) => job.solve(&mut ws.rows, sweep_general::<false>),
+            Some(Kernel::Friction) => job.solve(&mut ws.rows, sweep_general::<true>),
+            None => return self.solve_here(),
+        };
+        self.sweeps += out.iterations as u64;
+        self.local_fallbacks += fallbacks;
+        out
+    }
+
+    /// True if the sweeps of the prepared rows run the two domains on two threads.
+    fn parallel(&self) -> bool {
+        let [s0, s1] = self.ws.split;
+        let min = self.parallel_min_rows.max(1);
+        s0 >= min && s1 - s0 >= min && rayon::current_num_threads() > 1
+    }
+
+    fn solve_here(&mut self) -> SolveOutcome {
         let mut iterations = 0;
         let mut residual = 0.0;
         let cap = self.params.max_iterations.max(1);
@@ -777,13 +835,14 @@ impl CdSolver {
         let ws = &self.ws;
         let mut reaction = [0.0; 4];
         let (mut non_finite, max_overlap) = if self.kernel.is_some_and(Kernel::disks) {
-            store(&ws.disk_rows, ws, contacts, n, dt, theta, &mut reaction)
+            store(&ws.disk_rows, ws, contacts, dt, theta, &mut reaction)
         } else {
-            store(&ws.rows, ws, contacts, n, dt, theta, &mut reaction)
+            store(&ws.rows, ws, contacts, dt, theta, &mut reaction)
         };
         let b = &mut world.bodies;
         for i in 0..n {
-            let (v0, v) = (ws.vel0[i], ws.vel[i]);
+            let k = ws.slot[i] as usize;
+            let (v0, v) = (ws.vel0[k], ws.vel[k]);
             b.position[i] += dt
                 * Vec2::new(
                     (1.0 - theta) * v0.x + theta * v.x,
@@ -797,7 +856,7 @@ impl CdSolver {
         }
         for side in Side::ALL {
             let ax = side.axis();
-            let k = n + side as usize;
+            let k = ws.slot[n + side as usize] as usize;
             let pick = |v: Vel| if ax == 0 { v.x } else { v.y };
             let (v0, v) = (pick(ws.vel0[k]), pick(ws.vel[k]));
             let w = &mut world.walls[side as usize];
@@ -870,7 +929,6 @@ fn store<R: RowData>(
     rows: &[R],
     ws: &Workspace,
     contacts: &mut ContactSet,
-    n: usize,
     dt: Real,
     theta: Real,
     reaction: &mut [Real; 4],
@@ -886,9 +944,9 @@ fn store<R: RowData>(
         let un = r.normal_velocity(&ws.vel);
         let end_gap = ws.gap[k] + dt * ((1.0 - theta) * ws.un0[k] + theta * un);
         max_overlap = max_overlap.max(-end_gap);
-        let (_, b) = r.bodies();
-        if b >= n {
-            let side = b - n;
+        let id = contacts.points[ws.order[k] as usize].b;
+        if is_wall(id) {
+            let side = Side::of(id) as usize;
             let (nx, ny) = r.normal();
             // Impulse on the wall (body b): r_n n + r_t t, t = perp(n).
             let imp = if Side::ALL[side].axis() == 0 {
@@ -911,9 +969,6 @@ fn schedule(world: &World, contacts: &ContactSet, ws: &mut Workspace) {
     ws.keys.clear();
     ws.order.clear();
     ws.split = [0, 0];
-    if pts.is_empty() {
-        return;
-    }
 
     // Domains: split the particles at the median centre coordinate across the longer
     // side of the frame; each wall parallel to the cut belongs to the domain on its
@@ -949,6 +1004,63 @@ fn schedule(world: &World, contacts: &ContactSet, ws: &mut Workspace) {
             id as usize
         }
     };
+
+    // Velocity slots: domain 0's particles (in the Morton order of their centres) and
+    // walls, one empty slot, domain 1's, one empty slot, the shared walls. The two
+    // threads of a parallel sweep then write disjoint, contiguous blocks, never one
+    // cache line (two 32-byte slots) from both; and the bodies a run of rows touches
+    // sit close together in memory.
+    ws.body_keys.clear();
+    if n > 0 {
+        let (mut lo, mut hi) = (b.position[0], b.position[0]);
+        for x in &b.position {
+            lo = lo.inf(x);
+            hi = hi.sup(x);
+        }
+        let cell = (world.mean_diameter()).max(1e-300);
+        let span = ((hi - lo) / cell).max();
+        let scale = if span > 65_000.0 {
+            65_000.0 / span / cell
+        } else {
+            1.0 / cell
+        };
+        ws.body_keys
+            .extend(b.position.iter().enumerate().map(|(i, x)| {
+                let q = (x - lo) * scale;
+                let code = morton(q.x as u32, q.y as u32);
+                ((ws.domain[i] as u64) << 62) | ((code as u64) << 30) | i as u64
+            }));
+        ws.body_keys.sort_unstable();
+    }
+    ws.slot.clear();
+    ws.slot.resize(n + 4, 0);
+    let mut next = 0u32;
+    let mut particles = ws
+        .body_keys
+        .iter()
+        .map(|k| (k & ((1 << 30) - 1)) as usize)
+        .peekable();
+    for d in 0..3u8 {
+        while let Some(&i) = particles.peek() {
+            if ws.domain[i] != d {
+                break;
+            }
+            ws.slot[i] = next;
+            next += 1;
+            particles.next();
+        }
+        for side in Side::ALL {
+            if ws.domain[n + side as usize] == d {
+                ws.slot[n + side as usize] = next;
+                next += 1;
+            }
+        }
+        next += 1;
+    }
+    ws.slots = next as usize;
+    if pts.is_empty() {
+        return;
+    }
 
     // Morton code of the contact point on a grid of about one grain, within the class
     // (domain 0, domain 1, interface); ties broken by the point's index.
@@ -1078,6 +1190,7 @@ fn run<R: RowData>(rows: &mut [R], vel: &mut [Vel], how: Schedule, kernel: Kerne
     };
     let (d0, rest) = rows.split_at_mut(split[0]);
     let (d1, iface) = rest.split_at_mut(split[1] - split[0]);
+    // Keep in step with `CdSolver::parallel`.
     let parallel = d0.len() >= parallel_min_rows.max(1)
         && d1.len() >= parallel_min_rows.max(1)
         && rayon::current_num_threads() > 1;
@@ -1100,6 +1213,162 @@ fn run<R: RowData>(rows: &mut [R], vel: &mut [Vel], how: Schedule, kernel: Kerne
         dv2: (s0.dv2 + s1.dv2) + si.dv2,
         wr2: (s0.wr2 + s1.wr2) + si.wr2,
         fallbacks: s0.fallbacks + s1.fallbacks + si.fallbacks,
+    }
+}
+
+/// The convergence norm from the sums of a sweep (module docs).
+fn norm(s: Sums) -> Real {
+    if s.wr2 > 0.0 {
+        (s.dv2 / s.wr2).sqrt()
+    } else if s.dv2 > 0.0 {
+        Real::INFINITY
+    } else {
+        0.0
+    }
+}
+
+/// A whole NLGS solve on two threads, with the same schedule as [`run`].
+///
+/// The calling thread sweeps domain 0, a helper task on another rayon worker sweeps
+/// domain 1, then the caller sweeps the interface and evaluates the norm. The helper
+/// lives for the whole solve and spins between sweeps, so each sweep costs one
+/// hand-over of a few atomics instead of a thread wake-up. Domain 1's part of a sweep
+/// is *claimed* (compare-and-swap) by whichever thread gets to it first: if the helper
+/// has not started (the other worker is busy) or lags, the caller sweeps domain 1
+/// itself, so the solve never waits for a thread that is not running. Either way each
+/// part is swept exactly once per sweep on the same data: the bits do not depend on
+/// which thread did it.
+struct TwoThreads {
+    split: [usize; 2],
+    vels: Vels,
+    tolerance: Real,
+    cap: u32,
+    symmetric: bool,
+    /// Sweeps done before this solve (the parity of the symmetric sweeps).
+    first_sweep: u64,
+}
+
+/// Domain 1's rows as the helper and the caller share them (see [`TwoThreads`]).
+struct Shared<R> {
+    ptr: *mut R,
+    len: usize,
+}
+
+// SAFETY: the claim protocol of `TwoThreads` gives one thread at a time access.
+unsafe impl<R: Send> Send for Shared<R> {}
+unsafe impl<R: Send> Sync for Shared<R> {}
+
+impl<R> Shared<R> {
+    /// SAFETY: the caller must hold the claim of the current sweep.
+    #[allow(clippy::mut_from_ref)]
+    unsafe fn rows(&self) -> &mut [R] {
+        unsafe { std::slice::from_raw_parts_mut(self.ptr, self.len) }
+    }
+}
+
+/// Spins until `f` holds; yields to the scheduler now and then, so that a waiting
+/// thread does not starve the one it waits for on a busy machine.
+#[inline]
+fn spin_until(mut f: impl FnMut() -> bool) {
+    let mut n = 0u32;
+    while !f() {
+        n = n.wrapping_add(1);
+        if n.is_multiple_of(4096) {
+            std::thread::yield_now();
+        } else {
+            std::hint::spin_loop();
+        }
+    }
+}
+
+impl TwoThreads {
+    /// Sweeps until converged or the cap; returns the outcome and the local fallbacks.
+    fn solve<R: RowData + Send>(&self, rows: &mut [R], kernel: KernelFn<R>) -> (SolveOutcome, u64) {
+        use std::sync::atomic::{AtomicU64, Ordering::*};
+        const STOP: u64 = u64::MAX;
+        let (d0, rest) = rows.split_at_mut(self.split[0]);
+        let (d1, iface) = rest.split_at_mut(self.split[1] - self.split[0]);
+        let d1 = Shared {
+            ptr: d1.as_mut_ptr(),
+            len: d1.len(),
+        };
+        let vels = self.vels;
+        // `go`: (sweep number << 1) | backward, published by the caller; `claimed` and
+        // `done`: the last sweep whose domain-1 part was claimed, finished.
+        let (go, claimed, done) = (AtomicU64::new(0), AtomicU64::new(0), AtomicU64::new(0));
+        let sums1 = [AtomicU64::new(0), AtomicU64::new(0), AtomicU64::new(0)];
+        let sweep_d1 = |k: u64, backward: bool| {
+            // SAFETY: called only by the thread whose compare-and-swap claimed sweep k.
+            let s = kernel(unsafe { d1.rows() }, vels, backward);
+            sums1[0].store(s.dv2.to_bits(), Relaxed);
+            sums1[1].store(s.wr2.to_bits(), Relaxed);
+            sums1[2].store(s.fallbacks, Relaxed);
+            done.store(k, Release);
+        };
+        let claim = |k: u64| claimed.compare_exchange(k - 1, k, AcqRel, Acquire).is_ok();
+        let mut out = SolveOutcome {
+            iterations: 0,
+            residual: 0.0,
+            converged: false,
+        };
+        let mut fallbacks = 0;
+        rayon::scope(|scope| {
+            scope.spawn(|_| {
+                let mut last = 0;
+                loop {
+                    let mut g = 0;
+                    spin_until(|| {
+                        g = go.load(Acquire);
+                        g != last
+                    });
+                    if g == STOP {
+                        break;
+                    }
+                    last = g;
+                    let k = g >> 1;
+                    if claim(k) {
+                        sweep_d1(k, g & 1 == 1);
+                    }
+                }
+            });
+            let mut k = 0u64;
+            while out.iterations < self.cap {
+                k += 1;
+                let backward = self.symmetric && (self.first_sweep + k - 1) % 2 == 1;
+                let si_back = if backward {
+                    Some(kernel(iface, vels, true))
+                } else {
+                    None
+                };
+                go.store((k << 1) | backward as u64, Release);
+                let s0 = kernel(d0, vels, backward);
+                if claim(k) {
+                    sweep_d1(k, backward);
+                } else {
+                    spin_until(|| done.load(Acquire) == k);
+                }
+                let s1 = Sums {
+                    dv2: Real::from_bits(sums1[0].load(Relaxed)),
+                    wr2: Real::from_bits(sums1[1].load(Relaxed)),
+                    fallbacks: sums1[2].load(Relaxed),
+                };
+                let si = si_back.unwrap_or_else(|| kernel(iface, vels, false));
+                let s = Sums {
+                    dv2: (s0.dv2 + s1.dv2) + si.dv2,
+                    wr2: (s0.wr2 + s1.wr2) + si.wr2,
+                    fallbacks: s0.fallbacks + s1.fallbacks + si.fallbacks,
+                };
+                fallbacks += s.fallbacks;
+                out.iterations += 1;
+                out.residual = norm(s);
+                if out.residual < self.tolerance {
+                    out.converged = true;
+                    break;
+                }
+            }
+            go.store(STOP, Release);
+        });
+        (out, fallbacks)
     }
 }
 
