@@ -614,6 +614,14 @@ fn frictionless_rounded_rectangles_are_isostatic_with_three_dof() {
 ///   within 2 %. A frictionless rigid packing should not be hyperstatic (Roux 2000);
 ///   the excess is likely side-to-side points whose two gaps both sit inside the
 ///   overlap slop (1e-5) and are therefore both active — not yet verified.
+/// * Re-measured later (same N, seed, dt): the slop is **not** the cause — with
+///   `overlap_slop = 0` the ratio is 1.026 (1.014 at 1e-5, damping rate 1, 30 000
+///   steps). At damping rate 5 (this test) the packing still creeps after 30 000 steps
+///   (KE/m 2e-7, walls 8e-4) and counts 1 519 against 1 473 (1.031); fixing all four
+///   walls at step 12 000 and solving at tolerance 1e-8 gives 1.024 and still no rest.
+///   431 of 553 two-point pairs carry force at both points (their gaps within 1e-9 of
+///   each other): real side-to-side contacts. For comparison, D at η = 0.3 counts 0.979
+///   and B 0.925 of their DOF on the same protocol.
 /// * The largest interpenetration reaches 7.2e-3 (damping rate 1) in the first
 ///   ≈ 100 steps, at side-to-side contacts of fast-spinning grains (spin up to ≈ 1 per
 ///   inertial time, dt = 1e-2); the overlap is then removed by the β correction
