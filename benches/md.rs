@@ -43,6 +43,19 @@ const KINETIC_ENERGY: f64 = 1e-6;
 /// A cap on the compaction, in steps.
 const MAX_STEPS: usize = 1_000_000;
 
+/// The bench's kn / p0: 1e4, the stiffness its cached states were compacted at. The
+/// cost of a step does not depend on kn (only the list rebuild rate per step does, and
+/// it falls with the smaller step of a stiffer contact), so the figures stand for the
+/// default 1e5 as well, at √10 more steps per unit of time.
+const STIFFNESS_RATIO: f64 = 1e4;
+
+fn params() -> MdParams {
+    MdParams {
+        stiffness_ratio: STIFFNESS_RATIO,
+        ..MdParams::default()
+    }
+}
+
 fn cache_file(n: usize, name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("md-bench-{name}-{n}-v1.bin"))
 }
@@ -67,7 +80,7 @@ fn compacted_state(n: usize, family: Family, eta: f64, name: &str) -> (World, Co
         wall_drives: true,
         ..Effects::default()
     };
-    let mut solver = MdSolver::new(MdParams::default(), &world, 1.0).unwrap();
+    let mut solver = MdSolver::new(params(), &world, 1.0).unwrap();
     let (mut contacts, mut detector) = (ContactSet::default(), Detector::new());
     let start = Instant::now();
     for k in 1..=MAX_STEPS {
@@ -96,7 +109,7 @@ fn compacted(n: usize, family: Family, eta: f64, name: &str) -> State {
         }),
         ..Effects::default()
     };
-    let solver = MdSolver::new(MdParams::default(), &world, 1.0).unwrap();
+    let solver = MdSolver::new(params(), &world, 1.0).unwrap();
     let mut s = State {
         world,
         solver,
