@@ -131,9 +131,9 @@ impl LocalInverses {
     }
 }
 
-/// [`solve`] with the reciprocals computed beforehand: the same states in the same
-/// order, products by `inv` instead of divisions (equal up to rounding; the stick
-/// impulses are bit for bit the same).
+/// The exact solution `(r_n, r_t)` of the local Signorini–Coulomb problem and its state,
+/// with the reciprocals of `W` computed beforehand ([`LocalInverses`]): products
+/// instead of divisions, for a point solved many times in NLGS sweeps.
 #[inline(always)]
 pub fn solve_prepared(p: &LocalProblem, inv: &LocalInverses) -> (Real, Real, LocalState) {
     let LocalProblem {
@@ -144,17 +144,21 @@ pub fn solve_prepared(p: &LocalProblem, inv: &LocalInverses) -> (Real, Real, Loc
         q_t,
         mu,
     } = *p;
+    // Separation: with r = 0 the point does not close.
     if q_n >= 0.0 {
         return (0.0, 0.0, LocalState::Separation);
     }
     if mu == 0.0 {
         return (-q_n * inv.inv_nn, 0.0, LocalState::Stick);
     }
+    // Stick: U = 0, r = −W⁻¹ q.
     let rn = (w_nt * q_t - w_tt * q_n) * inv.inv_det;
     let rt = (w_nt * q_n - w_nn * q_t) * inv.inv_det;
     if rn >= 0.0 && rt.abs() <= mu * rn {
         return (rn, rt, LocalState::Stick);
     }
+    // Slide with r_t = −s μ r_n, s = sign(U_t): try first the direction opposite to the
+    // stick impulse that overshot the cone, then the other one.
     let first: Real = if rt > 0.0 { -1.0 } else { 1.0 };
     let mut best = (0.0, 0.0, Real::INFINITY);
     for s in [first, -first] {
@@ -180,66 +184,17 @@ pub fn solve_prepared(p: &LocalProblem, inv: &LocalInverses) -> (Real, Real, Loc
     if best.2.is_finite() {
         (best.0, best.1, LocalState::Fallback)
     } else {
+        // Both slide denominators non-positive: keep the frictionless closing impulse.
         (-q_n * inv.inv_nn, 0.0, LocalState::Fallback)
     }
 }
 
-/// The exact solution `(r_n, r_t)` of the local Signorini–Coulomb problem, and its state.
+/// The exact solution `(r_n, r_t)` of the local Signorini–Coulomb problem, and its state:
+/// [`solve_prepared`] with the reciprocals computed here, so that there is one local
+/// solver and the tests below check the one the NLGS runs.
 #[inline(always)]
 pub fn solve(p: &LocalProblem) -> (Real, Real, LocalState) {
-    let LocalProblem {
-        w_nn,
-        w_nt,
-        w_tt,
-        q_n,
-        q_t,
-        mu,
-    } = *p;
-    // Separation: with r = 0 the point does not close.
-    if q_n >= 0.0 {
-        return (0.0, 0.0, LocalState::Separation);
-    }
-    if mu == 0.0 {
-        return (-q_n / w_nn, 0.0, LocalState::Stick);
-    }
-    // Stick: U = 0, r = −W⁻¹ q.
-    let det = w_nn * w_tt - w_nt * w_nt;
-    let inv = 1.0 / det;
-    let rn = (w_nt * q_t - w_tt * q_n) * inv;
-    let rt = (w_nt * q_n - w_nn * q_t) * inv;
-    if rn >= 0.0 && rt.abs() <= mu * rn {
-        return (rn, rt, LocalState::Stick);
-    }
-    // Slide with r_t = −s μ r_n, s = sign(U_t): try first the direction opposite to the
-    // stick impulse that overshot the cone, then the other one.
-    let first: Real = if rt > 0.0 { -1.0 } else { 1.0 };
-    let mut best = (0.0, 0.0, Real::INFINITY);
-    for s in [first, -first] {
-        let den = w_nn - s * mu * w_nt;
-        if den > 0.0 {
-            let rn = -q_n / den;
-            let rt = -s * mu * rn;
-            let ut = q_t + w_nt * rn + w_tt * rt;
-            if s * ut >= 0.0 {
-                let state = if s > 0.0 {
-                    LocalState::SlidePositive
-                } else {
-                    LocalState::SlideNegative
-                };
-                return (rn, rt, state);
-            }
-            let violation = (s * ut).abs();
-            if violation < best.2 {
-                best = (rn, rt, violation);
-            }
-        }
-    }
-    if best.2.is_finite() {
-        (best.0, best.1, LocalState::Fallback)
-    } else {
-        // Both slide denominators non-positive: keep the frictionless closing impulse.
-        (-q_n / w_nn, 0.0, LocalState::Fallback)
-    }
+    solve_prepared(p, &LocalInverses::new(p.w_nn, p.w_nt, p.w_tt, p.mu))
 }
 
 #[cfg(test)]
