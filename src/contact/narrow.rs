@@ -348,17 +348,33 @@ fn circle_circle(
     ctx: &Ctx,
     out: &mut Vec<ContactPoint>,
 ) {
+    if let Some((normal, point, gap)) = circle_circle_geometry(ca, ra, cb, rb, ctx.alert) {
+        ctx.push(out, normal, point, gap, fa, fb);
+    }
+}
+
+/// Circle–circle geometry: `(normal from a to b, point midway between the surfaces,
+/// gap)` if the surfaces are closer than `alert`. The one routine for every pair of
+/// circles (disks, trimer lobes), shared with MD's neighbour-list pass.
+#[inline(always)]
+pub fn circle_circle_geometry(
+    ca: Vec2,
+    ra: Real,
+    cb: Vec2,
+    rb: Real,
+    alert: Real,
+) -> Option<(Vec2, Vec2, Real)> {
     let d = cb - ca;
-    let reach = ra + rb + ctx.alert;
+    let reach = ra + rb + alert;
     let l2 = d.norm_squared();
     if l2 >= reach * reach {
-        return;
+        return None;
     }
     let l = l2.sqrt();
     // Coincident centres: any normal is as good; +x keeps the result deterministic.
     let normal = if l > 0.0 { d / l } else { Vec2::new(1.0, 0.0) };
     let gap = l - ra - rb;
-    ctx.push(out, normal, ca + normal * (ra + 0.5 * gap), gap, fa, fb);
+    Some((normal, ca + normal * (ra + 0.5 * gap), gap))
 }
 
 /// Circle (centre `c`, radius `r`, feature `fc`) against a capsule: one point.

@@ -932,8 +932,8 @@ fn circles_of(shape: &Shape, pos: Vec2, angle: Real) -> Circles {
     }
 }
 
-/// The contact point of two circles if they overlap, with the arithmetic of the narrow
-/// phase's circle–circle routine at alert 0 (same point, bit for bit).
+/// The contact point of two circles if they overlap: the narrow phase's circle–circle
+/// geometry at alert 0 (same point, bit for bit).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn circle_point(
@@ -946,21 +946,13 @@ fn circle_point(
     fa: u32,
     fb: u32,
 ) -> Option<ContactPoint> {
-    let d = cb - ca;
-    let reach = ra + rb;
-    let l2 = d.norm_squared();
-    if l2 >= reach * reach {
-        return None;
-    }
-    let l = l2.sqrt();
-    let normal = if l > 0.0 { d / l } else { Vec2::new(1.0, 0.0) };
-    let gap = l - ra - rb;
+    let (normal, point, gap) = narrow::circle_circle_geometry(ca, ra, cb, rb, 0.0)?;
     Some(ContactPoint {
         a,
         b,
         key: point_key(a, b, fa, fb),
         normal,
-        point: ca + normal * (ra + 0.5 * gap),
+        point,
         gap,
     })
 }
