@@ -107,7 +107,7 @@ fn states(family: Family, eta: f64, n: usize) -> [State; 3] {
     let radii = sample_radii(n, DEFAULT_RMIN, 1).unwrap();
     let dp = deposit(&radii, default_width(&radii)).unwrap();
     let p = inscribe(&dp, family, eta, 1).unwrap();
-    let mut world = World::from_packing(&p, 1.0, 1);
+    let mut world = grains::sim::world_of(&p, 1.0, 1);
     world.walls[Side::Top as usize].drive = Drive::Pressure(1.0);
     world.walls[Side::Right as usize].drive = Drive::Pressure(1.0);
     // Disks settle fastest at rate 5 (as the compaction tests use); for polygons it is

@@ -67,7 +67,7 @@ fn pair_kinds(c: &mut Criterion) {
             });
         }
         let s = shape(fa);
-        let world = World::from_packing(
+        let world = grains::sim::world_of(
             &grains::packing::Packing {
                 shapes: vec![s],
                 centres: vec![Vec2::new(1.0, 1.0)],
@@ -112,7 +112,7 @@ fn world(n: usize, family: Family) -> World {
         Family::TruncatedTriangle | Family::ElongatedHexagon => ETA0,
         _ => 0.3,
     };
-    World::from_packing(&inscribe(&disks, family, eta, 3).unwrap(), 1.0, 1)
+    grains::sim::world_of(&inscribe(&disks, family, eta, 3).unwrap(), 1.0, 1)
 }
 
 fn detect_per_step(c: &mut Criterion) {

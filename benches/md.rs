@@ -22,9 +22,10 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use grains::contact::{ContactSet, Detector};
 use grains::effect::{Effects, Friction};
+use grains::measure::kinetic_energy;
 use grains::packing::{DEFAULT_RMIN, default_width, deposit, inscribe, sample_radii};
 use grains::shape::Family;
-use grains::solver::md::{MdParams, MdSolver, kinetic_energy};
+use grains::solver::md::{MdParams, MdSolver};
 use grains::world::{Drive, Side, World};
 use std::hint::black_box;
 use std::path::PathBuf;
@@ -73,7 +74,7 @@ fn compacted_state(n: usize, family: Family, eta: f64, name: &str) -> (World, Co
     let radii = sample_radii(n, DEFAULT_RMIN, 1).unwrap();
     let reference = deposit(&radii, default_width(&radii)).unwrap();
     let packing = inscribe(&reference, family, eta, 1).unwrap();
-    let mut world = World::from_packing(&packing, 1.0, 1);
+    let mut world = grains::sim::world_of(&packing, 1.0, 1);
     world.walls[Side::Right as usize].drive = Drive::Pressure(1.0);
     world.walls[Side::Top as usize].drive = Drive::Pressure(1.0);
     let effects = Effects {

@@ -1,4 +1,5 @@
-//! Numeric types shared by every layer: `Real`, 2D vectors, rotations and 2×2 tensors.
+//! Numeric types shared by every layer: `Real`, 2D vectors, rotations and 2×2 tensors,
+//! and the seeded random number generator.
 //!
 //! Everything above this module speaks these types (nalgebra's). This module does
 //! not know about shapes, bodies or contacts; when parry is used for a general
@@ -57,6 +58,22 @@ pub fn principal_values(t: &Tensor2) -> (Real, Real) {
     let mean = 0.5 * (a + d);
     let radius = (0.25 * (a - d) * (a - d) + b * b).sqrt();
     (mean + radius, mean - radius)
+}
+
+/// The seeded random number generator used for every random draw of the program
+/// (PCG-64: small, fast, serialisable, and stable across platforms and versions).
+pub type Rng64 = rand_pcg::Pcg64;
+
+/// An RNG from a seed, and a stream number so that independent draws (radii,
+/// orientations) do not depend on each other's count.
+pub fn rng(seed: u64, stream: u64) -> Rng64 {
+    use rand::{Rng, SeedableRng};
+    let mut base = Rng64::seed_from_u64(seed);
+    let mut key = [0u8; 32];
+    base.fill(&mut key[..]);
+    key[31] ^= stream as u8;
+    key[30] ^= (stream >> 8) as u8;
+    Rng64::from_seed(key)
 }
 
 #[cfg(test)]

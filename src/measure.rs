@@ -539,7 +539,14 @@ mod tests {
             width: 4.0,
             height: 2.0,
         };
-        let mut w = World::from_packing(&p, 1.0, 0);
+        let mut w = World::enclosing(
+            &p.shapes,
+            &p.centres,
+            &p.angles,
+            (p.width, p.height),
+            1.0,
+            0,
+        );
         let f = 2.0;
         w.walls[Side::Right as usize].reaction = f;
         w.walls[Side::Left as usize].reaction = -f;

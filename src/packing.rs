@@ -14,10 +14,9 @@
 //! ([`DEFAULT_RMIN`] makes ⟨d⟩ = 1). This module does no dynamics; the packing it returns
 //! is the initial state that compaction starts from.
 
-use crate::math::{PI, Real, Vec2};
+use crate::math::{PI, Real, Vec2, rng};
 use crate::shape::{Family, Shape, ShapeError};
-use rand::{Rng, SeedableRng};
-use rand_pcg::Pcg64;
+use rand::Rng;
 use serde::{Deserialize, Serialize};
 
 /// Ratio `Rmax / Rmin` of the size distribution (the benchmark's 3).
@@ -55,21 +54,6 @@ pub enum PackingError {
     /// The shape could not be built.
     #[error(transparent)]
     Shape(#[from] ShapeError),
-}
-
-/// The seeded random number generator used for every random draw of the program
-/// (PCG-64: small, fast, serialisable, and stable across platforms and versions).
-pub type Rng64 = Pcg64;
-
-/// An RNG from a seed, and a stream number so that independent draws (radii,
-/// orientations) do not depend on each other's count.
-pub fn rng(seed: u64, stream: u64) -> Rng64 {
-    let mut base = Pcg64::seed_from_u64(seed);
-    let mut key = [0u8; 32];
-    base.fill(&mut key[..]);
-    key[31] ^= stream as u8;
-    key[30] ^= (stream >> 8) as u8;
-    Pcg64::from_seed(key)
 }
 
 /// `n` radii in `[rmin, 3 rmin]` with a uniform distribution by area fraction.

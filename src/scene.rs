@@ -12,9 +12,14 @@
 //! `t0 = ⟨d⟩ √(ρs / p0)`. This module only reads and validates; it runs nothing and,
 //! apart from [`Scene::from_file`], touches no files.
 
-use crate::effect::{Effects, Friction, Gravity};
+use crate::effect::{Damping, Effects, Friction, Gravity};
 use crate::math::{Real, Vec2};
 use crate::shape::{Family, Shape, parse_eta};
+use crate::solver::cd::CdParams;
+use crate::solver::md::MdParams;
+
+pub use crate::sim::{Config, EndCriteria, Phase, PhaseKind};
+pub use crate::solver::Method;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -261,175 +266,30 @@ pub struct EndSpec {
 
 // ---------------------------------------------------------------- the validated scene
 
-/// The method and its validated parameters.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub enum Method {
-    /// Contact dynamics.
-    Cd(CdSettings),
-    /// Molecular dynamics.
-    Md(MdSettings),
-}
-
-impl Method {
-    /// "cd" or "md".
-    pub fn name(&self) -> &'static str {
-        match self {
-            Method::Cd(_) => "cd",
-            Method::Md(_) => "md",
-        }
-    }
-}
-
-/// CD settings, in scene units.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct CdSettings {
-    /// Time step (t0). Default 2e-3 t0: a grain under p0 moves far less than 1e-3 ⟨d⟩ per
-    /// step at quasi-static rates, so the contact set of a step is the right one.
-    pub time_step: Real,
-    /// NLGS tolerance (default 1.666e-4, the LMGC90 community's habit).
-    pub tolerance: Real,
-    /// NLGS iteration cap per step (default 2000).
-    pub max_iterations: u32,
-    /// Warm start (default true).
-    pub warm_start: bool,
-    /// Step control (⟨d⟩; default none): steps are shortened while contacts approach
-    /// fast so that none gains more than this overlap before the solve sees it (see
-    /// `solver::cd::CdParams::overlap_budget`).
-    #[serde(default)]
-    pub overlap_budget: Option<Real>,
-}
-
-impl Default for CdSettings {
-    fn default() -> Self {
-        CdSettings {
-            time_step: 2e-3,
-            tolerance: 1.666e-4,
-            max_iterations: 2000,
-            warm_start: true,
-            overlap_budget: None,
-        }
-    }
-}
-
-/// MD settings, in scene units.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct MdSettings {
-    /// kn / p0 (default 1e5: overlaps of 1e-5 ⟨d⟩ under p0; see
-    /// [`crate::solver::md::DEFAULT_STIFFNESS_RATIO`] for why not softer).
-    pub stiffness: Real,
-    /// Normal damping as a fraction of critical (default 0.9: restitution ≈ 1.5e-3).
-    pub damping: Real,
-    /// kt / kn (default 1/3: tangential and normal periods equal for a disk contact).
-    pub tangential_ratio: Real,
-    /// Time step as a fraction of π √(m_min / kn) (default 1/20).
-    pub time_step_fraction: Real,
-}
-
-impl Default for MdSettings {
-    fn default() -> Self {
-        use crate::solver::md;
-        MdSettings {
-            stiffness: md::DEFAULT_STIFFNESS_RATIO,
-            damping: md::DEFAULT_DAMPING_RATIO,
-            tangential_ratio: md::DEFAULT_TANGENTIAL_RATIO,
-            time_step_fraction: md::DEFAULT_TIME_STEP_FRACTION,
-        }
-    }
-}
-
-/// What a dynamic phase does to the walls.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub enum PhaseKind {
-    /// Isotropic compaction: (choice) bottom and left walls fixed, top and right pushed
-    /// by p0 × their length — for a frame without gravity equivalent to four pressure
-    /// walls, and free of the rigid drift of the whole frame.
-    Compaction,
-    /// Biaxial shear: bottom fixed, top moving down at `ε̇ H0`, (choice) left fixed and
-    /// right pushed by p0 (the lateral stress is then p0 on both sides).
-    Shear {
-        /// Inertial number `I = ε̇ ⟨d⟩ √(ρs/p0)` of the imposed rate.
-        inertial_number: Real,
-    },
-}
-
-impl PhaseKind {
-    /// "compaction" or "shear".
-    pub fn name(&self) -> &'static str {
-        match self {
-            PhaseKind::Compaction => "compaction",
-            PhaseKind::Shear { .. } => "shear",
-        }
-    }
-}
-
-/// When a phase ends.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct EndCriteria {
-    /// Compaction: Ek / (N p0 ⟨d⟩²) below this (default 1e-6: grains then move at
-    /// ~1e-3 ⟨d⟩/t0, the velocity noise CD leaves at its default tolerance — measured:
-    /// N = 1000 disks sit at 1e-7 with ρ constant to 1e-6 for thousands of t0).
-    pub kinetic_energy: Real,
-    /// Compaction: |Δρ| / ρ over `window` below this (default 1e-4).
-    pub packing_fraction_change: Real,
-    /// Compaction: check window (t0, default 2).
-    pub window: Real,
-    /// Shear: final vertical strain (default 0.3).
-    pub vertical_strain: Real,
-    /// Hard cap on the phase's steps (default 10 000 000: MD at the default kn/p0 = 1e5
-    /// needs about 1.2e6 steps for the benchmark's shear to ε_yy = 0.3 at N = 1 000;
-    /// a compaction that creeps instead of coming to rest is better cut by
-    /// `grains run --max-steps`).
-    pub max_steps: u64,
-}
-
-impl Default for EndCriteria {
-    fn default() -> Self {
-        EndCriteria {
-            kinetic_energy: 1e-6,
-            packing_fraction_change: 1e-4,
-            window: 2.0,
-            vertical_strain: 0.3,
-            max_steps: 10_000_000,
-        }
-    }
-}
-
-/// A validated dynamic phase.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Phase {
-    /// What it does.
-    pub kind: PhaseKind,
-    /// Its effects (wall drives are always on in a phase).
-    pub effects: Effects,
-    /// When it ends.
-    pub end: EndCriteria,
-}
-
-/// A validated scene.
+/// A validated scene: a named simulation configuration. It reads as its configuration
+/// (`scene.n`, `scene.phases`, ...) through `Deref`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Scene {
     /// Name.
     pub name: String,
     /// What it is for.
     pub description: String,
-    /// Family.
-    pub family: Family,
-    /// η.
-    pub eta: Real,
-    /// Number of particles.
-    pub n: usize,
-    /// Seed.
-    pub seed: u64,
-    /// Smallest radius (length).
-    pub rmin: Real,
-    /// Method and parameters.
-    pub method: Method,
-    /// Confining pressure p0 (force / length).
-    pub pressure: Real,
-    /// Areal density ρs.
-    pub density: Real,
-    /// Dynamic phases in order.
-    pub phases: Vec<Phase>,
+    /// What the simulation is given.
+    #[serde(flatten)]
+    pub config: Config,
+}
+
+impl std::ops::Deref for Scene {
+    type Target = Config;
+    fn deref(&self) -> &Config {
+        &self.config
+    }
+}
+
+impl std::ops::DerefMut for Scene {
+    fn deref_mut(&mut self) -> &mut Config {
+        &mut self.config
+    }
 }
 
 impl Scene {
@@ -544,19 +404,61 @@ impl SceneSpec {
         if !(rmin.is_finite() && rmin > 0.0) {
             return Err(bad("packing.rmin", rmin.to_string(), "a positive length"));
         }
-        let positive = |key: &str, v: Real| {
-            if v.is_finite() && v > 0.0 {
-                Ok(v)
-            } else {
-                Err(bad(key, v.to_string(), "a positive number"))
-            }
-        };
+        let positive = |key: &str, v: Real| positive(&bad, key, v);
         let pressure = positive("material.pressure", self.material.pressure)?;
         let density = positive("material.density", self.material.density)?;
-        let method = match self.method.kind.as_str() {
+        let method = self.method.validate(&bad)?;
+        if self.phases.is_empty() {
+            return Err(bad(
+                "phase",
+                "[]".into(),
+                "at least one [[phase]] (compaction, then optionally shear)",
+            ));
+        }
+        let phases = self
+            .phases
+            .iter()
+            .enumerate()
+            .map(|(i, p)| p.validate(i, &bad))
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(Scene {
+            name: self.name.clone(),
+            description: self.description.clone(),
+            config: Config {
+                family,
+                eta,
+                n: self.packing.n as usize,
+                seed: self.packing.seed as u64,
+                rmin,
+                method,
+                pressure,
+                density,
+                phases,
+            },
+        })
+    }
+}
+
+/// Builds the error of a value out of range: key, value, what is allowed.
+type Bad<'a> = dyn Fn(&str, String, &str) -> SceneError + 'a;
+
+/// The value if it is finite and positive, else the error naming `key`.
+fn positive(bad: &Bad, key: &str, v: Real) -> Result<Real, SceneError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(bad(key, v.to_string(), "a positive number"))
+    }
+}
+
+impl MethodSpec {
+    /// `[method]` validated into the solver's own parameters.
+    fn validate(&self, bad: &Bad) -> Result<Method, SceneError> {
+        let positive = |key: &str, v: Real| positive(bad, key, v);
+        Ok(match self.kind.as_str() {
             "cd" => {
-                let d = CdSettings::default();
-                let s = self.method.cd.clone().unwrap_or_default();
+                let d = CdParams::default();
+                let s = self.cd.clone().unwrap_or_default();
                 let max_iterations = s.max_iterations.unwrap_or(d.max_iterations as i64);
                 if !(1..=1_000_000).contains(&max_iterations) {
                     return Err(bad(
@@ -584,19 +486,22 @@ impl SceneSpec {
                     }
                     b => b,
                 };
-                Method::Cd(CdSettings {
-                    time_step: positive("method.cd.time_step", s.time_step.unwrap_or(d.time_step))?,
+                Method::Cd(CdParams {
+                    dt: positive("method.cd.time_step", s.time_step.unwrap_or(d.dt))?,
                     tolerance,
                     max_iterations: max_iterations as u32,
                     warm_start: s.warm_start.unwrap_or(d.warm_start),
                     overlap_budget,
+                    ..d
                 })
             }
             "md" => {
-                let d = MdSettings::default();
-                let s = self.method.md.clone().unwrap_or_default();
-                let stiffness =
-                    positive("method.md.stiffness", s.stiffness.unwrap_or(d.stiffness))?;
+                let d = MdParams::default();
+                let s = self.md.clone().unwrap_or_default();
+                let stiffness = positive(
+                    "method.md.stiffness",
+                    s.stiffness.unwrap_or(d.stiffness_ratio),
+                )?;
                 if stiffness < 1e2 {
                     return Err(bad(
                         "method.md.stiffness",
@@ -604,7 +509,7 @@ impl SceneSpec {
                         "kn/p0 ≥ 100 (the benchmark asks ≥ 1000)",
                     ));
                 }
-                let damping = s.damping.unwrap_or(d.damping);
+                let damping = s.damping.unwrap_or(d.damping_ratio);
                 if !(0.0..1.0).contains(&damping) {
                     return Err(bad(
                         "method.md.damping",
@@ -620,11 +525,12 @@ impl SceneSpec {
                     "method.md.time_step_fraction",
                     s.time_step_fraction.unwrap_or(d.time_step_fraction),
                 )?;
-                Method::Md(MdSettings {
-                    stiffness,
-                    damping,
+                Method::Md(MdParams {
+                    stiffness_ratio: stiffness,
+                    damping_ratio: damping,
                     tangential_ratio: ratio,
                     time_step_fraction: frac,
+                    ..d
                 })
             }
             other => {
@@ -634,144 +540,128 @@ impl SceneSpec {
                     "\"cd\" or \"md\"",
                 ));
             }
-        };
-        if self.phases.is_empty() {
-            return Err(bad(
-                "phase",
-                "[]".into(),
-                "at least one [[phase]] (compaction, then optionally shear)",
-            ));
-        }
-        let mut phases = Vec::new();
-        for (i, p) in self.phases.iter().enumerate() {
-            let key = |k: &str| format!("phase[{i}].{k}");
-            let kind = match p.kind.as_str() {
-                "compaction" => {
-                    if p.inertial_number.is_some() {
-                        return Err(bad(
-                            &key("inertial_number"),
-                            format!("{:?}", p.inertial_number),
-                            "only in a shear phase",
-                        ));
-                    }
-                    PhaseKind::Compaction
-                }
-                "shear" => {
-                    let inertial_number = p.inertial_number.unwrap_or(1e-3);
-                    if !(inertial_number.is_finite()
-                        && inertial_number > 0.0
-                        && inertial_number <= 1.0)
-                    {
-                        return Err(bad(
-                            &key("inertial_number"),
-                            inertial_number.to_string(),
-                            "a number in (0, 1] (quasi-static: ≤ 1e-3)",
-                        ));
-                    }
-                    PhaseKind::Shear { inertial_number }
-                }
-                other => {
+        })
+    }
+}
+
+impl PhaseSpec {
+    /// `[[phase]]` number `i` validated; its effects validated too.
+    fn validate(&self, i: usize, bad: &Bad) -> Result<Phase, SceneError> {
+        let p = self;
+        let positive = |key: &str, v: Real| positive(bad, key, v);
+        let key = |k: &str| format!("phase[{i}].{k}");
+        let kind = match p.kind.as_str() {
+            "compaction" => {
+                if p.inertial_number.is_some() {
                     return Err(bad(
-                        &key("kind"),
-                        format!("\"{other}\""),
-                        "\"compaction\" or \"shear\"",
+                        &key("inertial_number"),
+                        format!("{:?}", p.inertial_number),
+                        "only in a shear phase",
                     ));
                 }
-            };
-            let friction = match &p.effects.friction {
-                None => None,
-                Some(f) => {
-                    for (k, v) in [("particle", f.particle), ("wall", f.wall)] {
-                        if !(v.is_finite() && (0.0..=10.0).contains(&v)) {
-                            return Err(bad(
-                                &key(&format!("effects.friction.{k}")),
-                                v.to_string(),
-                                "a friction coefficient in [0, 10]",
-                            ));
-                        }
-                    }
-                    Some(Friction {
-                        particle: f.particle,
-                        wall: f.wall,
-                    })
+                PhaseKind::Compaction
+            }
+            "shear" => {
+                let inertial_number = p.inertial_number.unwrap_or(1e-3);
+                if !(inertial_number.is_finite() && inertial_number > 0.0 && inertial_number <= 1.0)
+                {
+                    return Err(bad(
+                        &key("inertial_number"),
+                        inertial_number.to_string(),
+                        "a number in (0, 1] (quasi-static: ≤ 1e-3)",
+                    ));
                 }
-            };
-            let gravity = match &p.effects.gravity {
-                None => None,
-                Some(g) => {
-                    if !(g.x.is_finite() && g.y.is_finite()) {
+                PhaseKind::Shear { inertial_number }
+            }
+            other => {
+                return Err(bad(
+                    &key("kind"),
+                    format!("\"{other}\""),
+                    "\"compaction\" or \"shear\"",
+                ));
+            }
+        };
+        let friction = match &p.effects.friction {
+            None => None,
+            Some(f) => {
+                for (k, v) in [("particle", f.particle), ("wall", f.wall)] {
+                    if !(v.is_finite() && (0.0..=10.0).contains(&v)) {
                         return Err(bad(
-                            &key("effects.gravity"),
-                            format!("({}, {})", g.x, g.y),
-                            "finite components",
+                            &key(&format!("effects.friction.{k}")),
+                            v.to_string(),
+                            "a friction coefficient in [0, 10]",
                         ));
                     }
-                    Some(Gravity {
-                        acceleration: Vec2::new(g.x, g.y),
-                    })
                 }
-            };
-            let damping = match &p.effects.damping {
-                None => None,
-                Some(d) => Some(crate::effect::Damping {
-                    rate: positive(&key("effects.damping.rate"), d.rate)?,
-                }),
-            };
-            let e = &p.end;
-            let de = EndCriteria::default();
-            let max_steps = e.max_steps.unwrap_or(de.max_steps as i64);
-            if max_steps < 1 {
-                return Err(bad(
-                    &key("end.max_steps"),
-                    max_steps.to_string(),
-                    "a whole number ≥ 1",
-                ));
+                Some(Friction {
+                    particle: f.particle,
+                    wall: f.wall,
+                })
             }
-            let vertical_strain = e.vertical_strain.unwrap_or(de.vertical_strain);
-            if !(vertical_strain > 0.0 && vertical_strain < 0.9) {
-                return Err(bad(
-                    &key("end.vertical_strain"),
-                    vertical_strain.to_string(),
-                    "a strain in (0, 0.9)",
-                ));
+        };
+        let gravity = match &p.effects.gravity {
+            None => None,
+            Some(g) => {
+                if !(g.x.is_finite() && g.y.is_finite()) {
+                    return Err(bad(
+                        &key("effects.gravity"),
+                        format!("({}, {})", g.x, g.y),
+                        "finite components",
+                    ));
+                }
+                Some(Gravity {
+                    acceleration: Vec2::new(g.x, g.y),
+                })
             }
-            let end = EndCriteria {
-                kinetic_energy: positive(
-                    &key("end.kinetic_energy"),
-                    e.kinetic_energy.unwrap_or(de.kinetic_energy),
-                )?,
-                packing_fraction_change: positive(
-                    &key("end.packing_fraction_change"),
-                    e.packing_fraction_change
-                        .unwrap_or(de.packing_fraction_change),
-                )?,
-                window: positive(&key("end.window"), e.window.unwrap_or(de.window))?,
-                vertical_strain,
-                max_steps: max_steps as u64,
-            };
-            phases.push(Phase {
-                kind,
-                effects: Effects {
-                    gravity,
-                    friction,
-                    wall_drives: true,
-                    damping,
-                },
-                end,
-            });
+        };
+        let damping = match &p.effects.damping {
+            None => None,
+            Some(d) => Some(Damping {
+                rate: positive(&key("effects.damping.rate"), d.rate)?,
+            }),
+        };
+        let e = &p.end;
+        let de = EndCriteria::default();
+        let max_steps = e.max_steps.unwrap_or(de.max_steps as i64);
+        if max_steps < 1 {
+            return Err(bad(
+                &key("end.max_steps"),
+                max_steps.to_string(),
+                "a whole number ≥ 1",
+            ));
         }
-        Ok(Scene {
-            name: self.name.clone(),
-            description: self.description.clone(),
-            family,
-            eta,
-            n: self.packing.n as usize,
-            seed: self.packing.seed as u64,
-            rmin,
-            method,
-            pressure,
-            density,
-            phases,
+        let vertical_strain = e.vertical_strain.unwrap_or(de.vertical_strain);
+        if !(vertical_strain > 0.0 && vertical_strain < 0.9) {
+            return Err(bad(
+                &key("end.vertical_strain"),
+                vertical_strain.to_string(),
+                "a strain in (0, 0.9)",
+            ));
+        }
+        let end = EndCriteria {
+            kinetic_energy: positive(
+                &key("end.kinetic_energy"),
+                e.kinetic_energy.unwrap_or(de.kinetic_energy),
+            )?,
+            packing_fraction_change: positive(
+                &key("end.packing_fraction_change"),
+                e.packing_fraction_change
+                    .unwrap_or(de.packing_fraction_change),
+            )?,
+            window: positive(&key("end.window"), e.window.unwrap_or(de.window))?,
+            vertical_strain,
+            max_steps: max_steps as u64,
+        };
+        Ok(Phase {
+            kind,
+            effects: Effects {
+                gravity,
+                friction,
+                wall_drives: true,
+                damping,
+            }
+            .validated(),
+            end,
         })
     }
 }

@@ -6,8 +6,7 @@
 //! workspaces that are never saved. This module does no physics: it holds state and
 //! answers simple geometric questions about the frame of walls.
 
-use crate::math::{Real, Vec2};
-use crate::packing::{Packing, Rng64, rng};
+use crate::math::{Real, Rng64, Vec2, rng};
 use crate::shape::Shape;
 use serde::{Deserialize, Serialize};
 
@@ -105,7 +104,7 @@ pub struct Wall {
     pub velocity: Real,
     /// How it is driven.
     pub drive: Drive,
-    /// Mass used when the wall is force-driven (mass). See [`World::from_packing`].
+    /// Mass used when the wall is force-driven (mass). See [`World::enclosing`].
     pub mass: Real,
     /// Force the particles exerted on the wall during the last step, along its axis
     /// (force), e.g. negative for the bottom wall under a load from above.
@@ -166,13 +165,21 @@ pub struct World {
 pub const WALL_MASS_RATIO: Real = 1.0;
 
 impl World {
-    /// A world holding a prepared packing at rest inside walls that enclose it exactly
-    /// (bottom at 0, left at 0, right at the packing width, top at its height), all
-    /// fixed. Scenes set the drives.
-    pub fn from_packing(p: &Packing, density: Real, seed: u64) -> World {
-        let n = p.shapes.len();
-        let mass: Vec<Real> = p.shapes.iter().map(|s| s.mass(density)).collect();
-        let inertia: Vec<Real> = p.shapes.iter().map(|s| s.inertia(density)).collect();
+    /// A world holding particles at rest (shapes, centres, orientations) inside walls
+    /// that enclose the rectangle `[0, width] × [0, height]` exactly, all fixed; its
+    /// random generator is seeded from `seed`. Scenes set the drives; `sim` builds a
+    /// world from a prepared packing with it.
+    pub fn enclosing(
+        shapes: &[Shape],
+        centres: &[Vec2],
+        angles: &[Real],
+        (width, height): (Real, Real),
+        density: Real,
+        seed: u64,
+    ) -> World {
+        let n = shapes.len();
+        let mass: Vec<Real> = shapes.iter().map(|s| s.mass(density)).collect();
+        let inertia: Vec<Real> = shapes.iter().map(|s| s.inertia(density)).collect();
         let mean_mass = mass.iter().sum::<Real>() / n.max(1) as Real;
         let wall = |side: Side, coordinate: Real| Wall {
             side,
@@ -184,9 +191,9 @@ impl World {
         };
         World {
             bodies: Bodies {
-                shape: p.shapes.clone(),
-                position: p.centres.clone(),
-                angle: p.angles.clone(),
+                shape: shapes.to_vec(),
+                position: centres.to_vec(),
+                angle: angles.to_vec(),
                 velocity: vec![Vec2::zeros(); n],
                 spin: vec![0.0; n],
                 mass,
@@ -194,8 +201,8 @@ impl World {
             },
             walls: [
                 wall(Side::Bottom, 0.0),
-                wall(Side::Right, p.width),
-                wall(Side::Top, p.height),
+                wall(Side::Right, width),
+                wall(Side::Top, height),
                 wall(Side::Left, 0.0),
             ],
             density,

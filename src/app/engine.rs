@@ -162,14 +162,16 @@ pub struct RecordedSimulation {
 }
 
 impl RecordedSimulation {
-    /// Starts recording `sim` (freshly built, nothing applied yet) into the new
+    /// Starts recording `sim` (freshly built from `scene`, nothing applied yet) into the new
     /// session folder `dir`; the first frame is written at once.
     pub fn start(
+        scene: &Scene,
         mut sim: Simulation,
         dir: &Path,
         policy: RecordPolicy,
     ) -> Result<RecordedSimulation, crate::session::SessionError> {
-        let recording = Recording::create(dir, &mut sim, rayon::current_num_threads(), policy)?;
+        let recording =
+            Recording::create(dir, scene, &mut sim, rayon::current_num_threads(), policy)?;
         Ok(RecordedSimulation {
             sim,
             recording: Some(recording),

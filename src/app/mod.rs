@@ -291,16 +291,13 @@ impl Model {
         let (method, knobs) = match scene.method {
             Method::Cd(c) => (
                 MethodKind::Cd,
-                vec![
-                    (Knob::Tolerance, c.tolerance),
-                    (Knob::TimeStep, c.time_step),
-                ],
+                vec![(Knob::Tolerance, c.tolerance), (Knob::TimeStep, c.dt)],
             ),
             Method::Md(m) => (
                 MethodKind::Md,
                 vec![
                     (Knob::TimeStep, m.time_step_fraction),
-                    (Knob::Stiffness, m.stiffness),
+                    (Knob::Stiffness, m.stiffness_ratio),
                 ],
             ),
         };

@@ -65,7 +65,7 @@ pub fn run(a: ExploreArgs) -> Result<(), CliError> {
     let sim = crate::sim::Simulation::new(&scene)
         .map_err(|e| CliError::Failed(format!("cannot start the simulation: {e}")))?;
     let dir = crate::session::new_session_dir(&a.sessions, &scene.name);
-    let engine = RecordedSimulation::start(sim, &dir, RecordPolicy::default()).map_err(|e| {
+    let engine = RecordedSimulation::start(&scene, sim, &dir, RecordPolicy::default()).map_err(|e| {
         CliError::Failed(format!(
             "cannot record the session: {e} (use --sessions DIR for another folder, or --no-record)"
         ))

@@ -532,6 +532,7 @@ pub fn run_scene_recorded(
         Some((dir, frame_every)) => Some(
             Recording::create(
                 dir,
+                scene,
                 &mut sim,
                 rayon::current_num_threads(),
                 RecordPolicy {

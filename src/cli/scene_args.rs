@@ -8,9 +8,11 @@
 //! run anything.
 
 use super::{CliError, count_arg, eta_arg, family_arg, positive_arg};
-use crate::scene::{CdSettings, MdSettings, Method, Scene};
+use crate::scene::{Method, Scene};
 use crate::shape::{Family, Shape};
 use crate::sim::MethodKind;
+use crate::solver::cd::CdParams;
+use crate::solver::md::MdParams;
 use clap::Args;
 use std::path::PathBuf;
 
@@ -98,12 +100,8 @@ impl SceneArgs {
             scene.seed = seed;
         }
         match (self.method, &scene.method) {
-            (Some(MethodKind::Cd), Method::Md(_)) => {
-                scene.method = Method::Cd(CdSettings::default())
-            }
-            (Some(MethodKind::Md), Method::Cd(_)) => {
-                scene.method = Method::Md(MdSettings::default())
-            }
+            (Some(MethodKind::Cd), Method::Md(_)) => scene.method = Method::Cd(CdParams::default()),
+            (Some(MethodKind::Md), Method::Cd(_)) => scene.method = Method::Md(MdParams::default()),
             _ => {}
         }
         match &mut scene.method {
@@ -117,7 +115,7 @@ impl SceneArgs {
                     s.tolerance = t;
                 }
                 if let Some(dt) = self.dt {
-                    s.time_step = dt;
+                    s.dt = dt;
                 }
             }
             Method::Md(s) => {

@@ -1,41 +1,71 @@
-//! The physical effects a scene may switch on. An effect that a scene does not declare
-//! is never computed: the solvers read [`Effects`] and skip every term whose effect is
-//! `None` (no gravity term, no tangential work when there is no friction), and the
-//! [`EffectMask`] in each step report says which effects ran.
+//! The physical effects a scene may switch on, one file each, and the stages of a time
+//! step they act in. An effect that a scene does not declare is never computed: its code
+//! is not reached, and the [`EffectMask`] of each step report says which effects ran.
 //!
-//! | effect | stage of the step | what it does |
-//! |---|---|---|
-//! | [`Gravity`] | external forces | uniform body force `m g` |
-//! | [`Friction`] | contact solve | Coulomb friction (CD: exact cone; MD: capped spring) |
-//! | wall drives | external forces / wall update | pressure- or velocity-driven walls (`world::Drive`) |
-//! | [`Damping`] | external forces | viscous drag on particle velocities (MD compaction aid) |
+//! | effect | file | stage | what it does |
+//! |---|---|---|---|
+//! | [`Gravity`] | `gravity.rs` | external forces | `dt g` added to each particle's free velocity |
+//! | [`Damping`] | `damping.rs` | external forces | the free velocity and spin divided by `1 + c dt` |
+//! | wall drives | `wall_drive.rs` | wall drives | each wall's start and free velocity, inverse mass |
+//! | [`Friction`] | `friction.rs` | contact solve | the Coulomb coefficient the contact laws use |
 //!
-//! This module holds the declarations and their parameters; the solvers apply them.
+//! The body effects write into one shared per-body buffer, [`FreeMotion`]: the velocity
+//! each particle would have at the end of the step if nothing touched it. Both solvers
+//! read it (CD as the free velocity of its NLGS, MD as the velocity its kick adds the
+//! contact forces to), so each effect is written once for both methods. The contact
+//! forces themselves are the solvers' business (`solver`), and so is the time scheme
+//! that turns velocities into positions.
+//!
+//! What a phase declares is validated once ([`Effects::validated`]): a friction whose
+//! coefficients are all zero is no friction. The mask is decided from the validated
+//! effects, so CD and MD report the same mask for the same scene.
+
+pub mod damping;
+pub mod friction;
+pub mod gravity;
+pub mod wall_drive;
+
+pub use damping::Damping;
+pub use friction::Friction;
+pub use gravity::Gravity;
+pub use wall_drive::{WallMotion, wall_motions};
 
 use crate::math::{Real, Vec2};
+use crate::world::Bodies;
 use serde::{Deserialize, Serialize};
 
-/// Uniform gravity.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Gravity {
-    /// Acceleration (length / time²), e.g. `(0, −1)`.
-    pub acceleration: Vec2,
+/// The stages of one time step, in the order the solvers run them (`solver::step`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Stage {
+    /// Find the contact points (CD: every gap below the alert distance; MD: refresh the
+    /// neighbour list). First, because the step's length may depend on them; it reads
+    /// positions only, so running it before the free velocities changes nothing else.
+    Detect,
+    /// Choose the step's length: the method's time step, or less under CD's step control.
+    TimeStep,
+    /// Body effects (gravity, damping) set each particle's free velocity.
+    ExternalForces,
+    /// Wall drives set each wall's free motion.
+    WallDrives,
+    /// The contact impulses (CD) or forces (MD), friction included where declared.
+    ContactSolve,
+    /// Advance positions, angles and walls with the method's time scheme.
+    Update,
+    /// Count time and steps and write the step report.
+    Finalize,
 }
 
-/// Coulomb friction at contacts.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Friction {
-    /// Friction coefficient μ between particles (the benchmark's shear: 0.5).
-    pub particle: Real,
-    /// Friction coefficient between particles and walls (the benchmark: 0).
-    pub wall: Real,
-}
-
-/// Global viscous damping of particle motion: a force `−c m v` and torque `−c I ω`.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Damping {
-    /// Rate `c` (1 / time).
-    pub rate: Real,
+impl Stage {
+    /// Every stage, in the order of a step.
+    pub const ALL: [Stage; 7] = [
+        Stage::Detect,
+        Stage::TimeStep,
+        Stage::ExternalForces,
+        Stage::WallDrives,
+        Stage::ContactSolve,
+        Stage::Update,
+        Stage::Finalize,
+    ];
 }
 
 /// The effects of a phase. `None` means the effect does not exist for this phase.
@@ -52,16 +82,28 @@ pub struct Effects {
 }
 
 impl Effects {
-    /// The friction coefficient against body `b` (a particle or a wall), 0 without friction.
-    pub fn mu(&self, b_is_wall: bool) -> Real {
-        match self.friction {
-            Some(f) if b_is_wall => f.wall,
-            Some(f) => f.particle,
-            None => 0.0,
+    /// The effects as they will run: a friction with every coefficient zero is no
+    /// friction (so no tangential work is done and no disk is made to spin). Validating
+    /// twice changes nothing.
+    pub fn validated(self) -> Effects {
+        Effects {
+            friction: self.friction.filter(Friction::acts),
+            ..self
         }
     }
 
-    /// The mask of declared effects.
+    /// The friction coefficient at a contact against a wall or a particle, 0 without
+    /// friction.
+    pub fn mu(&self, against_wall: bool) -> Real {
+        self.friction.map_or(0.0, |f| f.mu(against_wall))
+    }
+
+    /// True if some body effect (gravity, damping) acts in the external-force stage.
+    pub fn acts_on_bodies(&self) -> bool {
+        self.gravity.is_some() || self.damping.is_some()
+    }
+
+    /// The mask of the effects that run (call on validated effects).
     pub fn mask(&self) -> EffectMask {
         let mut m = EffectMask::default();
         if self.gravity.is_some() {
@@ -76,6 +118,59 @@ impl Effects {
         if self.damping.is_some() {
             m.insert(EffectMask::DAMPING);
         }
+        m
+    }
+}
+
+/// The motion the effects give the bodies over one step, before any contact: each
+/// particle's free velocity and spin (the one per-body increment every body effect adds
+/// to) and each wall's [`WallMotion`]. Scratch space, never saved.
+#[derive(Clone, Debug, Default)]
+pub struct FreeMotion {
+    /// The step's length (time).
+    pub dt: Real,
+    velocity: Vec<Vec2>,
+    spin: Vec<Real>,
+    /// False when no body effect is declared: the free velocities are then the bodies'
+    /// own, and nothing was copied or computed.
+    bodies_moved: bool,
+    /// The walls' motion, indexed by `Side as usize`.
+    pub walls: [WallMotion; 4],
+}
+
+impl FreeMotion {
+    /// The external-force stage: the particles' free velocities over a step of length
+    /// `dt`, gravity first, then damping. Without a body effect it does nothing.
+    pub fn external_forces(&mut self, bodies: &Bodies, effects: &Effects, dt: Real) {
+        self.dt = dt;
+        self.bodies_moved = effects.acts_on_bodies();
+        if !self.bodies_moved {
+            return;
+        }
+        self.velocity.clear();
+        self.velocity.extend_from_slice(&bodies.velocity);
+        self.spin.clear();
+        self.spin.extend_from_slice(&bodies.spin);
+        if let Some(g) = effects.gravity {
+            g.apply(dt, &mut self.velocity);
+        }
+        if let Some(d) = effects.damping {
+            d.apply(dt, &mut self.velocity, &mut self.spin);
+        }
+    }
+
+    /// The free velocities and spins, or `None` when they are the bodies' own.
+    pub fn bodies(&self) -> Option<(&[Vec2], &[Real])> {
+        self.bodies_moved
+            .then_some((&self.velocity[..], &self.spin[..]))
+    }
+
+    /// Both effect stages at once, for a step of length `dt` (benchmarks and studies
+    /// that prepare a solve by hand).
+    pub fn of(world: &crate::world::World, effects: &Effects, dt: Real) -> FreeMotion {
+        let mut m = FreeMotion::default();
+        m.external_forces(&world.bodies, effects, dt);
+        m.walls = wall_motions(world, effects.wall_drives, dt);
         m
     }
 }

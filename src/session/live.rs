@@ -8,6 +8,7 @@
 
 use super::{Manifest, Recorder, Replayable, SessionError};
 use crate::contact::ContactSet;
+use crate::scene::Scene;
 use crate::sim::{Action, ActivePhase, Simulation};
 use crate::world::World;
 use std::path::Path;
@@ -73,16 +74,17 @@ pub struct Recording {
 }
 
 impl Recording {
-    /// Starts a root session of `sim`'s scene in `dir` (which must not hold files),
+    /// Starts a root session of `sim`, built from `scene`, in `dir` (which must not hold files),
     /// with a first frame and gauge row of the current state. `threads` is the worker
     /// thread count the simulation runs on (determinism is promised for the same one).
     pub fn create(
         dir: &Path,
+        scene: &Scene,
         sim: &mut Simulation,
         threads: usize,
         policy: RecordPolicy,
     ) -> Result<Recording, SessionError> {
-        let manifest = Manifest::new(sim.scene(), threads);
+        let manifest = Manifest::new(scene, threads);
         let rec = Recorder::create(dir, &manifest)?;
         let mut r = Recording::continue_with(rec, sim, policy);
         r.gauges(sim)?;

@@ -8,15 +8,20 @@
 //! the same trajectory. This module does not draw, read files or know about terminals.
 
 use crate::contact::{ContactForce, ContactSet, Detector};
-use crate::effect::Effects;
+use crate::effect::{Effects, FreeMotion};
 use crate::math::{Real, Vec2};
 use crate::measure::{Gauges, NetworkOptions, Strains, inertial_number, packing_fraction, strains};
-use crate::packing::{DiskPacking, default_width, deposit, inscribe, sample_radii};
-use crate::scene::{CdSettings, EndCriteria, MdSettings, Method, Phase, PhaseKind, Scene};
+use crate::packing::{DiskPacking, Packing, default_width, deposit, inscribe, sample_radii};
 use crate::shape::{Family, Shape};
-use crate::solver::{Integrator, Knob, StepReport};
+use crate::solver::cd::CdParams;
+use crate::solver::md::MdParams;
+use crate::solver::{Integrator, Knob, Method, StepReport};
 use crate::world::{Drive, Side, World};
 use serde::{Deserialize, Serialize};
+
+pub mod config;
+
+pub use config::{Config, EndCriteria, Phase, PhaseKind};
 
 /// Why a simulation could not be built or changed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -137,6 +142,19 @@ pub struct Snapshot {
     pub knobs: Vec<(Knob, Real)>,
 }
 
+/// The world of a prepared packing: its particles at rest inside fixed walls that
+/// enclose its rectangle exactly (see [`World::enclosing`]).
+pub fn world_of(packing: &Packing, density: Real, seed: u64) -> World {
+    World::enclosing(
+        &packing.shapes,
+        &packing.centres,
+        &packing.angles,
+        (packing.width, packing.height),
+        density,
+        seed,
+    )
+}
+
 /// Builds the integrator for a method.
 pub fn build_integrator(
     method: &Method,
@@ -148,7 +166,7 @@ pub fn build_integrator(
 
 /// A running simulation.
 pub struct Simulation {
-    scene: Scene,
+    config: Config,
     reference: DiskPacking,
     family: Family,
     eta: Real,
@@ -159,40 +177,42 @@ pub struct Simulation {
     method: Method,
     phase: Option<ActivePhase>,
     report: StepReport,
+    motion: FreeMotion,
     forces: Vec<ContactForce>,
     /// Options of the force network used by the gauges.
     pub network: NetworkOptions,
 }
 
 impl Simulation {
-    /// Prepares the scene's packing (deposit + inscription) and the method; no phase
-    /// runs yet.
-    pub fn new(scene: &Scene) -> Result<Simulation, SimError> {
-        let radii = sample_radii(scene.n, scene.rmin, scene.seed)?;
+    /// Prepares the configuration's packing (deposit + inscription) and the method; no
+    /// phase runs yet.
+    pub fn new(config: &Config) -> Result<Simulation, SimError> {
+        let radii = sample_radii(config.n, config.rmin, config.seed)?;
         let reference = deposit(&radii, default_width(&radii))?;
-        let packing = inscribe(&reference, scene.family, scene.eta, scene.seed)?;
-        let world = World::from_packing(&packing, scene.density, scene.seed);
-        let integrator = build_integrator(&scene.method, &world, scene.pressure)?;
+        let packing = inscribe(&reference, config.family, config.eta, config.seed)?;
+        let world = world_of(&packing, config.density, config.seed);
+        let integrator = build_integrator(&config.method, &world, config.pressure)?;
         Ok(Simulation {
-            scene: scene.clone(),
+            config: config.clone(),
             reference,
-            family: scene.family,
-            eta: scene.eta,
+            family: config.family,
+            eta: config.eta,
             world,
             contacts: ContactSet::default(),
             detector: Detector::new(),
             integrator,
-            method: scene.method,
+            method: config.method,
             phase: None,
             report: StepReport::default(),
+            motion: FreeMotion::default(),
             forces: Vec::new(),
             network: NetworkOptions::default(),
         })
     }
 
-    /// The scene this simulation was built from.
-    pub fn scene(&self) -> &Scene {
-        &self.scene
+    /// The configuration this simulation was built from.
+    pub fn config(&self) -> &Config {
+        &self.config
     }
     /// The state.
     pub fn world(&self) -> &World {
@@ -243,11 +263,11 @@ impl Simulation {
         self.phase = phase;
     }
 
-    /// The scene's phase of a kind, or a default one (frictionless compaction; shear
+    /// The configuration's phase of a kind, or a default one (frictionless compaction; shear
     /// at μ = 0.5, I = 1e-3).
     fn phase_of(&self, compaction: bool) -> Phase {
         let found = self
-            .scene
+            .config
             .phases
             .iter()
             .find(|p| matches!(p.kind, PhaseKind::Compaction) == compaction);
@@ -281,13 +301,13 @@ impl Simulation {
     /// Imposed vertical strain rate of a shear phase (1 / t0).
     pub fn shear_rate(&self, inertial_number: Real) -> Real {
         inertial_number
-            / (self.world.mean_diameter() * (self.world.density / self.scene.pressure).sqrt())
+            / (self.world.mean_diameter() * (self.world.density / self.config.pressure).sqrt())
     }
 
     /// Starts a phase from the current state: sets the wall drives (see
     /// [`PhaseKind`]) and the strain reference.
     pub fn start_phase(&mut self, phase: Phase) {
-        let p0 = self.scene.pressure;
+        let p0 = self.config.pressure;
         let w = &mut self.world.walls;
         for wall in w.iter_mut() {
             wall.velocity = 0.0;
@@ -308,7 +328,7 @@ impl Simulation {
         }
         self.phase = Some(ActivePhase {
             kind: phase.kind,
-            effects: phase.effects,
+            effects: phase.effects.validated(),
             end: phase.end,
             start_step: self.world.step,
             reference: (self.world.frame_width(), self.world.frame_height()),
@@ -319,13 +339,13 @@ impl Simulation {
         });
     }
 
-    /// Starts the scene's compaction phase.
+    /// Starts the configuration's compaction phase.
     pub fn start_compaction(&mut self) {
         let p = self.phase_of(true);
         self.start_phase(p);
     }
 
-    /// Starts the scene's shear phase.
+    /// Starts the configuration's shear phase.
     pub fn start_shear(&mut self) {
         let p = self.phase_of(false);
         self.start_phase(p);
@@ -335,11 +355,13 @@ impl Simulation {
     /// effects) and updates the phase's end criterion.
     pub fn step(&mut self) -> StepReport {
         let effects = self.phase.map(|p| p.effects).unwrap_or_default();
-        self.report = self.integrator.step(
+        self.report = crate::solver::step(
+            self.integrator.as_mut(),
             &mut self.world,
             &mut self.contacts,
             &mut self.detector,
             &effects,
+            &mut self.motion,
         );
         self.check_end();
         self.report
@@ -364,7 +386,7 @@ impl Simulation {
                     let n = self.world.bodies.len().max(1) as Real;
                     let d = self.world.mean_diameter();
                     let ek = crate::measure::kinetic_energy(&self.world)
-                        / (n * self.scene.pressure * d * d);
+                        / (n * self.config.pressure * d * d);
                     let drho = ((rho - ph.last_rho) / rho).abs();
                     if ek < ph.end.kinetic_energy && drho < ph.end.packing_fraction_change {
                         ph.done = true;
@@ -385,8 +407,7 @@ impl Simulation {
     /// The contact forces after the last step (read-only), into a reused buffer.
     pub fn contact_forces(&mut self) -> &[ContactForce] {
         let mut f = std::mem::take(&mut self.forces);
-        self.integrator
-            .contact_forces(&self.world, &self.contacts, &mut f);
+        self.integrator.contact_forces(&self.contacts, &mut f);
         self.forces = f;
         &self.forces
     }
@@ -400,8 +421,7 @@ impl Simulation {
             .unwrap_or(0.0);
         let opts = self.network;
         let mut f = std::mem::take(&mut self.forces);
-        self.integrator
-            .contact_forces(&self.world, &self.contacts, &mut f);
+        self.integrator.contact_forces(&self.contacts, &mut f);
         let g = Gauges::compute(&self.world, &self.contacts, &f, mu, &opts);
         self.forces = f;
         g
@@ -424,7 +444,7 @@ impl Simulation {
                     rate,
                     self.world.mean_diameter(),
                     self.world.density,
-                    self.scene.pressure,
+                    self.config.pressure,
                 )
             }
             _ => 0.0,
@@ -466,16 +486,16 @@ impl Simulation {
     /// resets the state and starts compaction.
     pub fn reinscribe(&mut self, family: Family, eta: Real) -> Result<(), SimError> {
         Shape::new(family, eta, 1.0)?;
-        let packing = inscribe(&self.reference, family, eta, self.scene.seed)?;
+        let packing = inscribe(&self.reference, family, eta, self.config.seed)?;
         let (step, time) = (self.world.step, self.world.time);
-        self.world = World::from_packing(&packing, self.scene.density, self.scene.seed);
+        self.world = world_of(&packing, self.config.density, self.config.seed);
         // Step and time keep counting, so a session's log stays in step order.
         self.world.step = step;
         self.world.time = time;
         self.contacts = ContactSet::default();
         self.family = family;
         self.eta = eta;
-        self.integrator = build_integrator(&self.method, &self.world, self.scene.pressure)?;
+        self.integrator = build_integrator(&self.method, &self.world, self.config.pressure)?;
         self.start_compaction();
         Ok(())
     }
@@ -505,16 +525,16 @@ impl Simulation {
                     (MethodKind::Cd, Method::Cd(_)) | (MethodKind::Md, Method::Md(_)) => {
                         return Ok(());
                     }
-                    (MethodKind::Cd, _) => Method::Cd(match self.scene.method {
+                    (MethodKind::Cd, _) => Method::Cd(match self.config.method {
                         Method::Cd(s) => s,
-                        _ => CdSettings::default(),
+                        _ => CdParams::default(),
                     }),
-                    (MethodKind::Md, _) => Method::Md(match self.scene.method {
+                    (MethodKind::Md, _) => Method::Md(match self.config.method {
                         Method::Md(s) => s,
-                        _ => MdSettings::default(),
+                        _ => MdParams::default(),
                     }),
                 };
-                self.integrator = build_integrator(&method, &self.world, self.scene.pressure)?;
+                self.integrator = build_integrator(&method, &self.world, self.config.pressure)?;
                 self.method = method;
                 for s in &mut self.contacts.state {
                     *s = Default::default();

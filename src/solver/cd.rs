@@ -180,22 +180,27 @@
 //! This module does not measure (stress, Z: `measure`), does not decide when a phase
 //! ends (scenes), and does not detect contacts itself (`contact::Detector`).
 
-use crate::contact::{ContactSet, Detector};
-use crate::effect::{EffectMask, Effects};
+use crate::contact::{ContactForce, ContactSet, Detector};
+use crate::effect::{Effects, FreeMotion};
 use crate::law::cd as law;
 use crate::math::{Real, Vec2, cross, perp};
 use crate::shape::Family;
-use crate::solver::StepReport;
-use crate::world::{Drive, Side, World, is_wall};
+use crate::solver::{Integrator, Knob, SolveOutcome, StepReport, UpdateOutcome};
+use crate::world::{Side, World, is_wall};
 
 /// Parameters of the CD solver, with units (⟨d⟩ = 1, areal density 1, so that with a
 /// confining pressure p0 = 1 the inertial time `⟨d⟩ √(ρ/p0)` is 1).
+///
+/// This is what a scene's `[method.cd]` validates into; its serialised form (a session's
+/// manifest) names the time step `time_step`, and keys missing there take the defaults.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct CdParams {
     /// Time step (time). Default 2e-3 inertial times: at the quasi-static speeds of the
     /// benchmark (≲ 0.1 ⟨d⟩ per inertial time) a grain moves < 1e-3 ⟨d⟩ per step, well
     /// inside the alert distance, and the linearised gap errors (∝ displacement²) stay
     /// below 1e-6 ⟨d⟩.
+    #[serde(rename = "time_step")]
     pub dt: Real,
     /// θ of the θ-method (dimensionless, 0.5 < θ ≤ 1 dissipative, 1/2 the benchmark's):
     /// positions advance with `(1 − θ) v⁻ + θ v⁺`.
@@ -204,7 +209,7 @@ pub struct CdParams {
     /// 1.666e-4, the LMGC90 users' habit.
     pub tolerance: Real,
     /// Most NLGS sweeps per step. When reached the step goes on with the last iterate
-    /// and reports `converged = false`. Default 10 000.
+    /// and reports `converged = false`. Default 2 000.
     pub max_iterations: u32,
     /// Alert distance (length): points with a gap below it are handed to the solver,
     /// so that contacts which may close during the step are anticipated. Default
@@ -249,7 +254,6 @@ pub struct CdParams {
     /// grains collide fast (a compaction's first instants, a collapse); quasi-static
     /// steps are untouched. Off by default, so that the fixed step of a scene that does
     /// not declare it and every recorded session stay as they were.
-    #[serde(default)]
     pub overlap_budget: Option<Real>,
 }
 
@@ -259,7 +263,7 @@ impl Default for CdParams {
             dt: 2e-3,
             theta: 0.5,
             tolerance: 1.666e-4,
-            max_iterations: 10_000,
+            max_iterations: 2_000,
             alert: 0.02,
             warm_start: true,
             overlap_correction: 0.2,
@@ -473,7 +477,6 @@ pub struct CdSolver {
     pub params: CdParams,
     ws: Workspace,
     kernel: Option<Kernel>,
-    effects_run: EffectMask,
     local_fallbacks: u64,
     sweeps: u64,
     /// Time step of the impulses stored in the contact set (the last step's), or None
@@ -489,6 +492,8 @@ pub struct CdSolver {
     /// only *how* the fixed schedule runs, never the schedule, so it cannot change any
     /// result.
     pub parallel_min_rows: usize,
+    /// Scratch of [`CdSolver::step`] (the free motion of `solver::step`).
+    motion: FreeMotion,
 }
 
 impl Default for CdSolver {
@@ -497,25 +502,14 @@ impl Default for CdSolver {
             params: CdParams::default(),
             ws: Workspace::default(),
             kernel: None,
-            effects_run: EffectMask::default(),
             local_fallbacks: 0,
             sweeps: 0,
             impulse_dt: None,
             step_dt: CdParams::default().dt,
             parallel_min_rows: PARALLEL_MIN_ROWS,
+            motion: FreeMotion::default(),
         }
     }
-}
-
-/// Outcome of an NLGS solve.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct SolveOutcome {
-    /// Sweeps done.
-    pub iterations: u32,
-    /// Convergence norm after the last sweep.
-    pub residual: Real,
-    /// True if `residual < tolerance` within the iteration cap.
-    pub converged: bool,
 }
 
 impl CdSolver {
@@ -577,7 +571,7 @@ impl CdSolver {
         }
     }
 
-    /// One time step: detect, free velocities, NLGS, θ-update, wall reactions, report.
+    /// One time step (the stages of `solver::step`) with this solver.
     pub fn step(
         &mut self,
         world: &mut World,
@@ -585,39 +579,47 @@ impl CdSolver {
         detector: &mut Detector,
         effects: &Effects,
     ) -> StepReport {
-        detector.detect(world, self.params.alert, contacts);
-        self.prepare(world, contacts, effects);
-        let out = self.solve();
-        self.finish(world, contacts, out)
+        let mut motion = std::mem::take(&mut self.motion);
+        let r = crate::solver::step(self, world, contacts, detector, effects, &mut motion);
+        self.motion = motion;
+        r
     }
 
-    /// Stages 2–3 of a step on an already detected contact set: free velocities, rows
-    /// in sweep order, warm start. Public for benchmarks and studies that time sweeps.
+    /// The stages before the sweeps on an already detected contact set — step length,
+    /// the effects' free motion, rows in sweep order, warm start — for benchmarks and
+    /// studies that time sweeps ([`CdSolver::solve`] then runs them).
     pub fn prepare(&mut self, world: &World, contacts: &ContactSet, effects: &Effects) {
-        let p = self.params;
+        let effects = effects.validated();
         let dt = self.controlled_dt(world, contacts);
         self.step_dt = dt;
+        let motion = FreeMotion::of(world, &effects, dt);
+        self.prepare_rows(world, contacts, &motion, &effects);
+    }
+
+    /// The contact solve's set-up: sweep order and velocity slots, the start and free
+    /// velocities of every body in its slot, one row per contact point, warm start.
+    fn prepare_rows(
+        &mut self,
+        world: &World,
+        contacts: &ContactSet,
+        motion: &FreeMotion,
+        effects: &Effects,
+    ) {
+        let p = self.params;
+        let dt = motion.dt;
         let n = world.bodies.len();
         let b = &world.bodies;
         let ws = &mut self.ws;
-        let mut mask = EffectMask::default();
 
         // Sweep order and velocity slots (needs positions only).
         schedule(world, contacts, ws);
 
-        // Free velocities of the particles, each in its slot.
-        let g = effects.gravity.map(|g| g.acceleration);
-        if g.is_some() {
-            mask.insert(EffectMask::GRAVITY);
-        }
-        let damp = effects.damping.map(|d| 1.0 / (1.0 + d.rate * dt));
-        if damp.is_some() {
-            mask.insert(EffectMask::DAMPING);
-        }
+        // Start and free velocities of the particles, each in its slot.
         ws.vel0.clear();
         ws.vel0.resize(ws.slots, Vel::default());
         ws.vel.clear();
         ws.vel.resize(ws.slots, Vel::default());
+        let free = motion.bodies();
         for i in 0..n {
             let v = Vel {
                 x: b.velocity[i].x,
@@ -625,16 +627,15 @@ impl CdSolver {
                 w: b.spin[i],
                 _pad: 0.0,
             };
-            let mut f = v;
-            if let Some(g) = g {
-                f.x += dt * g.x;
-                f.y += dt * g.y;
-            }
-            if let Some(c) = damp {
-                f.x *= c;
-                f.y *= c;
-                f.w *= c;
-            }
+            let f = match free {
+                Some((fv, fw)) => Vel {
+                    x: fv[i].x,
+                    y: fv[i].y,
+                    w: fw[i],
+                    _pad: 0.0,
+                },
+                None => v,
+            };
             let k = ws.slot[i] as usize;
             ws.vel0[k] = v;
             ws.vel[k] = f;
@@ -642,29 +643,17 @@ impl CdSolver {
 
         // Walls: start velocity, free velocity and inverse mass along the axis.
         let mut wall_im = [0.0; 4];
-        if effects.wall_drives {
-            mask.insert(EffectMask::WALL_DRIVES);
-        }
         for side in Side::ALL {
-            let w = world.wall(side);
-            let ax = side.axis();
-            let (v0, vf, im) = match (effects.wall_drives, w.drive) {
-                (true, Drive::Velocity(v)) => (v, v, 0.0),
-                (true, Drive::Pressure(pr)) => {
-                    let force = pr * world.wall_length(side) * side.inward_normal()[ax];
-                    (w.velocity, w.velocity + dt * force / w.mass, 1.0 / w.mass)
-                }
-                _ => (0.0, 0.0, 0.0),
-            };
-            wall_im[side as usize] = im;
+            let m = motion.walls[side as usize];
+            wall_im[side as usize] = m.inverse_mass;
             let mut a = Vel::default();
             let mut f = Vel::default();
-            if ax == 0 {
-                a.x = v0;
-                f.x = vf;
+            if side.axis() == 0 {
+                a.x = m.start;
+                f.x = m.free;
             } else {
-                a.y = v0;
-                f.y = vf;
+                a.y = m.start;
+                f.y = m.free;
             }
             let k = ws.slot[n + side as usize] as usize;
             ws.vel0[k] = a;
@@ -672,9 +661,7 @@ impl CdSolver {
         }
 
         // Kernel.
-        let friction = effects
-            .friction
-            .is_some_and(|f| f.particle > 0.0 || f.wall > 0.0);
+        let friction = effects.friction.is_some();
         let all_disks = b.shape.iter().all(|s| s.family() == Family::Disk);
         let kernel = match (friction, all_disks) {
             (false, true) => Kernel::FrictionlessDisks,
@@ -682,11 +669,7 @@ impl CdSolver {
             (true, true) => Kernel::FrictionDisks,
             (true, false) => Kernel::Friction,
         };
-        if friction {
-            mask.insert(EffectMask::FRICTION);
-        }
         self.kernel = Some(kernel);
-        self.effects_run = mask;
 
         // Rows.
         let rot = kernel != Kernel::FrictionlessDisks;
@@ -939,14 +922,22 @@ impl CdSolver {
         }
     }
 
-    /// Stages 5–6: stores the impulses, advances bodies and walls with the θ-method,
-    /// sets the walls' reactions and returns the report.
+    /// The update and finalize stages after a solve prepared by hand
+    /// ([`CdSolver::prepare`], [`CdSolver::solve`]): as in a step of `solver::step`.
     pub fn finish(
         &mut self,
         world: &mut World,
         contacts: &mut ContactSet,
         out: SolveOutcome,
+        effects: &Effects,
     ) -> StepReport {
+        let update = self.update_bodies(world, contacts);
+        crate::solver::finalize(world, self.step_dt, out, update, effects.validated().mask())
+    }
+
+    /// The update stage: stores the impulses, advances bodies and walls with the
+    /// θ-method, sets the walls' reactions.
+    fn update_bodies(&mut self, world: &mut World, contacts: &mut ContactSet) -> UpdateOutcome {
         let (dt, theta) = (self.step_dt, self.params.theta);
         self.impulse_dt = Some(dt);
         let n = world.bodies.len();
@@ -983,18 +974,10 @@ impl CdSolver {
             w.reaction = reaction[side as usize] / dt;
             non_finite |= !(w.coordinate.is_finite() && w.velocity.is_finite());
         }
-        world.time += dt;
-        world.step += 1;
-        StepReport {
-            step: world.step,
-            iterations: out.iterations,
-            residual: out.residual,
-            converged: out.converged,
+        UpdateOutcome {
             max_overlap,
-            non_finite: non_finite || !out.residual.is_finite(),
+            non_finite,
             contacts: ws.order.len(),
-            effects: self.effects_run,
-            dt,
         }
     }
 
@@ -1037,6 +1020,83 @@ impl CdSolver {
             fill(&self.ws.disk_rows, &self.ws.order, out);
         } else {
             fill(&self.ws.rows, &self.ws.order, out);
+        }
+    }
+}
+
+impl Integrator for CdSolver {
+    fn detect(&mut self, world: &World, contacts: &mut ContactSet, detector: &mut Detector) {
+        detector.detect(world, self.params.alert, contacts);
+    }
+
+    fn step_length(&mut self, world: &World, contacts: &ContactSet) -> Real {
+        self.step_dt = self.controlled_dt(world, contacts);
+        self.step_dt
+    }
+
+    fn solve_contacts(
+        &mut self,
+        world: &World,
+        contacts: &mut ContactSet,
+        motion: &FreeMotion,
+        effects: &Effects,
+    ) -> SolveOutcome {
+        self.prepare_rows(world, contacts, motion, effects);
+        self.solve()
+    }
+
+    fn update(
+        &mut self,
+        world: &mut World,
+        contacts: &mut ContactSet,
+        _motion: &FreeMotion,
+    ) -> UpdateOutcome {
+        self.update_bodies(world, contacts)
+    }
+
+    fn contact_forces(&self, contacts: &ContactSet, out: &mut Vec<ContactForce>) {
+        crate::solver::forces_from_impulses(contacts, self.step_dt(), out);
+    }
+
+    fn time_step(&self) -> Real {
+        self.params.dt
+    }
+
+    fn name(&self) -> &'static str {
+        "cd"
+    }
+
+    fn knob(&self, knob: Knob) -> Option<Real> {
+        match knob {
+            Knob::Tolerance => Some(self.params.tolerance),
+            Knob::TimeStep => Some(self.params.dt),
+            Knob::Stiffness => None,
+        }
+    }
+
+    fn set_knob(&mut self, knob: Knob, value: Real) -> Result<(), String> {
+        match knob {
+            Knob::Tolerance if value.is_finite() && value > 0.0 && value < 1.0 => {
+                self.params.tolerance = value;
+                Ok(())
+            }
+            Knob::Tolerance => Err(format!(
+                "CD tolerance {value:e} is not allowed: a number in (0, 1)"
+            )),
+            // (choice) CD is unconditionally stable, but a step that moves grains by more
+            // than the alert distance misses contacts: cap dt so that a grain at the
+            // quasi-static speed scale (≈ 1 ⟨d⟩ per t0) moves less than the alert.
+            Knob::TimeStep if value.is_finite() && value > 0.0 && value <= self.params.alert => {
+                self.set_time_step(value);
+                Ok(())
+            }
+            Knob::TimeStep => Err(format!(
+                "CD time step {value:e} is not allowed: a number in (0, {:e}] (t0); beyond the alert distance per step contacts would be missed",
+                self.params.alert
+            )),
+            Knob::Stiffness => {
+                Err("CD particles are rigid: stiffness is an MD knob (switch method with m)".into())
+            }
         }
     }
 }

@@ -81,12 +81,12 @@
 use crate::contact::{
     ContactPoint, ContactSet, Detector, PointState, broad, narrow, pair_of_key, point_key,
 };
-use crate::effect::{EffectMask, Effects};
+use crate::effect::{Effects, FreeMotion};
 use crate::law::md::{Tangential, contact_time, dashpot, normal_force, tangential_force};
 use crate::math::{Real, Vec2, cross, cross_scalar, perp, rotate_cs};
 use crate::shape::{Family, Geometry, Shape, trimer_lobe_centres};
-use crate::solver::StepReport;
-use crate::world::{Bodies, BodyId, Drive, Side, WALL_BASE, Wall, World, is_wall};
+use crate::solver::{Integrator, Knob, SolveOutcome, StepReport, UpdateOutcome};
+use crate::world::{Bodies, BodyId, Side, WALL_BASE, Wall, World, is_wall};
 use rayon::prelude::*;
 
 /// Default `kn / p0`. **(choice)** 10⁵: the typical overlap is `δ / ⟨d⟩ ≈ p0 / kn =
@@ -125,31 +125,29 @@ pub const DEFAULT_TIME_STEP_FRACTION: Real = 1.0 / 20.0;
 /// rebuilds more often.
 pub const DEFAULT_SKIN_RATIO: Real = 0.05;
 
-/// How the time step is chosen.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-pub enum TimeStep {
-    /// A fraction of the contact time `T_c = π √(m_min / kn)` (dimensionless).
-    FractionOfContactTime(Real),
-    /// An absolute time step (time).
-    Absolute(Real),
-}
-
 /// Parameters of the MD solver. Units: lengths in ⟨d⟩ (the packing's units), forces in
 /// force per unit thickness (2D), pressures in force / length.
+///
+/// This is what a scene's `[method.md]` validates into; its serialised form (a session's
+/// manifest) uses the scene's key names, and keys missing there take the defaults.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct MdParams {
     /// Normal stiffness over the confining pressure, `kn / p0` (dimensionless: in 2D,
     /// `kn` and `p0` are both a force per length). Must be ≥ 1. Default
     /// [`DEFAULT_STIFFNESS_RATIO`].
+    #[serde(rename = "stiffness")]
     pub stiffness_ratio: Real,
     /// Fraction ζ of critical damping of each contact's normal (and tangential)
     /// oscillator, `cn = 2 ζ √(m* kn)` with the reduced mass `m*` (dimensionless, ≥ 0).
     /// Default [`DEFAULT_DAMPING_RATIO`].
+    #[serde(rename = "damping")]
     pub damping_ratio: Real,
     /// `kt / kn` (dimensionless, > 0). Default [`DEFAULT_TANGENTIAL_RATIO`].
     pub tangential_ratio: Real,
-    /// The time step. Default: [`DEFAULT_TIME_STEP_FRACTION`] of the contact time.
-    pub time_step: TimeStep,
+    /// The time step as a fraction of the contact time `T_c = π √(m_min / kn)`
+    /// (dimensionless, > 0). Default [`DEFAULT_TIME_STEP_FRACTION`].
+    pub time_step_fraction: Real,
     /// Verlet skin in units of the mean diameter (dimensionless, > 0). Default
     /// [`DEFAULT_SKIN_RATIO`].
     pub skin_ratio: Real,
@@ -161,7 +159,7 @@ impl Default for MdParams {
             stiffness_ratio: DEFAULT_STIFFNESS_RATIO,
             damping_ratio: DEFAULT_DAMPING_RATIO,
             tangential_ratio: DEFAULT_TANGENTIAL_RATIO,
-            time_step: TimeStep::FractionOfContactTime(DEFAULT_TIME_STEP_FRACTION),
+            time_step_fraction: DEFAULT_TIME_STEP_FRACTION,
             skin_ratio: DEFAULT_SKIN_RATIO,
         }
     }
@@ -334,6 +332,10 @@ pub struct MdSolver {
     /// Mean diameter (length), for the skin.
     mean_diameter: Real,
     ws: Workspace,
+    /// What the last force pass found, for its update.
+    pass: PassTotals,
+    /// Scratch of [`MdSolver::step`] (the free motion of `solver::step`).
+    motion: FreeMotion,
 }
 
 fn check(name: &'static str, value: Real, ok: bool, range: &'static str) -> Result<(), MdError> {
@@ -373,6 +375,8 @@ impl MdSolver {
             inv_mass_max,
             mean_diameter: world.mean_diameter(),
             ws: Workspace::default(),
+            pass: PassTotals::default(),
+            motion: FreeMotion::default(),
         };
         solver.retune(params)?;
         Ok(solver)
@@ -414,16 +418,9 @@ impl MdSolver {
         let omega = (2.0 * kn.max(kt) * self.inv_mass_max).sqrt();
         let z = p.damping_ratio;
         let stability_limit = 2.0 * ((1.0 + z * z).sqrt() - z) / omega;
-        let dt = match p.time_step {
-            TimeStep::FractionOfContactTime(f) => {
-                check("time_step fraction", f, f > 0.0, "> 0 (dt / T_c)")?;
-                f * contact_time
-            }
-            TimeStep::Absolute(dt) => {
-                check("time_step", dt, dt > 0.0, "> 0 (time)")?;
-                dt
-            }
-        };
+        let f = p.time_step_fraction;
+        check("time_step fraction", f, f > 0.0, "> 0 (dt / T_c)")?;
+        let dt = f * contact_time;
         if dt > stability_limit {
             return Err(MdError::TimeStepTooLarge {
                 dt,
@@ -490,8 +487,7 @@ impl MdSolver {
         self.ws.valid = false;
     }
 
-    /// One MD step: advances `world` by `dt`, updating `contacts` (points and their
-    /// persistent state). `detector` builds the neighbour list when it must be rebuilt.
+    /// One MD step (the stages of `solver::step`) with this solver.
     pub fn step(
         &mut self,
         world: &mut World,
@@ -499,50 +495,73 @@ impl MdSolver {
         detector: &mut Detector,
         effects: &Effects,
     ) -> StepReport {
-        let dt = self.dt;
-        self.update_neighbours(world, detector);
+        let mut motion = std::mem::take(&mut self.motion);
+        let r = crate::solver::step(self, world, contacts, detector, effects, &mut motion);
+        self.motion = motion;
+        r
+    }
 
-        let friction = effects.friction;
-        let rotate = friction.is_some() || !self.ws.all_disks;
-        let drives = effects.wall_drives;
-        let wall_velocity: [Real; 4] =
-            std::array::from_fn(|k| if drives { world.walls[k].velocity } else { 0.0 });
+    /// The contact solve: the force pass over the listed pairs (forces and torques in
+    /// the workspace, the walls' reactions and the largest overlap in `self.pass`).
+    fn force_stage(
+        &mut self,
+        world: &World,
+        contacts: &mut ContactSet,
+        motion: &FreeMotion,
+        effects: &Effects,
+    ) {
+        let friction = effects.friction.is_some();
+        let rotate = friction || !self.ws.all_disks;
         let coefs = Coefs {
             kn: self.kn,
             kt: self.kt,
             kt_over_kn_sqrt: (self.kt / self.kn).sqrt(),
-            dt,
+            dt: motion.dt,
             mu_particle: effects.mu(false),
             mu_wall: effects.mu(true),
-            wall_velocity,
+            wall_velocity: std::array::from_fn(|k| motion.walls[k].start),
         };
-        let totals = self.forces(world, contacts, &coefs, friction.is_some(), rotate);
-        let (reaction, max_overlap) = (totals.reaction, totals.max_overlap);
+        let totals = self.forces(world, contacts, &coefs, friction, rotate);
+        self.pass = PassTotals {
+            reaction: totals.reaction,
+            max_overlap: totals.max_overlap,
+            rotate,
+        };
+    }
+
+    /// The update: symplectic Euler (kick, then drift) of the bodies from their free
+    /// velocities plus the contact forces, the walls from their free motion plus the
+    /// particles' reaction; the new contact set takes the force pass's points.
+    fn kick_and_drift(
+        &mut self,
+        world: &mut World,
+        contacts: &mut ContactSet,
+        motion: &FreeMotion,
+    ) -> UpdateOutcome {
+        let dt = motion.dt;
+        let PassTotals {
+            reaction,
+            max_overlap,
+            rotate,
+        } = self.pass;
         let ws = &mut self.ws;
 
         // Walls.
         let mut non_finite = false;
-        let lengths: [Real; 4] = std::array::from_fn(|k| world.wall_length(Side::ALL[k]));
         for (k, w) in world.walls.iter_mut().enumerate() {
+            let m = motion.walls[k];
             w.reaction = reaction[k];
-            if !drives {
-                continue;
-            }
-            match w.drive {
-                Drive::Fixed => w.velocity = 0.0,
-                Drive::Velocity(v) => w.velocity = v,
-                Drive::Pressure(p) => {
-                    let push = p * lengths[k] * w.side.inward_normal()[w.side.axis()];
-                    w.velocity += dt * (reaction[k] + push) / w.mass;
-                }
-            }
+            w.velocity = if m.inverse_mass == 0.0 {
+                m.free
+            } else {
+                m.free + dt * reaction[k] * m.inverse_mass
+            };
             w.coordinate += dt * w.velocity;
             non_finite |= !(w.coordinate.is_finite() && w.velocity.is_finite());
         }
 
         // Bodies: kick then drift.
-        let gravity = effects.gravity.map(|g| g.acceleration);
-        let damping = effects.damping.map(|d| d.rate);
+        let free = motion.bodies();
         let b = &mut world.bodies;
         let (force, torque) = (&ws.force, &ws.torque);
         let integrate = || {
@@ -557,21 +576,14 @@ impl MdSolver {
                     let mut check: Real = 0.0;
                     for k in 0..x.len() {
                         let i = base + k;
-                        let mut acc = force[i] / b.mass[i];
-                        if let Some(g) = gravity {
-                            acc += g;
+                        if let Some((fv, fw)) = free {
+                            v[k] = fv[i];
+                            w[k] = fw[i];
                         }
-                        if let Some(c) = damping {
-                            acc -= c * v[k];
-                        }
-                        v[k] += dt * acc;
+                        v[k] += dt * (force[i] / b.mass[i]);
                         x[k] += dt * v[k];
                         if rotate {
-                            let mut alpha = torque[i] / b.inertia[i];
-                            if let Some(c) = damping {
-                                alpha -= c * w[k];
-                            }
-                            w[k] += dt * alpha;
+                            w[k] += dt * (torque[i] / b.inertia[i]);
                         }
                         th[k] += dt * w[k];
                         check += x[k].x + x[k].y + v[k].x + v[k].y + w[k];
@@ -592,32 +604,10 @@ impl MdSolver {
         std::mem::swap(&mut contacts.points, &mut ws.points);
         std::mem::swap(&mut contacts.state, &mut ws.state);
         non_finite |= body_non_finite || !max_overlap.is_finite();
-
-        world.time += dt;
-        world.step += 1;
-        let mut mask = EffectMask::default();
-        if gravity.is_some() {
-            mask.insert(EffectMask::GRAVITY);
-        }
-        if friction.is_some() {
-            mask.insert(EffectMask::FRICTION);
-        }
-        if drives {
-            mask.insert(EffectMask::WALL_DRIVES);
-        }
-        if damping.is_some() {
-            mask.insert(EffectMask::DAMPING);
-        }
-        StepReport {
-            step: world.step,
-            iterations: 1,
-            residual: 0.0,
-            converged: true,
+        UpdateOutcome {
             max_overlap,
             non_finite,
             contacts: contacts.len(),
-            effects: mask,
-            dt,
         }
     }
 
@@ -1264,14 +1254,81 @@ fn point_force<const FRICTION: bool, const ROTATE: bool>(
     }
 }
 
-/// Kinetic energy `Σ ½ m v² + ½ I ω²` of the particles (energy per unit thickness).
-pub fn kinetic_energy(world: &World) -> Real {
-    let b = &world.bodies;
-    (0..b.len())
-        .map(|i| {
-            0.5 * (b.mass[i] * b.velocity[i].norm_squared() + b.inertia[i] * b.spin[i].powi(2))
-        })
-        .sum()
+impl Integrator for MdSolver {
+    fn detect(&mut self, world: &World, _contacts: &mut ContactSet, detector: &mut Detector) {
+        self.update_neighbours(world, detector);
+    }
+
+    fn step_length(&mut self, _world: &World, _contacts: &ContactSet) -> Real {
+        self.dt
+    }
+
+    fn solve_contacts(
+        &mut self,
+        world: &World,
+        contacts: &mut ContactSet,
+        motion: &FreeMotion,
+        effects: &Effects,
+    ) -> SolveOutcome {
+        self.force_stage(world, contacts, motion, effects);
+        SolveOutcome {
+            iterations: 1,
+            residual: 0.0,
+            converged: true,
+        }
+    }
+
+    fn update(
+        &mut self,
+        world: &mut World,
+        contacts: &mut ContactSet,
+        motion: &FreeMotion,
+    ) -> UpdateOutcome {
+        self.kick_and_drift(world, contacts, motion)
+    }
+
+    fn contact_forces(&self, contacts: &ContactSet, out: &mut Vec<crate::contact::ContactForce>) {
+        crate::solver::forces_from_impulses(contacts, self.dt(), out);
+    }
+
+    fn time_step(&self) -> Real {
+        self.dt()
+    }
+
+    fn name(&self) -> &'static str {
+        "md"
+    }
+
+    fn knob(&self, knob: Knob) -> Option<Real> {
+        match knob {
+            Knob::Tolerance => None,
+            Knob::TimeStep => Some(self.dt() / self.contact_time()),
+            Knob::Stiffness => Some(self.params().stiffness_ratio),
+        }
+    }
+
+    fn set_knob(&mut self, knob: Knob, value: Real) -> Result<(), String> {
+        let mut p = *self.params();
+        match knob {
+            Knob::Tolerance => {
+                return Err(
+                    "MD has no solver tolerance (it is explicit): tighten its time step instead"
+                        .into(),
+                );
+            }
+            Knob::TimeStep => p.time_step_fraction = value,
+            Knob::Stiffness => p.stiffness_ratio = value,
+        }
+        self.retune(p).map_err(|e| e.to_string())
+    }
+}
+
+/// What the force pass leaves for the update.
+#[derive(Clone, Copy, Debug, Default)]
+struct PassTotals {
+    reaction: [Real; 4],
+    max_overlap: Real,
+    rotate: bool,
 }
 
 #[cfg(test)]
@@ -1283,7 +1340,14 @@ mod tests {
         let r = sample_radii(20, DEFAULT_RMIN, 1).unwrap();
         let d = deposit(&r, default_width(&r)).unwrap();
         let p: Packing = inscribe(&d, Family::Disk, 0.0, 1).unwrap();
-        World::from_packing(&p, 1.0, 1)
+        World::enclosing(
+            &p.shapes,
+            &p.centres,
+            &p.angles,
+            (p.width, p.height),
+            1.0,
+            1,
+        )
     }
 
     #[test]
@@ -1293,7 +1357,14 @@ mod tests {
             let d = deposit(&r, default_width(&r)).unwrap();
             let eta = if family == Family::Disk { 0.0 } else { 0.4 };
             let p = inscribe(&d, family, eta, 2).unwrap();
-            let mut w = World::from_packing(&p, 1.0, 1);
+            let mut w = World::enclosing(
+                &p.shapes,
+                &p.centres,
+                &p.angles,
+                (p.width, p.height),
+                1.0,
+                1,
+            );
             // Squeeze the packing so that particles and walls overlap.
             for x in &mut w.bodies.position {
                 *x *= 0.98;
@@ -1316,7 +1387,7 @@ mod tests {
         assert!((s.dt() - s.contact_time() / 20.0).abs() < 1e-18);
         assert!(s.dt() < s.stability_limit());
         let params = MdParams {
-            time_step: TimeStep::FractionOfContactTime(0.5),
+            time_step_fraction: 0.5,
             ..MdParams::default()
         };
         match MdSolver::new(params, &w, 1.0) {

@@ -1,18 +1,25 @@
-//! The two time integrators and what they share: the [`StepReport`].
+//! The two time integrators, the one stage list that runs them, and what they share:
+//! [`Method`] (the validated parameters a scene gives), [`StepReport`] and [`Knob`].
 //!
 //! * `cd`: contact dynamics (Moreau–Jean, θ-method, NLGS with exact Signorini–Coulomb).
 //! * `md`: molecular dynamics (spring–dashpot contacts, explicit symplectic integration).
 //!
-//! A solver owns its parameters (with units and reasons) and a scratch workspace that
-//! is never saved; the state it advances is `world::World` plus `contact::ContactSet`.
+//! A step is [`step`]: the fixed list [`Stage::ALL`] (detect → time step → external
+//! forces → wall drives → contact solve → update → finalize). The effects' stages
+//! (`effect`) are the same code for both methods; an [`Integrator`] supplies only what
+//! differs — its detection, its step length, its contact solve and its time scheme.
+//! A solver owns its parameters (with units and reasons) and a scratch workspace that is
+//! never saved; the state it advances is `world::World` plus `contact::ContactSet`.
 //! Inside a step nothing returns `Result`: numerical trouble is reported in the
 //! [`StepReport`] and the caller stops the run with a clear message.
 
 pub mod cd;
 pub mod md;
 
-use crate::effect::EffectMask;
+use crate::contact::{ContactForce, ContactSet, Detector};
+use crate::effect::{EffectMask, Effects, FreeMotion, Stage, wall_motions};
 use crate::math::Real;
+use crate::world::World;
 use serde::{Deserialize, Serialize};
 
 /// What one step did and how well: read by gauges, the UI, tests and sessions.
@@ -61,25 +68,78 @@ impl Knob {
     }
 }
 
-/// What the simulation needs from a time integrator (CD or MD).
+/// The method and its validated parameters: what a scene's `[method]` becomes.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum Method {
+    /// Contact dynamics.
+    Cd(cd::CdParams),
+    /// Molecular dynamics.
+    Md(md::MdParams),
+}
+
+impl Method {
+    /// "cd" or "md".
+    pub fn name(&self) -> &'static str {
+        match self {
+            Method::Cd(_) => "cd",
+            Method::Md(_) => "md",
+        }
+    }
+}
+
+/// How the contact solve of a step went.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolveOutcome {
+    /// Sweeps done (MD: 1).
+    pub iterations: u32,
+    /// Convergence norm after the last sweep (MD: 0).
+    pub residual: Real,
+    /// True if `residual < tolerance` within the iteration cap (MD: always).
+    pub converged: bool,
+}
+
+/// What the update stage found.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct UpdateOutcome {
+    /// Largest interpenetration (length, ≥ 0).
+    pub max_overlap: Real,
+    /// True if a position, velocity or force became non-finite.
+    pub non_finite: bool,
+    /// Contact points handled.
+    pub contacts: usize,
+}
+
+/// What differs between CD and MD in a step: detection, the step's length, the contact
+/// solve and the time scheme. [`step`] runs them in the order of [`Stage::ALL`].
 pub trait Integrator: Send {
-    /// Advances the world by one time step: detection, forces or impulses, update.
-    fn step(
+    /// [`Stage::Detect`]: the contact points (or candidate pairs) the solve will see.
+    fn detect(&mut self, world: &World, contacts: &mut ContactSet, detector: &mut Detector);
+
+    /// [`Stage::TimeStep`]: the length of this step (time).
+    fn step_length(&mut self, world: &World, contacts: &ContactSet) -> Real;
+
+    /// [`Stage::ContactSolve`]: the contact impulses (CD) or forces (MD) given the free
+    /// motion; `effects` are validated and give the friction.
+    fn solve_contacts(
         &mut self,
-        world: &mut crate::world::World,
-        contacts: &mut crate::contact::ContactSet,
-        detector: &mut crate::contact::Detector,
-        effects: &crate::effect::Effects,
-    ) -> StepReport;
+        world: &World,
+        contacts: &mut ContactSet,
+        motion: &FreeMotion,
+        effects: &Effects,
+    ) -> SolveOutcome;
+
+    /// [`Stage::Update`]: advances bodies and walls over `motion.dt` with the method's
+    /// time scheme, stores the contact impulses, sets the walls' reactions.
+    fn update(
+        &mut self,
+        world: &mut World,
+        contacts: &mut ContactSet,
+        motion: &FreeMotion,
+    ) -> UpdateOutcome;
 
     /// The force at every contact point of `contacts` after the last step, in the
-    /// contact frame (CD: impulse / dt). Read-only.
-    fn contact_forces(
-        &self,
-        world: &crate::world::World,
-        contacts: &crate::contact::ContactSet,
-        out: &mut Vec<crate::contact::ContactForce>,
-    );
+    /// contact frame (impulse / dt of the last step). Read-only.
+    fn contact_forces(&self, contacts: &ContactSet, out: &mut Vec<ContactForce>);
 
     /// The time step (time units).
     fn time_step(&self) -> Real;
@@ -95,170 +155,85 @@ pub trait Integrator: Send {
     fn set_knob(&mut self, knob: Knob, value: Real) -> Result<(), String>;
 }
 
+/// One time step: the stages of [`Stage::ALL`], in order, with `integrator` for the
+/// method's own stages and the effects' code for theirs. `motion` is scratch space.
+pub fn step(
+    integrator: &mut dyn Integrator,
+    world: &mut World,
+    contacts: &mut ContactSet,
+    detector: &mut Detector,
+    effects: &Effects,
+    motion: &mut FreeMotion,
+) -> StepReport {
+    let effects = effects.validated();
+    let mut dt = 0.0;
+    let mut solve = SolveOutcome {
+        iterations: 0,
+        residual: 0.0,
+        converged: true,
+    };
+    let mut update = UpdateOutcome::default();
+    let mut report = StepReport::default();
+    for stage in Stage::ALL {
+        match stage {
+            Stage::Detect => integrator.detect(world, contacts, detector),
+            Stage::TimeStep => dt = integrator.step_length(world, contacts),
+            Stage::ExternalForces => motion.external_forces(&world.bodies, &effects, dt),
+            Stage::WallDrives => motion.walls = wall_motions(world, effects.wall_drives, dt),
+            Stage::ContactSolve => {
+                solve = integrator.solve_contacts(world, contacts, motion, &effects);
+            }
+            Stage::Update => update = integrator.update(world, contacts, motion),
+            Stage::Finalize => report = finalize(world, dt, solve, update, effects.mask()),
+        }
+    }
+    report
+}
+
+/// [`Stage::Finalize`]: counts the step's time and index and writes its report.
+pub fn finalize(
+    world: &mut World,
+    dt: Real,
+    solve: SolveOutcome,
+    update: UpdateOutcome,
+    effects: EffectMask,
+) -> StepReport {
+    world.time += dt;
+    world.step += 1;
+    StepReport {
+        step: world.step,
+        iterations: solve.iterations,
+        residual: solve.residual,
+        converged: solve.converged,
+        max_overlap: update.max_overlap,
+        non_finite: update.non_finite || !solve.residual.is_finite(),
+        contacts: update.contacts,
+        effects,
+        dt,
+    }
+}
+
 /// Contact forces from the impulses a solver left in the contact state: both solvers
 /// store, per point, the impulse of the last step (CD: the NLGS solution; MD: force ×
 /// dt), so the force is impulse / dt.
-pub fn forces_from_impulses(
-    contacts: &crate::contact::ContactSet,
-    dt: Real,
-    out: &mut Vec<crate::contact::ContactForce>,
-) {
+pub fn forces_from_impulses(contacts: &ContactSet, dt: Real, out: &mut Vec<ContactForce>) {
     out.clear();
-    out.extend(contacts.state.iter().map(|s| crate::contact::ContactForce {
+    out.extend(contacts.state.iter().map(|s| ContactForce {
         normal: s.normal_impulse / dt,
         tangent: s.tangent_impulse / dt,
     }));
 }
 
-impl Integrator for md::MdSolver {
-    fn step(
-        &mut self,
-        world: &mut crate::world::World,
-        contacts: &mut crate::contact::ContactSet,
-        detector: &mut crate::contact::Detector,
-        effects: &crate::effect::Effects,
-    ) -> StepReport {
-        md::MdSolver::step(self, world, contacts, detector, effects)
-    }
-
-    fn contact_forces(
-        &self,
-        _world: &crate::world::World,
-        contacts: &crate::contact::ContactSet,
-        out: &mut Vec<crate::contact::ContactForce>,
-    ) {
-        forces_from_impulses(contacts, self.dt(), out);
-    }
-
-    fn time_step(&self) -> Real {
-        self.dt()
-    }
-
-    fn name(&self) -> &'static str {
-        "md"
-    }
-
-    fn knob(&self, knob: Knob) -> Option<Real> {
-        match knob {
-            Knob::Tolerance => None,
-            Knob::TimeStep => Some(self.dt() / self.contact_time()),
-            Knob::Stiffness => Some(self.params().stiffness_ratio),
-        }
-    }
-
-    fn set_knob(&mut self, knob: Knob, value: Real) -> Result<(), String> {
-        let mut p = *self.params();
-        match knob {
-            Knob::Tolerance => {
-                return Err(
-                    "MD has no solver tolerance (it is explicit): tighten its time step instead"
-                        .into(),
-                );
-            }
-            Knob::TimeStep => p.time_step = md::TimeStep::FractionOfContactTime(value),
-            Knob::Stiffness => p.stiffness_ratio = value,
-        }
-        self.retune(p).map_err(|e| e.to_string())
-    }
-}
-
-/// MD parameters from a scene's settings.
-pub fn md_params(s: &crate::scene::MdSettings) -> md::MdParams {
-    md::MdParams {
-        stiffness_ratio: s.stiffness,
-        damping_ratio: s.damping,
-        tangential_ratio: s.tangential_ratio,
-        time_step: md::TimeStep::FractionOfContactTime(s.time_step_fraction),
-        ..Default::default()
-    }
-}
-
-impl Integrator for cd::CdSolver {
-    fn step(
-        &mut self,
-        world: &mut crate::world::World,
-        contacts: &mut crate::contact::ContactSet,
-        detector: &mut crate::contact::Detector,
-        effects: &crate::effect::Effects,
-    ) -> StepReport {
-        cd::CdSolver::step(self, world, contacts, detector, effects)
-    }
-
-    fn contact_forces(
-        &self,
-        _world: &crate::world::World,
-        contacts: &crate::contact::ContactSet,
-        out: &mut Vec<crate::contact::ContactForce>,
-    ) {
-        forces_from_impulses(contacts, self.step_dt(), out);
-    }
-
-    fn time_step(&self) -> Real {
-        self.params.dt
-    }
-
-    fn name(&self) -> &'static str {
-        "cd"
-    }
-
-    fn knob(&self, knob: Knob) -> Option<Real> {
-        match knob {
-            Knob::Tolerance => Some(self.params.tolerance),
-            Knob::TimeStep => Some(self.params.dt),
-            Knob::Stiffness => None,
-        }
-    }
-
-    fn set_knob(&mut self, knob: Knob, value: Real) -> Result<(), String> {
-        match knob {
-            Knob::Tolerance if value.is_finite() && value > 0.0 && value < 1.0 => {
-                self.params.tolerance = value;
-                Ok(())
-            }
-            Knob::Tolerance => Err(format!(
-                "CD tolerance {value:e} is not allowed: a number in (0, 1)"
-            )),
-            // (choice) CD is unconditionally stable, but a step that moves grains by more
-            // than the alert distance misses contacts: cap dt so that a grain at the
-            // quasi-static speed scale (≈ 1 ⟨d⟩ per t0) moves less than the alert.
-            Knob::TimeStep if value.is_finite() && value > 0.0 && value <= self.params.alert => {
-                self.set_time_step(value);
-                Ok(())
-            }
-            Knob::TimeStep => Err(format!(
-                "CD time step {value:e} is not allowed: a number in (0, {:e}] (t0); beyond the alert distance per step contacts would be missed",
-                self.params.alert
-            )),
-            Knob::Stiffness => {
-                Err("CD particles are rigid: stiffness is an MD knob (switch method with m)".into())
-            }
-        }
-    }
-}
-
-/// CD parameters from a scene's settings (the alert distance and the overlap
-/// correction keep the solver's defaults).
-pub fn cd_params(s: &crate::scene::CdSettings) -> cd::CdParams {
-    cd::CdParams {
-        dt: s.time_step,
-        tolerance: s.tolerance,
-        max_iterations: s.max_iterations,
-        warm_start: s.warm_start,
-        overlap_budget: s.overlap_budget,
-        ..Default::default()
-    }
-}
-
-/// Builds the integrator a scene's method asks for; `Err` says which parameter is
-/// refused and what is allowed.
+/// Builds the integrator a method asks for; `Err` says which parameter is refused and
+/// what is allowed.
 pub fn build(
-    method: &crate::scene::Method,
-    world: &crate::world::World,
+    method: &Method,
+    world: &World,
     pressure: Real,
 ) -> Result<Box<dyn Integrator>, String> {
     match method {
-        crate::scene::Method::Cd(s) => Ok(Box::new(cd::CdSolver::new(cd_params(s)))),
-        crate::scene::Method::Md(s) => md::MdSolver::new(md_params(s), world, pressure)
+        Method::Cd(p) => Ok(Box::new(cd::CdSolver::new(*p))),
+        Method::Md(p) => md::MdSolver::new(*p, world, pressure)
             .map(|m| Box::new(m) as Box<dyn Integrator>)
             .map_err(|e| e.to_string()),
     }

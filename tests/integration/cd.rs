@@ -84,7 +84,7 @@ fn one_body_world(shape: Shape, pos: Vec2, angle: Real) -> World {
         width: 1.0,
         height: 1.0,
     };
-    let mut w = World::from_packing(&p, 1.0, 1);
+    let mut w = grains::sim::world_of(&p, 1.0, 1);
     w.walls[Side::Bottom as usize].coordinate = 0.0;
     w.walls[Side::Left as usize].coordinate = -1e3;
     w.walls[Side::Right as usize].coordinate = 1e3;
@@ -96,7 +96,7 @@ fn disk_packing(n: usize, family: Family, eta: Real, seed: u64) -> World {
     let radii = sample_radii(n, DEFAULT_RMIN, seed).unwrap();
     let dp = deposit(&radii, default_width(&radii)).unwrap();
     let p = inscribe(&dp, family, eta, seed).unwrap();
-    World::from_packing(&p, 1.0, seed)
+    grains::sim::world_of(&p, 1.0, seed)
 }
 
 // ---------------------------------------------------------------- tilted plane
@@ -220,7 +220,7 @@ fn a_column_of_disks_carries_the_weight_above_each_contact() {
         width: 2.0 * r * 1.002,
         height: 2.0 * r * n as Real + 1.0,
     };
-    let world = World::from_packing(&p, 1.0, 1);
+    let world = grains::sim::world_of(&p, 1.0, 1);
     let effects = Effects {
         gravity: Some(Gravity {
             acceleration: Vec2::new(0.0, -1.0),
@@ -282,7 +282,7 @@ fn the_step_control_holds_a_fast_collision_within_the_overlap_budget() {
         height: 10.0,
     };
     let run = |budget: Option<Real>| {
-        let mut world = World::from_packing(&p, 1.0, 1);
+        let mut world = grains::sim::world_of(&p, 1.0, 1);
         world.bodies.velocity[0] = Vec2::new(5.0, 0.0);
         world.bodies.velocity[1] = Vec2::new(-5.0, 0.0);
         let params = CdParams {
@@ -349,7 +349,7 @@ fn a_time_step_change_scales_the_warm_start() {
         tolerance: 1e-8,
         ..CdParams::default()
     };
-    let mut sim = Sim::new(World::from_packing(&p, 1.0, 1), params, effects);
+    let mut sim = Sim::new(grains::sim::world_of(&p, 1.0, 1), params, effects);
     for _ in 0..200 {
         sim.step();
     }
@@ -374,7 +374,8 @@ fn a_time_step_change_scales_the_warm_start() {
         assert_eq!(w.0, 0.5 * s);
     }
     let out = sim.solver.solve();
-    sim.solver.finish(&mut sim.world, &mut sim.contacts, out);
+    sim.solver
+        .finish(&mut sim.world, &mut sim.contacts, out, &sim.effects);
     let scaled = out.iterations;
     let not_scaled = unscaled.step().iterations;
     eprintln!("sweeps after halving dt: {scaled} with the scaled warm start, {not_scaled} without");

@@ -202,7 +202,7 @@ fn world_of(bodies: &[(Shape, Vec2, Real)], width: Real, height: Real) -> World 
         width,
         height,
     };
-    World::from_packing(&p, 1.0, 1)
+    grains::sim::world_of(&p, 1.0, 1)
 }
 
 fn feature_a(p: &ContactPoint) -> usize {

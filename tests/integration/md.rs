@@ -7,10 +7,11 @@ use grains::contact::{ContactSet, Detector};
 use grains::effect::{Effects, Friction, Gravity};
 use grains::law::md::restitution;
 use grains::math::{PI, Real, Vec2};
+use grains::measure::kinetic_energy;
 use grains::packing::{DEFAULT_RMIN, Packing, default_width, deposit, inscribe, sample_radii};
 use grains::shape::{Family, Geometry, Shape};
 use grains::solver::StepReport;
-use grains::solver::md::{MdParams, MdSolver, TimeStep, kinetic_energy};
+use grains::solver::md::{MdParams, MdSolver};
 use grains::world::{Drive, Side, World};
 
 /// A world of the given particles inside walls `[left, right] × [bottom, top]`,
@@ -24,7 +25,7 @@ fn world_of(shapes: Vec<Shape>, centres: Vec<Vec2>, angles: Vec<Real>, frame: [R
         width: right - left,
         height: top - bottom,
     };
-    let mut w = World::from_packing(&p, 1.0, 0);
+    let mut w = grains::sim::world_of(&p, 1.0, 0);
     w.walls[Side::Left as usize].coordinate = left;
     w.walls[Side::Right as usize].coordinate = right;
     w.walls[Side::Bottom as usize].coordinate = bottom;
@@ -39,7 +40,7 @@ fn disk(r: Real) -> Shape {
 fn params(zeta: Real, fraction: Real) -> MdParams {
     MdParams {
         damping_ratio: zeta,
-        time_step: TimeStep::FractionOfContactTime(fraction),
+        time_step_fraction: fraction,
         ..MdParams::default()
     }
 }
@@ -97,7 +98,7 @@ pub fn md_compaction(
     let radii = sample_radii(n, DEFAULT_RMIN, seed).unwrap();
     let reference = deposit(&radii, default_width(&radii)).unwrap();
     let packing = inscribe(&reference, family, eta, seed).unwrap();
-    let mut world = World::from_packing(&packing, 1.0, seed);
+    let mut world = grains::sim::world_of(&packing, 1.0, seed);
     world.walls[Side::Right as usize].drive = Drive::Pressure(p0);
     world.walls[Side::Top as usize].drive = Drive::Pressure(p0);
     let effects = Effects {

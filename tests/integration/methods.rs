@@ -1,7 +1,8 @@
 //! CD against MD: the same scene run with both methods must give the same packing.
 
-use grains::scene::{MdSettings, Method, Scene};
+use grains::scene::{Method, Scene};
 use grains::sim::Simulation;
+use grains::solver::md::MdParams;
 
 /// Compacts frictionless disks with the benchmark scene's compaction phase (CD time
 /// step 2e-2, default tolerance) with N particles and the given method until its end
@@ -38,8 +39,8 @@ fn cd_and_md_compactions_agree_on_rho_and_z() {
     let cd = compact(500, Scene::builtin("biaxial").unwrap().method);
     let md = compact(
         500,
-        Method::Md(MdSettings {
-            stiffness: 1e4,
+        Method::Md(MdParams {
+            stiffness_ratio: 1e4,
             ..Default::default()
         }),
     );

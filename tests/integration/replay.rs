@@ -37,7 +37,8 @@ const POLICY: RecordPolicy = RecordPolicy {
 fn record(dir: &Path) -> Vec<(u64, u64)> {
     let scene = small_scene();
     let mut sim = Simulation::new(&scene).unwrap();
-    let mut rec = Recording::create(dir, &mut sim, rayon::current_num_threads(), POLICY).unwrap();
+    let mut rec =
+        Recording::create(dir, &scene, &mut sim, rayon::current_num_threads(), POLICY).unwrap();
     let mut hashes = vec![(0, Replayable::state_hash(&sim))];
     let act = |sim: &mut Simulation, rec: &mut Recording, a: Action| {
         sim.apply(a).unwrap();
@@ -316,7 +317,8 @@ fn the_explorer_worker_records_its_session_and_w_says_where() {
     use std::time::{Duration, Instant};
     let dir = temp("explorer");
     let scene = small_scene();
-    let engine = RecordedSimulation::start(Simulation::new(&scene).unwrap(), &dir, POLICY).unwrap();
+    let engine =
+        RecordedSimulation::start(&scene, Simulation::new(&scene).unwrap(), &dir, POLICY).unwrap();
     let settings = app::WorkerSettings {
         speed: 50,
         ..Default::default()

@@ -763,7 +763,7 @@ fn compacted_disks() -> (Simulation, u64) {
         let mut scene = Scene::builtin("compaction").unwrap();
         scene.n = 150;
         if let grains::scene::Method::Cd(s) = &mut scene.method {
-            s.time_step = 2e-2;
+            s.dt = 2e-2;
         }
         let mut sim = Simulation::new(&scene).unwrap();
         sim.start_compaction();

@@ -58,7 +58,7 @@ impl Toy {
             height: 3.0,
         };
         Toy {
-            world: World::from_packing(&p, 1.0, scene.seed),
+            world: grains::sim::world_of(&p, 1.0, scene.seed),
             contacts: ContactSet::default(),
             phase: None,
             scene_phase: scene.phases[0],

@@ -282,7 +282,7 @@ fn outlines_export_one_polygon_per_particle_on_its_boundary() {
     let reference = deposit(&radii, default_width(&radii)).unwrap();
     for (family, eta) in [(Family::Trimer, 0.3), (Family::RoundedRectangle, 0.4)] {
         let packing = inscribe(&reference, family, eta, 2).unwrap();
-        let world = World::from_packing(&packing, 1.0, 2);
+        let world = grains::sim::world_of(&packing, 1.0, 2);
         let data = StateOverlay::compute(&world, &ContactSet::default(), &[], &Default::default());
         let mut bytes = Vec::new();
         vtk::write_outlines(&mut bytes, &world, &data, "outlines").unwrap();

@@ -1,0 +1,101 @@
+//! What a simulation is given: the packing to prepare, the method with its validated
+//! parameters, the material and the phases with their effects and end criteria. Plain
+//! values, checked by whoever builds them (`scene` validates a file into them); this
+//! module reads no file.
+
+use crate::effect::Effects;
+use crate::math::Real;
+use crate::shape::Family;
+use crate::solver::Method;
+use serde::{Deserialize, Serialize};
+
+/// The configuration of a simulation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Config {
+    /// Family.
+    pub family: Family,
+    /// η.
+    pub eta: Real,
+    /// Number of particles.
+    pub n: usize,
+    /// Seed.
+    pub seed: u64,
+    /// Smallest radius (length).
+    pub rmin: Real,
+    /// Method and parameters.
+    pub method: Method,
+    /// Confining pressure p0 (force / length).
+    pub pressure: Real,
+    /// Areal density ρs.
+    pub density: Real,
+    /// Dynamic phases in order.
+    pub phases: Vec<Phase>,
+}
+
+/// What a dynamic phase does to the walls.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum PhaseKind {
+    /// Isotropic compaction: (choice) bottom and left walls fixed, top and right pushed
+    /// by p0 × their length — for a frame without gravity equivalent to four pressure
+    /// walls, and free of the rigid drift of the whole frame.
+    Compaction,
+    /// Biaxial shear: bottom fixed, top moving down at `ε̇ H0`, (choice) left fixed and
+    /// right pushed by p0 (the lateral stress is then p0 on both sides).
+    Shear {
+        /// Inertial number `I = ε̇ ⟨d⟩ √(ρs/p0)` of the imposed rate.
+        inertial_number: Real,
+    },
+}
+
+impl PhaseKind {
+    /// "compaction" or "shear".
+    pub fn name(&self) -> &'static str {
+        match self {
+            PhaseKind::Compaction => "compaction",
+            PhaseKind::Shear { .. } => "shear",
+        }
+    }
+}
+
+/// When a phase ends.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct EndCriteria {
+    /// Compaction: Ek / (N p0 ⟨d⟩²) below this (default 1e-6: grains then move at
+    /// ~1e-3 ⟨d⟩/t0, the velocity noise CD leaves at its default tolerance — measured:
+    /// N = 1000 disks sit at 1e-7 with ρ constant to 1e-6 for thousands of t0).
+    pub kinetic_energy: Real,
+    /// Compaction: |Δρ| / ρ over `window` below this (default 1e-4).
+    pub packing_fraction_change: Real,
+    /// Compaction: check window (t0, default 2).
+    pub window: Real,
+    /// Shear: final vertical strain (default 0.3).
+    pub vertical_strain: Real,
+    /// Hard cap on the phase's steps (default 10 000 000: MD at the default kn/p0 = 1e5
+    /// needs about 1.2e6 steps for the benchmark's shear to ε_yy = 0.3 at N = 1 000;
+    /// a compaction that creeps instead of coming to rest is better cut by
+    /// `grains run --max-steps`).
+    pub max_steps: u64,
+}
+
+impl Default for EndCriteria {
+    fn default() -> Self {
+        EndCriteria {
+            kinetic_energy: 1e-6,
+            packing_fraction_change: 1e-4,
+            window: 2.0,
+            vertical_strain: 0.3,
+            max_steps: 10_000_000,
+        }
+    }
+}
+
+/// A validated dynamic phase.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Phase {
+    /// What it does.
+    pub kind: PhaseKind,
+    /// Its effects (wall drives are always on in a phase).
+    pub effects: Effects,
+    /// When it ends.
+    pub end: EndCriteria,
+}
