@@ -258,11 +258,8 @@ impl Detector {
         // Walls: four half-planes; a particle is tested against a wall only when its
         // circumscribed circle comes within `alert` of the wall line.
         for w in &world.walls {
-            let m = w.side.inward_normal();
-            let ax = w.side.axis();
             for i in 0..b.len() {
-                let s = (b.position[i][ax] - w.coordinate) * m[ax];
-                if s - b.shape[i].circumradius() < alert {
+                if narrow::wall_distance(b.position[i], w) - b.shape[i].circumradius() < alert {
                     narrow::collide_wall_prim(
                         &self.placed[i],
                         w,
