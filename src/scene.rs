@@ -267,16 +267,73 @@ pub struct EndSpec {
 // ---------------------------------------------------------------- the validated scene
 
 /// A validated scene: a named simulation configuration. It reads as its configuration
-/// (`scene.n`, `scene.phases`, ...) through `Deref`.
+/// (`scene.n`, `scene.phases`, ...) through `Deref`. Serialised (a session's manifest)
+/// as one flat table, name and description beside the configuration's keys.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(from = "FlatScene", into = "FlatScene")]
 pub struct Scene {
     /// Name.
     pub name: String,
     /// What it is for.
     pub description: String,
     /// What the simulation is given.
-    #[serde(flatten)]
     pub config: Config,
+}
+
+/// The serialised form of [`Scene`]: flat, as manifests have always held it. (Not
+/// `#[serde(flatten)]`, which would lose the key path in a bad manifest's error.)
+#[derive(Clone, Serialize, Deserialize)]
+struct FlatScene {
+    name: String,
+    description: String,
+    family: Family,
+    eta: Real,
+    n: usize,
+    seed: u64,
+    rmin: Real,
+    method: Method,
+    pressure: Real,
+    density: Real,
+    phases: Vec<Phase>,
+}
+
+impl From<FlatScene> for Scene {
+    fn from(f: FlatScene) -> Scene {
+        Scene {
+            name: f.name,
+            description: f.description,
+            config: Config {
+                family: f.family,
+                eta: f.eta,
+                n: f.n,
+                seed: f.seed,
+                rmin: f.rmin,
+                method: f.method,
+                pressure: f.pressure,
+                density: f.density,
+                phases: f.phases,
+            },
+        }
+    }
+}
+
+impl From<Scene> for FlatScene {
+    fn from(s: Scene) -> FlatScene {
+        let c = s.config;
+        FlatScene {
+            name: s.name,
+            description: s.description,
+            family: c.family,
+            eta: c.eta,
+            n: c.n,
+            seed: c.seed,
+            rmin: c.rmin,
+            method: c.method,
+            pressure: c.pressure,
+            density: c.density,
+            phases: c.phases,
+        }
+    }
 }
 
 impl std::ops::Deref for Scene {
@@ -324,6 +381,97 @@ impl Scene {
     /// "cd" or "md".
     pub fn method_name(&self) -> &'static str {
         self.method.name()
+    }
+}
+
+impl Scene {
+    /// The scene as a file with every key written out (defaults included), in a fixed
+    /// order: validating it gives this scene back. Its text ([`Scene::to_toml`]) is the
+    /// canonical form that names a study's case.
+    pub fn to_spec(&self) -> SceneSpec {
+        let (kind, cd, md) = match self.method {
+            Method::Cd(p) => (
+                "cd",
+                Some(CdSpec {
+                    time_step: Some(p.dt),
+                    tolerance: Some(p.tolerance),
+                    max_iterations: Some(p.max_iterations as i64),
+                    warm_start: Some(p.warm_start),
+                    overlap_budget: p.overlap_budget,
+                }),
+                None,
+            ),
+            Method::Md(p) => (
+                "md",
+                None,
+                Some(MdSpec {
+                    stiffness: Some(p.stiffness_ratio),
+                    damping: Some(p.damping_ratio),
+                    tangential_ratio: Some(p.tangential_ratio),
+                    time_step_fraction: Some(p.time_step_fraction),
+                }),
+            ),
+        };
+        SceneSpec {
+            name: self.name.clone(),
+            description: self.description.clone(),
+            packing: PackingSpec {
+                family: self.family.letter().to_string(),
+                eta: Some(toml::Value::Float(self.eta)),
+                n: self.n as i64,
+                seed: self.seed as i64,
+                rmin: Some(self.rmin),
+            },
+            method: MethodSpec {
+                kind: kind.to_string(),
+                cd,
+                md,
+            },
+            material: MaterialSpec {
+                pressure: self.pressure,
+                density: self.density,
+            },
+            phases: self.phases.iter().map(PhaseSpec::of).collect(),
+        }
+    }
+
+    /// [`Scene::to_spec`] as TOML text (floats in round-trip form).
+    pub fn to_toml(&self) -> String {
+        // Serialising plain strings, numbers and tables cannot fail.
+        toml::to_string(&self.to_spec()).unwrap_or_default()
+    }
+}
+
+impl PhaseSpec {
+    /// The file form of a validated phase, every key written.
+    fn of(p: &Phase) -> PhaseSpec {
+        let (kind, inertial_number) = match p.kind {
+            PhaseKind::Compaction => ("compaction", None),
+            PhaseKind::Shear { inertial_number } => ("shear", Some(inertial_number)),
+        };
+        let e = &p.effects;
+        PhaseSpec {
+            kind: kind.to_string(),
+            effects: EffectsSpec {
+                friction: e.friction.map(|f| FrictionSpec {
+                    particle: f.particle,
+                    wall: f.wall,
+                }),
+                gravity: e.gravity.map(|g| GravitySpec {
+                    x: g.acceleration.x,
+                    y: g.acceleration.y,
+                }),
+                damping: e.damping.map(|d| DampingSpec { rate: d.rate }),
+            },
+            inertial_number,
+            end: EndSpec {
+                kinetic_energy: Some(p.end.kinetic_energy),
+                packing_fraction_change: Some(p.end.packing_fraction_change),
+                window: Some(p.end.window),
+                vertical_strain: Some(p.end.vertical_strain),
+                max_steps: Some(p.end.max_steps as i64),
+            },
+        }
     }
 }
 
@@ -669,6 +817,17 @@ impl PhaseSpec {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_canonical_text_validates_back_into_the_same_scene() {
+        for (name, _) in BUILTIN {
+            let scene = Scene::builtin(name).unwrap();
+            let text = scene.to_toml();
+            let back = Scene::from_toml(&text, "canonical").unwrap();
+            assert_eq!(back, scene, "{name}:\n{text}");
+            assert_eq!(back.to_toml(), text, "{name}: not a fixed point");
+        }
+    }
 
     #[test]
     fn builtin_scenes_are_valid() {

@@ -55,3 +55,65 @@ fn cd_and_md_compactions_agree_on_rho_and_z() {
     assert!((cd.0 - md.0).abs() < 0.01, "ρ: CD {} vs MD {}", cd.0, md.0);
     assert!((cd.1 - md.1).abs() < 0.3, "Z: CD {} vs MD {}", cd.1, md.1);
 }
+
+/// Regression (issue 15): the step report's effect mask is decided once from the
+/// validated effects, so both methods report the same mask for the same scene — CD
+/// used to report friction only when μ > 0 and MD whenever it was declared. A declared
+/// friction with μ = 0 is no friction; gravity, damping and wall drives are reported
+/// where declared.
+#[test]
+fn cd_and_md_report_the_same_effects_for_the_same_scene() {
+    use grains::effect::EffectMask;
+    let text = r#"
+name = "masks"
+[packing]
+family = "A"
+eta = 0.3
+n = 40
+[method]
+kind = "cd"
+[[phase]]
+kind = "compaction"
+[phase.effects]
+friction = { particle = 0.0, wall = 0.0 }
+gravity = { x = 0.0, y = -1.0 }
+damping = { rate = 1.0 }
+[[phase]]
+kind = "shear"
+[phase.effects]
+friction = { particle = 0.5, wall = 0.0 }
+"#;
+    let cd = Scene::from_toml(text, "masks.toml").unwrap();
+    let mut md = cd.clone();
+    md.method = Method::Md(MdParams::default());
+    let masks = |scene: &Scene| -> Vec<EffectMask> {
+        let mut sim = Simulation::new(scene).unwrap();
+        let mut out = Vec::new();
+        for phase in scene.phases.clone() {
+            sim.start_phase(phase);
+            for _ in 0..3 {
+                out.push(sim.step().effects);
+            }
+        }
+        out
+    };
+    let (cd_masks, md_masks) = (masks(&cd), masks(&md));
+    assert_eq!(
+        cd_masks, md_masks,
+        "CD and MD report different effect masks"
+    );
+    let compaction = cd_masks[0];
+    assert!(
+        !compaction.contains(EffectMask::FRICTION),
+        "μ = 0 reported as friction"
+    );
+    for e in [
+        EffectMask::GRAVITY,
+        EffectMask::DAMPING,
+        EffectMask::WALL_DRIVES,
+    ] {
+        assert!(compaction.contains(e), "{:?} missing", e.names());
+    }
+    let shear = cd_masks[3];
+    assert_eq!(shear.names(), vec!["friction", "wall-drives"]);
+}
