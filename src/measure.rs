@@ -521,6 +521,66 @@ impl Gauges {
     }
 }
 
+/// The isostatic count of a frictionless packing (PROTOCOL.md §5, Roux 2000): a rigid
+/// frictionless packing at equilibrium has as many independent contact constraints as
+/// degrees of freedom, so `ratio → 1` (below 1 for hypostatic shapes such as B).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct IsostaticCount {
+    /// Force-bearing contact points of the non-rattlers, particle–particle plus
+    /// particle–wall (a side-to-side contact counts two).
+    pub contacts: usize,
+    /// Cycles of side-to-side contacts, each one dependent constraint (see
+    /// [`Network::flush_cycles`]; hexagons with sides at multiples of 60° close many).
+    pub flush_cycles: usize,
+    /// Independent constraints: `contacts − flush_cycles`.
+    pub independent: usize,
+    /// Degrees of freedom they block: 2 per non-rattler disk (a frictionless disk's
+    /// spin is free and touches nothing) or 3 per other non-rattler, plus one per
+    /// pressure-driven wall.
+    pub dof: usize,
+    /// `independent / dof`.
+    pub ratio: Real,
+    /// Non-rattlers held between parallel faces, each free to slide along them: one
+    /// degree of freedom that no contact blocks, so one missing constraint each (see
+    /// [`Network::sliders`]). Elongated hexagons (D) have many.
+    pub sliders: usize,
+}
+
+impl IsostaticCount {
+    /// Counts a state: `forces[k]` belongs to `contacts.points[k]`, `opts` decide the
+    /// force-bearing contacts and the rattlers. A packing of disks only counts 2
+    /// degrees of freedom per grain.
+    pub fn of(
+        world: &World,
+        contacts: &ContactSet,
+        forces: &[ContactForce],
+        opts: &NetworkOptions,
+    ) -> IsostaticCount {
+        let net = network(world, contacts, forces, opts);
+        let disks = world
+            .bodies
+            .shape
+            .iter()
+            .all(|s| s.family() == crate::shape::Family::Disk);
+        let walls = world
+            .walls
+            .iter()
+            .filter(|w| matches!(w.drive, crate::world::Drive::Pressure(_)))
+            .count();
+        let contacts = net.particle_points + net.wall_points;
+        let independent = contacts - net.flush_cycles;
+        let dof = if disks { 2 } else { 3 } * net.active_particles + walls;
+        IsostaticCount {
+            contacts,
+            flush_cycles: net.flush_cycles,
+            independent,
+            dof,
+            ratio: independent as Real / dof.max(1) as Real,
+            sliders: net.sliders,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
