@@ -22,5 +22,6 @@ pub mod session;
 pub mod shape;
 pub mod sim;
 pub mod solver;
+pub mod study;
 pub mod ui;
 pub mod world;

@@ -1,5 +1,6 @@
-//! The `grains` binary: parse, dispatch, print errors. Exit codes: 0 success, 1 a
-//! failure while working, 2 bad input (a value, a file, a terminal that cannot be used).
+//! The `grains` binary: parse, dispatch, print errors with their causes. Exit codes: 0
+//! success, 1 a failure while working, 2 bad input (a value, a file, a terminal that
+//! cannot be used), as the error's kind says.
 
 use clap::Parser;
 use grains::cli::{Cli, run};
@@ -37,7 +38,24 @@ fn main() {
         }
     };
     if let Err(e) = run(cli) {
-        eprintln!("error: {e}");
+        eprintln!("error: {}", with_causes(&e));
         std::process::exit(e.exit_code());
     }
+}
+
+/// The error's message followed by its causes, on one line. Some layers already write
+/// their cause into their own message (an io error, a parser's message): a cause whose
+/// text is already there is not repeated.
+fn with_causes(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        let more = c.to_string();
+        if !text.contains(&more) {
+            text.push_str(": ");
+            text.push_str(&more);
+        }
+        cause = c.source();
+    }
+    text
 }

@@ -118,8 +118,8 @@ impl Engine for Box<dyn Engine> {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum EngineError {
     /// The scene could not be turned into a simulation.
-    #[error("cannot start the simulation: {0}")]
-    Build(String),
+    #[error("cannot start the simulation")]
+    Build(#[source] crate::sim::SimError),
 }
 
 impl Engine for Simulation {
@@ -145,7 +145,7 @@ impl Engine for Simulation {
 pub fn build(scene: &Scene) -> Result<Box<dyn Engine>, EngineError> {
     Simulation::new(scene)
         .map(|s| Box::new(s) as Box<dyn Engine>)
-        .map_err(|e| EngineError::Build(e.to_string()))
+        .map_err(EngineError::Build)
 }
 
 /// The live simulation recording its session as it runs (see [`Recording`]): each

@@ -784,11 +784,7 @@ fn receive(m: &mut Model, up: WorkerUpdate) {
     if up.commands_seen >= m.commands_sent {
         m.family = up.snapshot.family;
         m.eta = up.snapshot.eta;
-        m.method = if up.snapshot.method == "md" {
-            MethodKind::Md
-        } else {
-            MethodKind::Cd
-        };
+        m.method = up.snapshot.method;
         m.knobs = up.snapshot.knobs.clone();
     }
     if up.chart_reset {
@@ -813,7 +809,7 @@ fn receive(m: &mut Model, up: WorkerUpdate) {
     }
     let was_done = m.latest.as_ref().is_some_and(|l| l.phase_done);
     if up.phase_done && !was_done && m.replay.is_none() {
-        let next = if up.snapshot.phase == "shear" {
+        let next = if up.snapshot.phase == crate::sim::PhaseName::Shear {
             "c compacts again, ↑ ↓ → ← change the packing"
         } else {
             "s shears, ↑ ↓ → ← change the packing"
@@ -978,9 +974,9 @@ pub fn state_caption(s: &Snapshot, g: &Gauges, note: String) -> Caption {
         family: Some(s.family),
         eta: (s.family != Family::Disk).then_some(s.eta),
         particles: Some(s.shapes.len()),
-        method: Some(s.method.to_uppercase()),
+        method: Some(s.method.name().to_uppercase()),
         phase: Some(s.phase.to_string()),
-        strain: (s.phase == "shear").then_some(s.strains.yy),
+        strain: (s.phase == crate::sim::PhaseName::Shear).then_some(s.strains.yy),
         sin_phi: Some(g.sin_phi),
         rho: Some(g.packing_fraction),
         z: Some(g.z),

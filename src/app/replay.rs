@@ -19,9 +19,12 @@
 use super::engine::{Engine, Position};
 use crate::measure::Gauges;
 use crate::scene::{PhaseKind, Scene};
-use crate::session::{Entry, GaugeTable, LogProblem, SessionError, SessionReader, read_gauges};
-use crate::sim::{Action, Simulation, Snapshot};
+use crate::session::{
+    GaugeTable, LogProblem, SessionError, SessionReader, Visit, read_gauges, walk,
+};
+use crate::sim::{Action, SimError, Simulation, Snapshot};
 use crate::solver::StepReport;
+use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 
 /// Why a session cannot be replayed in the explorer. Every message names the file.
@@ -44,12 +47,13 @@ pub enum ReplayError {
         last: usize,
     },
     /// The manifest's scene does not build.
-    #[error("session manifest '{file}': cannot build its scene: {why}")]
+    #[error("session manifest '{}': cannot build its scene", .file.display())]
     Scene {
         /// The manifest file.
         file: PathBuf,
-        /// The simulation's message.
-        why: String,
+        /// Why.
+        #[source]
+        source: SimError,
     },
 }
 
@@ -75,11 +79,9 @@ pub struct ReplayEngine {
     sim: Simulation,
     /// `reader.entries()[..applied]` have had their actions applied to `sim`.
     applied: usize,
-    /// Entry index of each frame.
-    frame_entry: Vec<usize>,
-    /// For each frame, the step of the last action before it that starts a new curve
-    /// (any action but a knob change, as in the live explorer).
-    curve_start: Vec<Option<u64>>,
+    /// The step of the last action among those applied that starts a new curve (any
+    /// action but a knob change, as in the live explorer).
+    curve_start: Option<u64>,
     index: usize,
     table: GaugeTable,
     gauges: Gauges,
@@ -136,28 +138,11 @@ impl ReplayEngine {
             }
         };
         let sim = fresh(&reader)?;
-        let mut frame_entry = Vec::with_capacity(count);
-        let mut curve_start = Vec::with_capacity(count);
-        let mut last_start = None;
-        for (i, e) in reader.entries().iter().enumerate() {
-            match e {
-                Entry::Frame(_) => {
-                    frame_entry.push(i);
-                    curve_start.push(last_start);
-                }
-                Entry::Action { action, step, .. } => {
-                    if !matches!(action, Action::SetKnob(..)) {
-                        last_start = Some(*step);
-                    }
-                }
-            }
-        }
         let mut engine = ReplayEngine {
             reader,
             sim,
             applied: 0,
-            frame_entry,
-            curve_start,
+            curve_start: None,
             index: 0,
             table,
             gauges: Gauges::default(),
@@ -197,7 +182,7 @@ impl ReplayEngine {
     }
 
     fn count(&self) -> usize {
-        self.frame_entry.len()
+        self.reader.frames().len()
     }
 
     /// Shows frame `k` (clamped to the last): decodes it, brings the settings to those
@@ -206,35 +191,35 @@ impl ReplayEngine {
     fn goto(&mut self, k: usize) -> Result<(), String> {
         let k = k.min(self.count() - 1);
         let frame = self.reader.frame(k).map_err(|e| e.to_string())?;
-        let pos = self.frame_entry[k];
+        let pos = self.reader.frame_position(k);
         let entries = self.reader.entries();
         if pos < self.applied
             && entries[pos..self.applied]
                 .iter()
-                .any(|e| matches!(e, Entry::Action { .. }))
+                .any(|e| matches!(e, crate::session::Entry::Action { .. }))
         {
             // Settings cannot be undone: start again from the scene.
             self.sim = fresh(&self.reader).map_err(|e| e.to_string())?;
             self.applied = 0;
+            self.curve_start = None;
         }
-        for e in &entries[self.applied.min(pos)..pos] {
-            if let Entry::Action {
-                step,
-                action,
-                offset,
-            } = e
-            {
-                self.sim.apply(*action).map_err(|why| {
-                    SessionError::Replay {
-                        file: self.reader.log_path().to_path_buf(),
-                        offset: *offset,
-                        step: *step,
-                        reason: why.to_string(),
-                    }
-                    .to_string()
-                })?;
-            }
-        }
+        let mut curve_start = self.curve_start;
+        walk(
+            &self.reader,
+            &mut self.sim,
+            self.applied.min(pos)..pos,
+            false,
+            |_, v| {
+                if let Visit::Action { step, action } = v
+                    && !matches!(action, Action::SetKnob(..))
+                {
+                    curve_start = Some(step);
+                }
+                Ok::<_, SessionError>(ControlFlow::Continue(()))
+            },
+        )
+        .map_err(|e| e.to_string())?;
+        self.curve_start = curve_start;
         self.applied = pos;
         self.sim.restore(frame.world, frame.contacts, frame.phase);
         self.index = k;
@@ -248,9 +233,9 @@ impl ReplayEngine {
 
 /// A fresh simulation of the session's scene.
 fn fresh(reader: &SessionReader) -> Result<Simulation, ReplayError> {
-    Simulation::new(&reader.manifest().scene).map_err(|e| ReplayError::Scene {
+    Simulation::new(&reader.manifest().scene).map_err(|source| ReplayError::Scene {
         file: reader.dir().join(crate::session::MANIFEST_FILE),
-        why: e.to_string(),
+        source,
     })
 }
 
@@ -325,7 +310,7 @@ impl Engine for ReplayEngine {
             return Some(Vec::new());
         }
         let step = self.sim.world().step;
-        let from = self.curve_start[self.index];
+        let from = self.curve_start;
         let mut points = Vec::new();
         // The curve starts at the state the shear started from, at zero strain.
         if let Some(row) = from.and_then(|s| self.table.at(s)) {
@@ -377,9 +362,9 @@ mod tests {
         // The demo starts compaction at step 0 and shear after its compaction frames.
         let last = ReplayEngine::open(&demo(), None).unwrap().info().frames - 1;
         let mut e = ReplayEngine::open(&demo(), Some(last)).unwrap();
-        assert_eq!(e.snapshot().phase, "shear");
+        assert_eq!(e.snapshot().phase.name(), "shear");
         e.seek(3).unwrap();
-        assert_eq!(e.snapshot().phase, "compaction");
+        assert_eq!(e.snapshot().phase.name(), "compaction");
         assert!(e.chart().unwrap().is_empty(), "no curve in compaction");
         e.seek(last).unwrap();
         let c = e.chart().unwrap();

@@ -9,12 +9,19 @@
 //! commands between steps, so a key reaches the simulation after at most one step; a
 //! command handled between batches is published at once, and the next batch waits for
 //! the end of the period (so a replay shows the frame it was sent to before playing on,
-//! and the pace stays the one asked for). This module knows nothing about terminals.
+//! and the pace stays the one asked for). A batch is one run of the run loop
+//! ([`drive`]): until `speed` steps, the end of the period or the phase's end, or a
+//! command waiting (an observer that looks at the channel after each step). This
+//! module knows nothing about terminals.
 
 use super::engine::{Engine, Position};
 use crate::measure::Gauges;
-use crate::sim::{Action, Snapshot};
+use crate::sim::run::{DriveError, Observer, StepError, Stepper, Until, drive};
+use crate::sim::{Action, PhaseName, Snapshot};
+use crate::solver::StepReport;
 use std::collections::VecDeque;
+use std::convert::Infallible;
+use std::ops::ControlFlow;
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender, TryRecvError};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
@@ -230,7 +237,7 @@ struct Loop<E> {
     seen: u64,
     notes: Vec<Note>,
     chart_reset: bool,
-    last_phase: &'static str,
+    last_phase: Option<PhaseName>,
 }
 
 impl<E: Engine> Loop<E> {
@@ -251,7 +258,7 @@ impl<E: Engine> Loop<E> {
             seen: 0,
             notes: Vec::new(),
             chart_reset: true,
-            last_phase: "",
+            last_phase: None,
         }
     }
 
@@ -318,16 +325,16 @@ impl<E: Engine> Loop<E> {
         let snapshot = self.engine.snapshot();
         let gauges = self.engine.gauges();
         let phase_done = self.engine.phase_done();
-        if snapshot.phase != self.last_phase {
+        if self.last_phase != Some(snapshot.phase) {
             self.chart_reset = true;
-            self.last_phase = snapshot.phase;
+            self.last_phase = Some(snapshot.phase);
         }
         let mut chart = Vec::new();
         if let Some(whole) = self.engine.chart() {
             // The engine knows the whole curve: it replaces what the UI has.
             chart = whole;
             self.chart_reset = true;
-        } else if snapshot.phase == "shear" {
+        } else if snapshot.phase == PhaseName::Shear {
             chart.push((snapshot.strains.q, gauges.sin_phi));
         }
         let position = self.engine.position();
@@ -402,31 +409,30 @@ impl<E: Engine> Loop<E> {
             }
             let start = now;
             next = start + self.settings.frame;
-            let mut steps = 0u32;
-            while steps < self.settings.speed && start.elapsed() < self.settings.frame {
-                let report = self.engine.step();
-                steps += 1;
-                if report.non_finite {
-                    self.stopped = true;
-                    self.notes.push(Note::Trouble(format!(
-                        "non-finite values at step {}: stepping stopped (change η, the \
-                         method or a knob to go on)",
-                        report.step
-                    )));
-                    break;
-                }
-                if self.engine.phase_done() {
-                    break;
-                }
-                // A command waiting is handled before the next step.
-                match self.rx.try_recv() {
-                    Ok(c) => {
-                        self.pending.push_back(c);
-                        break;
-                    }
-                    Err(TryRecvError::Empty) => {}
-                    Err(TryRecvError::Disconnected) => return,
-                }
+            let mut batch = Batch {
+                engine: &mut self.engine,
+                steps: 0,
+                last_step: 0,
+            };
+            let mut waiting = Waiting {
+                rx: &self.rx,
+                pending: &mut self.pending,
+                disconnected: false,
+            };
+            let until = Until::steps(u64::from(self.settings.speed))
+                .or_deadline(next)
+                .or_phase_end();
+            let ran = drive(&mut batch, until, &mut [&mut waiting]);
+            let steps = batch.steps;
+            if waiting.disconnected {
+                return;
+            }
+            if let Err(DriveError::Step(StepError::NonFinite { step })) = ran {
+                self.stopped = true;
+                self.notes.push(Note::Trouble(format!(
+                    "non-finite values at step {step}: stepping stopped (change η, the \
+                     method or a knob to go on)"
+                )));
             }
             let elapsed = start.elapsed();
             let ms = elapsed.as_secs_f64() * 1e3 / steps.max(1) as f64;
@@ -442,5 +448,58 @@ impl<E: Engine> Loop<E> {
                 }
             }
         }
+    }
+}
+
+/// The engine as the run loop steps it in one batch, counting the steps.
+struct Batch<'a, E> {
+    engine: &'a mut E,
+    steps: u32,
+    last_step: u64,
+}
+
+impl<E: Engine> Stepper for Batch<'_, E> {
+    fn step(&mut self) -> StepReport {
+        let r = self.engine.step();
+        self.steps += 1;
+        self.last_step = r.step;
+        r
+    }
+
+    /// The last report's step (0 before the first): a batch never drives to a step.
+    fn current_step(&self) -> u64 {
+        self.last_step
+    }
+
+    fn phase_ended(&self) -> bool {
+        self.engine.phase_done()
+    }
+}
+
+/// Stops a batch after a step when a command is waiting, so that it is handled before
+/// the next step; notes a closed channel (the UI is gone).
+struct Waiting<'a> {
+    rx: &'a Receiver<Command>,
+    pending: &'a mut VecDeque<Command>,
+    disconnected: bool,
+}
+
+impl<E: Engine> Observer<Batch<'_, E>, Infallible> for Waiting<'_> {
+    fn observe(
+        &mut self,
+        _: &mut Batch<'_, E>,
+        _: &StepReport,
+    ) -> Result<ControlFlow<()>, Infallible> {
+        Ok(match self.rx.try_recv() {
+            Ok(c) => {
+                self.pending.push_back(c);
+                ControlFlow::Break(())
+            }
+            Err(TryRecvError::Empty) => ControlFlow::Continue(()),
+            Err(TryRecvError::Disconnected) => {
+                self.disconnected = true;
+                ControlFlow::Break(())
+            }
+        })
     }
 }

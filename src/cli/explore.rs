@@ -58,18 +58,13 @@ pub fn run(a: ExploreArgs) -> Result<(), CliError> {
     let scene = scene_of(&a)?;
     require_terminal()?;
     if a.no_record {
-        let engine =
-            app::build(&scene).map_err(|e: EngineError| CliError::Failed(e.to_string()))?;
+        let engine = app::build(&scene)?;
         return run_engine(&scene, engine, &a, None);
     }
-    let sim = crate::sim::Simulation::new(&scene)
-        .map_err(|e| CliError::Failed(format!("cannot start the simulation: {e}")))?;
+    let sim = crate::sim::Simulation::new(&scene).map_err(EngineError::Build)?;
     let dir = crate::session::new_session_dir(&a.sessions, &scene.name);
-    let engine = RecordedSimulation::start(sim, &dir, RecordPolicy::default()).map_err(|e| {
-        CliError::Failed(format!(
-            "cannot record the session: {e} (use --sessions DIR for another folder, or --no-record)"
-        ))
-    })?;
+    let engine =
+        RecordedSimulation::start(sim, &dir, RecordPolicy::default()).map_err(CliError::Record)?;
     run_engine(&scene, engine, &a, Some(&dir))
 }
 
@@ -79,7 +74,7 @@ pub fn require_terminal() -> Result<(), CliError> {
     if std::io::stdout().is_terminal() && std::io::stdin().is_terminal() {
         Ok(())
     } else {
-        Err(CliError::Input(NOT_A_TERMINAL.into()))
+        Err(CliError::NotATerminal(NOT_A_TERMINAL))
     }
 }
 
@@ -117,8 +112,7 @@ pub fn run_in_terminal(
     start: &[Command],
 ) -> Result<(), CliError> {
     require_terminal()?;
-    let mut terminal = ratatui::try_init()
-        .map_err(|e| CliError::Failed(format!("cannot set up the terminal: {e}")))?;
+    let mut terminal = ratatui::try_init().map_err(CliError::Terminal)?;
     // After ratatui's hook: a panic in the simulation is reported by the UI, which
     // then restores the terminal itself.
     app::worker::quiet_worker_panics();
@@ -138,7 +132,5 @@ pub fn run_in_terminal(
         // restored.
     };
     ratatui::restore();
-    result
-        .map(|_| ())
-        .map_err(|e| CliError::Failed(e.to_string()))
+    result.map(|_| ()).map_err(CliError::from)
 }

@@ -1,15 +1,17 @@
 //! The command line: one file per subcommand, argument types parsed and validated by
 //! clap (with `--help` on every subcommand), then handed to the library.
 //!
-//! `main.rs` only parses, dispatches and prints errors. Input errors ([`CliError::Input`])
-//! exit with code 2 and one message naming the value and what is allowed; failures while
-//! working (a file that cannot be written) exit with code 1.
+//! `main.rs` only parses, dispatches and prints errors. Errors stay typed up to here
+//! ([`CliError`] wraps the error of the layer that failed) and are printed with their
+//! causes on one line; an error whose [`CliError::kind`] is bad input exits with code
+//! 2, a failure while working (a file that cannot be written) with code 1.
 
 use crate::shape::{Family, parse_eta};
 use clap::{Parser, Subcommand};
 
 pub mod explore;
 pub mod pack;
+pub mod progress;
 pub mod replay;
 pub mod run;
 pub mod scene_args;
@@ -44,44 +46,168 @@ pub enum Command {
     Snapshot(snapshot::SnapshotArgs),
 }
 
-/// Why a command failed.
+/// Why a command failed: the typed error of the layer that failed, or a check of the
+/// command line's own. [`CliError::kind`] says whether the input was at fault.
 #[derive(Debug, thiserror::Error)]
 pub enum CliError {
-    /// Bad input: the message names the value and what is allowed (exit code 2).
+    /// A value or a combination of arguments the command refuses; the message names
+    /// the value and what is allowed.
     #[error("{0}")]
-    Input(String),
-    /// Something failed while working (exit code 1).
+    Usage(String),
+    /// There is no interactive terminal; the message names what works without one.
     #[error("{0}")]
-    Failed(String),
+    NotATerminal(&'static str),
+    /// The scene could not be read or is not valid.
+    #[error(transparent)]
+    Scene(#[from] crate::scene::SceneError),
+    /// A shape is not valid.
+    #[error(transparent)]
+    Shape(#[from] crate::shape::ShapeError),
+    /// A packing could not be prepared.
+    #[error(transparent)]
+    Packing(#[from] crate::packing::PackingError),
+    /// The scene does not make a simulation.
+    #[error(transparent)]
+    Sim(#[from] crate::sim::SimError),
+    /// A session's scene does not make a simulation.
+    #[error("session manifest '{}': cannot build its scene", .file.display())]
+    SessionScene {
+        /// The manifest.
+        file: std::path::PathBuf,
+        /// Why.
+        #[source]
+        source: crate::sim::SimError,
+    },
+    /// A session could not be read, replayed or written.
+    #[error(transparent)]
+    Session(#[from] crate::session::SessionError),
+    /// A session's log is corrupt (not merely torn by a crash).
+    #[error(
+        "session log '{}' is corrupt at byte {}: {}; the {} records before it are readable (the summary shows them), the rest is ignored",
+        .0.file.display(), .0.offset, .0.problem, .0.records_read
+    )]
+    Corrupt(crate::session::LogWarning),
+    /// The explorer's session recording could not start.
+    #[error("cannot record the session (use --sessions DIR for another folder, or --no-record)")]
+    Record(#[source] crate::session::SessionError),
+    /// A session could not be played in the explorer.
+    #[error(transparent)]
+    Replay(#[from] crate::app::ReplayError),
+    /// The explorer's engine could not be built.
+    #[error(transparent)]
+    Engine(#[from] crate::app::EngineError),
+    /// A headless run (`grains run`) stopped.
+    #[error(transparent)]
+    Case(#[from] crate::study::CaseError),
+    /// A phase stopped on a step that went wrong.
+    #[error("phase {phase} stopped")]
+    Stopped {
+        /// The phase.
+        phase: crate::sim::PhaseName,
+        /// What went wrong.
+        #[source]
+        source: crate::sim::run::StepError,
+    },
+    /// A branch stopped on a step that went wrong.
+    #[error("branch '{}' stopped (the session is kept up to that step)", .dir.display())]
+    BranchStopped {
+        /// The branch's folder.
+        dir: std::path::PathBuf,
+        /// What went wrong.
+        #[source]
+        source: crate::sim::run::StepError,
+    },
+    /// A re-simulated frame differs from the recorded one.
+    #[error(
+        "session log '{}': diverged at frame {} (step {}): recorded hash {:016x}, re-simulated {:016x}; the first {} frames matched. Platform note: {}",
+        .log.display(), .frame.index, .frame.step, .frame.state_hash, .found, .matched, .note
+    )]
+    Diverged {
+        /// The log.
+        log: std::path::PathBuf,
+        /// The frame that differs.
+        frame: crate::session::FrameInfo,
+        /// The re-simulated state's hash.
+        found: u64,
+        /// Frames that matched before it.
+        matched: usize,
+        /// What a re-simulation must share with the recording to be bit-identical.
+        note: String,
+    },
+    /// A picture or an export could not be made or written.
+    #[error(transparent)]
+    Render(#[from] crate::render::RenderError),
+    /// The GIF could not be written.
+    #[error("cannot write GIF '{}'", .path.display())]
+    Gif {
+        /// The file.
+        path: std::path::PathBuf,
+        /// Why.
+        #[source]
+        source: image::ImageError,
+    },
+    /// The JSON output could not be made.
+    #[error("cannot write the JSON output")]
+    Json(#[from] serde_json::Error),
+    /// The terminal could not be set up.
+    #[error("cannot set up the terminal")]
+    Terminal(#[source] std::io::Error),
+    /// The terminal app stopped (drawing failed, or the simulation died).
+    #[error(transparent)]
+    Ui(#[from] crate::ui::RunError),
+}
+
+/// Whose fault an error is, which decides the exit code.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ErrorKind {
+    /// Bad input: a value, a file, a session, a terminal that cannot be used (exit 2).
+    Input,
+    /// Something failed while working (exit 1).
+    Failed,
 }
 
 impl CliError {
-    /// The process exit code for this error: 2 for bad input, 1 otherwise.
-    pub fn exit_code(&self) -> i32 {
+    /// Whether the input was at fault, from the error itself (a session error says
+    /// whether it was reading or writing, a picture error whether the size was bad).
+    pub fn kind(&self) -> ErrorKind {
+        use crate::render::RenderError;
+        let input = |bad: bool| {
+            if bad {
+                ErrorKind::Input
+            } else {
+                ErrorKind::Failed
+            }
+        };
         match self {
-            CliError::Input(_) => 2,
-            CliError::Failed(_) => 1,
+            CliError::Usage(_)
+            | CliError::NotATerminal(_)
+            | CliError::Scene(_)
+            | CliError::Shape(_)
+            | CliError::Packing(_)
+            | CliError::Sim(_)
+            | CliError::SessionScene { .. }
+            | CliError::Corrupt(_)
+            | CliError::Engine(_) => ErrorKind::Input,
+            CliError::Session(e) | CliError::Record(e) => input(e.is_bad_input()),
+            CliError::Replay(crate::app::ReplayError::Session(e)) => input(e.is_bad_input()),
+            CliError::Replay(_) => ErrorKind::Input,
+            CliError::Case(e) => input(e.is_bad_input()),
+            CliError::Render(e) => input(matches!(e, RenderError::BadSize(..))),
+            CliError::Stopped { .. }
+            | CliError::BranchStopped { .. }
+            | CliError::Diverged { .. }
+            | CliError::Gif { .. }
+            | CliError::Json(_)
+            | CliError::Terminal(_)
+            | CliError::Ui(_) => ErrorKind::Failed,
         }
     }
-}
 
-impl From<crate::shape::ShapeError> for CliError {
-    fn from(e: crate::shape::ShapeError) -> Self {
-        CliError::Input(e.to_string())
-    }
-}
-
-impl From<crate::packing::PackingError> for CliError {
-    fn from(e: crate::packing::PackingError) -> Self {
-        CliError::Input(e.to_string())
-    }
-}
-
-impl From<crate::render::RenderError> for CliError {
-    fn from(e: crate::render::RenderError) -> Self {
-        match e {
-            crate::render::RenderError::BadSize(..) => CliError::Input(e.to_string()),
-            _ => CliError::Failed(e.to_string()),
+    /// The process exit code for this error: 2 for bad input, 1 otherwise.
+    pub fn exit_code(&self) -> i32 {
+        match self.kind() {
+            ErrorKind::Input => 2,
+            ErrorKind::Failed => 1,
         }
     }
 }

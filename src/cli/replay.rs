@@ -22,17 +22,18 @@
 //! as the recording: the thread pool is set to the manifest's count, and a divergence
 //! message says when the build or platform differ.
 
+use super::progress::Progress;
 use super::{CliError, eta_arg, family_arg, positive_arg};
 use crate::cli::explore::method_arg;
 use crate::draw::Overlay;
 use crate::render::{RenderOptions, render_rgba};
 use crate::session::{
-    self, Entry, LogProblem, Manifest, RecordPolicy, Recording, Replayable, SessionError,
-    SessionReader,
+    self, LogProblem, Manifest, RecordPolicy, Recording, Replayable, SessionReader, Visit, walk,
 };
 use crate::shape::Family;
-use crate::sim::{Action, MethodKind, Simulation};
-use crate::solver::Knob;
+use crate::sim::run::{DriveError, Observer, Stepper, Until, drive};
+use crate::sim::{Action, MethodKind, PhaseName, Simulation};
+use crate::solver::{Knob, StepReport};
 use clap::Args;
 use std::io::IsTerminal;
 use std::ops::ControlFlow;
@@ -116,20 +117,6 @@ pub struct ReplayArgs {
     pub vtk: Option<PathBuf>,
 }
 
-/// A session error as a command error: writing is a failure (1), anything about the
-/// session read is bad input (2).
-fn session_err(e: SessionError) -> CliError {
-    match e {
-        SessionError::Io { action, .. } if !is_read(action) => CliError::Failed(e.to_string()),
-        SessionError::Encode { .. } => CliError::Failed(e.to_string()),
-        _ => CliError::Input(e.to_string()),
-    }
-}
-
-fn is_read(action: &str) -> bool {
-    matches!(action, "read" | "open" | "seek in")
-}
-
 /// True when the arguments ask for the player: `--view`, or no other action.
 fn plays(a: &ReplayArgs) -> bool {
     a.view
@@ -154,7 +141,7 @@ pub fn run(a: ReplayArgs) -> Result<(), CliError> {
     if plays(&a) {
         return view(&a);
     }
-    let reader = SessionReader::open(&a.dir).map_err(session_err)?;
+    let reader = SessionReader::open(&a.dir)?;
     if let Some(w) = reader.warning() {
         // A torn last record is what a crash leaves: use what is before it. Anything
         // else is corruption: show what is readable, then refuse.
@@ -165,13 +152,7 @@ pub fn run(a: ReplayArgs) -> Result<(), CliError> {
             if !a.verify && a.branch.is_none() && a.gif.is_none() {
                 summary(&reader, a.json);
             }
-            return Err(CliError::Input(format!(
-                "session log '{}' is corrupt at byte {}: {}; the {} records before it are readable (the summary shows them), the rest is ignored",
-                w.file.display(),
-                w.offset,
-                w.problem,
-                w.records_read
-            )));
+            return Err(CliError::Corrupt(w.clone()));
         }
         eprintln!("{w}");
     }
@@ -196,12 +177,9 @@ pub fn run(a: ReplayArgs) -> Result<(), CliError> {
 /// Plays the session in the terminal explorer: everything about the session is checked
 /// (and reported, exit code 2) before the terminal is looked at or touched.
 fn view(a: &ReplayArgs) -> Result<(), CliError> {
-    let engine = crate::app::ReplayEngine::open(&a.dir, a.frame).map_err(|e| match e {
-        crate::app::ReplayError::Session(e) => session_err(e),
-        e => CliError::Input(e.to_string()),
-    })?;
+    let engine = crate::app::ReplayEngine::open(&a.dir, a.frame)?;
     if !(std::io::stdout().is_terminal() && std::io::stdin().is_terminal()) {
-        return Err(CliError::Input(NOT_A_TERMINAL.into()));
+        return Err(CliError::NotATerminal(NOT_A_TERMINAL));
     }
     let mut model = crate::app::Model::replaying(&engine.info());
     let settings = crate::app::replay_settings(crate::app::REPLAY_FPS);
@@ -213,20 +191,20 @@ fn view(a: &ReplayArgs) -> Result<(), CliError> {
 fn frame_snapshot(reader: &SessionReader, a: &ReplayArgs) -> Result<(), CliError> {
     let frames = reader.frames().len();
     if frames == 0 {
-        return Err(CliError::Input(format!(
+        return Err(CliError::Usage(format!(
             "session log '{}' holds no frame to draw",
             reader.log_path().display()
         )));
     }
     let k = a.frame.unwrap_or(frames - 1);
     if k >= frames {
-        return Err(CliError::Input(format!(
+        return Err(CliError::Usage(format!(
             "--frame {k} is not in the session: it has frames 0 to {}",
             frames - 1
         )));
     }
     let mut sim = fresh(reader)?;
-    let step = session::resume_from(reader, k, &mut sim).map_err(session_err)?;
+    let step = session::resume_from(reader, k, &mut sim)?;
     let g = sim.gauges();
     let snap = sim.snapshot();
     let forces = sim.contact_forces().to_vec();
@@ -262,11 +240,9 @@ fn frame_snapshot(reader: &SessionReader, a: &ReplayArgs) -> Result<(), CliError
 
 /// A fresh simulation of the session's scene.
 fn fresh(reader: &SessionReader) -> Result<Simulation, CliError> {
-    Simulation::new(&reader.manifest().scene).map_err(|e| {
-        CliError::Input(format!(
-            "session manifest '{}': cannot build its scene: {e}",
-            reader.dir().join(session::MANIFEST_FILE).display()
-        ))
+    Simulation::new(&reader.manifest().scene).map_err(|source| CliError::SessionScene {
+        file: reader.dir().join(session::MANIFEST_FILE),
+        source,
     })
 }
 
@@ -287,7 +263,7 @@ fn summary(reader: &SessionReader, json: bool) {
     let s = &m.scene;
     let frames = reader.frames();
     let actions: Vec<(u64, &Action)> = reader.actions().collect();
-    let last_step = reader.entries().last().map(|e| e.step()).unwrap_or(0);
+    let last_step = reader.last_step();
     let gauge_rows = std::fs::read_to_string(reader.dir().join(session::GAUGES_FILE))
         .map(|t| t.lines().count().saturating_sub(1))
         .unwrap_or(0);
@@ -440,8 +416,7 @@ fn verify(reader: &SessionReader, json: bool) -> Result<(), CliError> {
             bad = Some(*f);
             ControlFlow::Break(())
         }
-    })
-    .map_err(session_err)?;
+    })?;
     let log = reader.log_path().display().to_string();
     if json {
         let v = serde_json::json!({
@@ -469,15 +444,13 @@ fn verify(reader: &SessionReader, json: bool) -> Result<(), CliError> {
             }
             Ok(())
         }
-        Some(f) => Err(CliError::Failed(format!(
-            "session log '{log}': diverged at frame {} (step {}): recorded hash {:016x}, re-simulated {:016x}; the first {} frames matched. Platform note: {}",
-            f.index,
-            f.step,
-            f.state_hash,
-            sim.state_hash(),
-            f.index - reader.frames().first().map_or(0, |x| x.index),
-            identity_note(m)
-        ))),
+        Some(f) => Err(CliError::Diverged {
+            log: reader.log_path().to_path_buf(),
+            frame: f,
+            found: sim.state_hash(),
+            matched: f.index - reader.frames().first().map_or(0, |x| x.index),
+            note: identity_note(m),
+        }),
     }
 }
 
@@ -520,7 +493,7 @@ fn branch(
     match_threads(reader.manifest());
     let changes = changes_of(a);
     let frame = reader.frames().get(k).copied().ok_or_else(|| {
-        CliError::Input(format!(
+        CliError::Usage(format!(
             "--resume-frame {k}: session log '{}' holds {} frames (0 to {})",
             reader.log_path().display(),
             reader.frames().len(),
@@ -528,65 +501,43 @@ fn branch(
         ))
     })?;
     let mut sim = fresh(reader)?;
-    let rec = session::branch(reader, k, new_dir, &changes, &mut sim).map_err(session_err)?;
+    let rec = session::branch(reader, k, new_dir, &changes, &mut sim)?;
     let mut rec = Recording::continue_with(rec, &sim, RecordPolicy::default());
-    let done = |s: &Simulation| s.phase().is_none_or(|p| p.done);
-    if a.steps.is_none() && done(&sim) {
+    if a.steps.is_none() && sim.phase_ended() {
         let _ = rec.finish(&mut sim);
-        return Err(CliError::Input(format!(
+        return Err(CliError::Usage(format!(
             "frame {k} (step {}) is at the end of its phase, so there is nothing to run on: add --shear or --compact, or --steps N (the branch folder '{}' holds the branch point only)",
             frame.step,
             new_dir.display()
         )));
     }
-    let bar = (!a.json && std::io::stderr().is_terminal()).then(|| {
-        let b = indicatif::ProgressBar::new_spinner();
-        b.set_style(
-            indicatif::ProgressStyle::with_template("{spinner} branch [{elapsed_precise}] {msg}")
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
-        );
-        b
-    });
+    let mut progress = BranchProgress(Progress::new(
+        !a.json,
+        indicatif::ProgressBar::new_spinner,
+        "{spinner} branch [{elapsed_precise}] {msg}",
+        indicatif::ProgressStyle::default_spinner(),
+        None,
+    ));
     let start = sim.world().step;
-    let mut trouble = None;
-    loop {
-        let ran = sim.world().step - start;
-        if a.steps.map_or(done(&sim), |n| ran >= n) {
-            break;
-        }
-        let r = sim.step();
-        if r.non_finite {
-            trouble = Some(r.step);
-            break;
-        }
-        rec.after_step(&mut sim).map_err(session_err)?;
-        if let Some(b) = &bar
-            && sim.world().step.is_multiple_of(20)
-        {
-            b.set_message(format!(
-                "step {}  {}  εyy {:.4}",
-                sim.world().step,
-                sim.phase().map(|p| p.kind.name()).unwrap_or("idle"),
-                sim.strains().yy
-            ));
-            b.tick();
-        }
-    }
-    if let Some(b) = bar {
-        b.finish_and_clear();
-    }
+    let until = a.steps.map_or(Until::phase_end(), Until::steps);
+    let trouble = match drive(&mut sim, until, &mut [&mut rec, &mut progress]) {
+        Ok(_) => None,
+        Err(DriveError::Step(e)) => Some(e),
+        Err(DriveError::Observer(e)) => return Err(e),
+    };
+    progress.0.finish();
     let end = sim.world().step;
     let frames = {
-        rec.sync(&mut sim).map_err(session_err)?;
+        rec.sync(&mut sim)?;
         rec.frames()
     };
     let bytes = rec.log_bytes();
-    rec.finish(&mut sim).map_err(session_err)?;
-    if let Some(step) = trouble {
-        return Err(CliError::Failed(format!(
-            "branch '{}': non-finite values at step {step}: stopped (the session is kept up to that step); try a smaller time step",
-            new_dir.display()
-        )));
+    rec.finish(&mut sim)?;
+    if let Some(source) = trouble {
+        return Err(CliError::BranchStopped {
+            dir: new_dir.to_path_buf(),
+            source,
+        });
     }
     let changes_text: Vec<String> = changes.iter().map(action_text).collect();
     if a.json {
@@ -628,33 +579,39 @@ fn each_frame(
     sim: &mut Simulation,
     mut f: impl FnMut(&mut Simulation, usize) -> Result<(), CliError>,
 ) -> Result<(), CliError> {
-    for e in reader.entries() {
-        match e {
-            Entry::Action {
-                step,
-                action,
-                offset,
-            } => {
-                Replayable::apply(sim, action).map_err(|reason| {
-                    CliError::Input(
-                        SessionError::Replay {
-                            file: reader.log_path().to_path_buf(),
-                            offset: *offset,
-                            step: *step,
-                            reason,
-                        }
-                        .to_string(),
-                    )
-                })?;
-            }
-            Entry::Frame(info) => {
-                let fr = reader.frame(info.index).map_err(session_err)?;
-                sim.restore(fr.world, fr.contacts, fr.phase);
-                f(sim, info.index)?;
-            }
+    walk(reader, sim, 0..reader.entries().len(), false, |sim, v| {
+        if let Visit::Frame(info) = v {
+            let fr = reader.frame(info.index)?;
+            sim.restore(fr.world, fr.contacts, fr.phase);
+            f(sim, info.index)?;
         }
-    }
+        Ok::<_, CliError>(ControlFlow::Continue(()))
+    })?;
     Ok(())
+}
+
+/// The progress of a branch on a terminal: the step, phase and strain every 20 steps.
+struct BranchProgress(Progress);
+
+impl Observer<Simulation, CliError> for BranchProgress {
+    fn observe(
+        &mut self,
+        sim: &mut Simulation,
+        _: &StepReport,
+    ) -> Result<ControlFlow<()>, CliError> {
+        if self.0.is_bar() && sim.world().step.is_multiple_of(20) {
+            let phase = sim
+                .phase()
+                .map_or(PhaseName::Idle, |p| PhaseName::of(p.kind));
+            let msg = format!(
+                "step {}  {phase}  εyy {:.4}",
+                sim.world().step,
+                sim.strains().yy
+            );
+            self.0.show(msg, None);
+        }
+        Ok(ControlFlow::Continue(()))
+    }
 }
 
 /// Renders frame by frame into an animated GIF (looping), with a progress bar on a
@@ -670,27 +627,25 @@ fn export_gif(
     use image::codecs::gif::{GifEncoder, Repeat};
     let total = reader.frames().len();
     if total == 0 {
-        return Err(CliError::Input(format!(
+        return Err(CliError::Usage(format!(
             "session log '{}' holds no frame to export",
             reader.log_path().display()
         )));
     }
-    let failed = |e: &dyn std::fmt::Display| {
-        CliError::Failed(format!("cannot write GIF '{}': {e}", path.display()))
+    let failed = |source: image::ImageError| CliError::Gif {
+        path: path.to_path_buf(),
+        source,
     };
-    let file = std::fs::File::create(path).map_err(|e| failed(&e))?;
+    let file = std::fs::File::create(path).map_err(|e| failed(image::ImageError::IoError(e)))?;
     let mut enc = GifEncoder::new_with_speed(std::io::BufWriter::new(file), 10);
-    enc.set_repeat(Repeat::Infinite).map_err(|e| failed(&e))?;
-    let bar = (!json && std::io::stderr().is_terminal()).then(|| {
-        let b = indicatif::ProgressBar::new(total as u64);
-        b.set_style(
-            indicatif::ProgressStyle::with_template(
-                "GIF [{elapsed_precise}] {wide_bar} {pos}/{len} frames",
-            )
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
-        b
-    });
+    enc.set_repeat(Repeat::Infinite).map_err(failed)?;
+    let mut progress = Progress::new(
+        !json,
+        || indicatif::ProgressBar::new(total as u64),
+        "GIF [{elapsed_precise}] {wide_bar} {pos}/{len} frames",
+        indicatif::ProgressStyle::default_bar(),
+        None,
+    );
     let delay = image::Delay::from_numer_denom_ms(1000, fps);
     let mut height = None;
     let mut sim = fresh(reader)?;
@@ -711,19 +666,20 @@ fn export_gif(
         };
         let img = render_rgba(&view, &Overlay::default(), &options)?;
         height.get_or_insert(img.height);
-        let buf = image::RgbaImage::from_raw(img.width, img.height, img.data)
-            .ok_or_else(|| failed(&"a rendered frame has the wrong size"))?;
+        let buf = image::RgbaImage::from_raw(img.width, img.height, img.data).ok_or_else(|| {
+            failed(image::ImageError::Parameter(
+                image::error::ParameterError::from_kind(
+                    image::error::ParameterErrorKind::DimensionMismatch,
+                ),
+            ))
+        })?;
         enc.encode_frame(image::Frame::from_parts(buf, 0, 0, delay))
-            .map_err(|e| failed(&e))?;
-        if let Some(b) = &bar {
-            b.inc(1);
-        }
+            .map_err(failed)?;
+        progress.inc();
         Ok(())
     })?;
     drop(enc);
-    if let Some(b) = bar {
-        b.finish_and_clear();
-    }
+    progress.finish();
     let bytes = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
     if json {
         println!(

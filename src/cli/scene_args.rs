@@ -63,13 +63,12 @@ pub fn method_arg(s: &str) -> Result<MethodKind, String> {
 
 impl SceneArgs {
     /// The scene asked for (the built-in `default` when none is named) with the
-    /// overrides applied and validated; bad values are [`CliError::Input`].
+    /// overrides applied and validated; bad values are bad input ([`CliError::kind`]).
     pub fn scene(&self, default: &str) -> Result<Scene, CliError> {
-        let input = |e: crate::scene::SceneError| CliError::Input(e.to_string());
         let mut scene = match (&self.scene_file, &self.scene) {
-            (Some(path), _) => Scene::from_file(path).map_err(input)?,
-            (None, Some(name)) => Scene::builtin(name).map_err(input)?,
-            (None, None) => Scene::builtin(default).map_err(input)?,
+            (Some(path), _) => Scene::from_file(path)?,
+            (None, Some(name)) => Scene::builtin(name)?,
+            (None, None) => Scene::builtin(default)?,
         };
         if let Some(f) = self.family {
             // A disk scene's η (0) says nothing about another family's shape.
@@ -82,7 +81,7 @@ impl SceneArgs {
             scene.eta = eta;
         }
         if !scene.family.accepts(scene.eta) {
-            return Err(CliError::Input(format!(
+            return Err(CliError::Usage(format!(
                 "η = {} is not valid for family {} ({}): {}",
                 scene.eta,
                 scene.family.name(),
@@ -110,7 +109,7 @@ impl SceneArgs {
             Method::Cd(s) => {
                 if let Some(t) = self.tolerance {
                     if t >= 1.0 {
-                        return Err(CliError::Input(format!(
+                        return Err(CliError::Usage(format!(
                             "--tolerance {t} is not allowed: a number in (0, 1)"
                         )));
                     }
@@ -122,7 +121,7 @@ impl SceneArgs {
             }
             Method::Md(s) => {
                 if self.tolerance.is_some() {
-                    return Err(CliError::Input(
+                    return Err(CliError::Usage(
                         "--tolerance applies to CD only (MD has no iterative solve): use --method cd"
                             .into(),
                     ));
@@ -145,7 +144,7 @@ pub fn cap_phases(
 ) -> Result<(), CliError> {
     if let Some(e) = strain {
         if e >= 0.9 {
-            return Err(CliError::Input(format!(
+            return Err(CliError::Usage(format!(
                 "--strain {e} is not allowed: a strain in (0, 0.9)"
             )));
         }

@@ -7,6 +7,7 @@
 //! forces — so the same files can be written from a session frame or the explorer.
 //! This command records nothing and prints no time series (that is `grains run`).
 
+use super::progress::Progress;
 use super::run::DEFAULT_SCENE;
 use super::scene_args::{SceneArgs, cap_phases};
 use super::{CliError, positive_arg};
@@ -16,10 +17,12 @@ use crate::measure::NetworkOptions;
 use crate::render::overlay::{StateOverlay, world_view};
 use crate::render::{RenderOptions, render_packing, vtk};
 use crate::scene::PhaseKind;
-use crate::sim::Simulation;
+use crate::sim::run::{Observer, Until, drive};
+use crate::sim::{PhaseName, Simulation};
+use crate::solver::StepReport;
 use crate::world::World;
 use clap::Args;
-use std::io::IsTerminal;
+use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -98,62 +101,77 @@ pub fn write_outputs(
     Ok(data)
 }
 
-/// Steps the current phase until `stop` says so, with a spinner on a terminal (plain
-/// lines every 5 s otherwise).
-fn run_phase(
-    sim: &mut Simulation,
-    label: &str,
-    stop: &dyn Fn(&Simulation) -> bool,
-) -> Result<(), CliError> {
-    let bar = std::io::stderr().is_terminal().then(|| {
-        let b = indicatif::ProgressBar::new_spinner();
-        b.set_style(
-            indicatif::ProgressStyle::with_template("{spinner} {prefix} [{elapsed_precise}] {msg}")
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
-        );
-        b.set_prefix(label.to_string());
-        b
-    });
-    let mut last = Instant::now();
-    loop {
-        let r = sim.step();
-        if r.non_finite {
-            return Err(CliError::Failed(format!(
-                "numerical trouble at step {} ({label}): a non-finite position, velocity or force appeared; try a smaller time step",
-                r.step
-            )));
-        }
-        if stop(sim) {
-            break;
-        }
-        if last.elapsed().as_secs_f64() > if bar.is_some() { 0.2 } else { 5.0 } {
+/// Runs the current phase of `sim` to its end, or up to a vertical strain of
+/// `strain` if given, with a spinner on a terminal (plain lines every 5 s otherwise).
+fn run_phase(sim: &mut Simulation, strain: Option<f64>) -> Result<(), CliError> {
+    let phase = sim
+        .phase()
+        .map_or(PhaseName::Idle, |p| PhaseName::of(p.kind));
+    let mut progress = SnapshotProgress(Progress::new(
+        true,
+        indicatif::ProgressBar::new_spinner,
+        "{spinner} {prefix} [{elapsed_precise}] {msg}",
+        indicatif::ProgressStyle::default_spinner(),
+        Some(phase.name().to_string()),
+    ));
+    progress.0.set_prefix(phase.name().to_string());
+    let mut target = strain.map(StrainReached);
+    let mut observers: Vec<&mut dyn Observer<Simulation, CliError>> = Vec::new();
+    if let Some(t) = target.as_mut() {
+        observers.push(t);
+    }
+    observers.push(&mut progress);
+    drive(sim, Until::phase_end(), &mut observers)
+        .map_err(|e| e.with(|source| CliError::Stopped { phase, source }))?;
+    Ok(())
+}
+
+/// Stops the run once the vertical strain reaches its value.
+struct StrainReached(f64);
+
+impl Observer<Simulation, CliError> for StrainReached {
+    fn observe(
+        &mut self,
+        sim: &mut Simulation,
+        _: &StepReport,
+    ) -> Result<ControlFlow<()>, CliError> {
+        Ok(if sim.strains().yy >= self.0 {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        })
+    }
+}
+
+/// The progress of `grains snapshot`: the step, the strain and the contacts, at most
+/// every 0.2 s on a terminal.
+struct SnapshotProgress(Progress);
+
+impl Observer<Simulation, CliError> for SnapshotProgress {
+    fn observe(
+        &mut self,
+        sim: &mut Simulation,
+        r: &StepReport,
+    ) -> Result<ControlFlow<()>, CliError> {
+        let every = if self.0.is_bar() { 0.2 } else { 5.0 };
+        if self.0.since_last().as_secs_f64() > every {
             let msg = format!(
                 "step {}  ε_yy {:.4}  contacts {}",
                 sim.world().step,
                 sim.strains().yy,
                 r.contacts
             );
-            match &bar {
-                Some(b) => {
-                    b.set_message(msg);
-                    b.tick();
-                }
-                None => eprintln!("{label}: {msg}"),
-            }
-            last = Instant::now();
+            self.0.show(msg, None);
         }
+        Ok(ControlFlow::Continue(()))
     }
-    if let Some(b) = bar {
-        b.finish_and_clear();
-    }
-    Ok(())
 }
 
 /// Runs `grains snapshot`.
 pub fn run(a: SnapshotArgs) -> Result<(), CliError> {
     let shear = match (a.phase.as_deref(), a.strain) {
         (Some("compaction"), Some(e)) => {
-            return Err(CliError::Input(format!(
+            return Err(CliError::Usage(format!(
                 "--strain {e} needs --phase shear (compaction has no imposed strain)"
             )));
         }
@@ -168,11 +186,9 @@ pub fn run(a: SnapshotArgs) -> Result<(), CliError> {
         ..RenderOptions::default()
     };
     let t0 = Instant::now();
-    let mut sim = Simulation::new(&scene).map_err(|e| CliError::Input(e.to_string()))?;
+    let mut sim = Simulation::new(&scene)?;
     sim.start_compaction();
-    run_phase(&mut sim, "compaction", &|s| {
-        s.phase().map(|p| p.done).unwrap_or(true)
-    })?;
+    run_phase(&mut sim, None)?;
     let mut capped = sim.phase().is_some_and(|p| p.capped || !p.done);
     if shear {
         let target = a.strain.unwrap_or_else(|| {
@@ -184,9 +200,7 @@ pub fn run(a: SnapshotArgs) -> Result<(), CliError> {
                 .unwrap_or(crate::scene::EndCriteria::default().vertical_strain)
         });
         sim.start_shear();
-        run_phase(&mut sim, "shear", &|s| {
-            s.strains().yy >= target || s.phase().map(|p| p.done).unwrap_or(true)
-        })?;
+        run_phase(&mut sim, Some(target))?;
         capped |= sim.strains().yy < target;
     }
     let g = sim.gauges();

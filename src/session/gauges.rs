@@ -7,7 +7,7 @@
 //! the rows before it are kept and [`GaugeTable::warning`] names the file and line.
 //! This module computes no gauges.
 
-use super::{GAUGES_FILE, GAUGES_HEADER, SessionError, io_err};
+use super::{FileAction, GAUGES_FILE, GAUGES_HEADER, SessionError, io_err};
 use crate::math::Real;
 use crate::measure::{Gauges, Strains};
 use std::path::Path;
@@ -59,7 +59,7 @@ pub fn read_gauges(dir: &Path) -> Result<GaugeTable, SessionError> {
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
             return Err(SessionError::Missing { file });
         }
-        Err(e) => return Err(io_err(&file, "read")(e)),
+        Err(e) => return Err(io_err(&file, FileAction::Read)(e)),
     };
     let mut lines = text.lines();
     let header = lines.next().unwrap_or("");

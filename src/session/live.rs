@@ -1,5 +1,5 @@
 //! The live [`Simulation`] as a [`Replayable`]: what recording, verification, resumption
-//! and branching drive.
+//! and branching drive; and [`Recording`], the run loop's observer that records it.
 //!
 //! The layering is `sim ← session`, so the implementation lives here rather than in
 //! `sim`. Everything a frame does not hold (the method and its knobs, the family and η
@@ -8,8 +8,12 @@
 
 use super::{Manifest, Recorder, Replayable, SessionError};
 use crate::contact::ContactSet;
+use crate::sim::run::Observer;
 use crate::sim::{Action, ActivePhase, Simulation};
+use crate::solver::StepReport;
 use crate::world::World;
+use std::borrow::BorrowMut;
+use std::ops::ControlFlow;
 use std::path::Path;
 
 impl Replayable for Simulation {
@@ -175,5 +179,14 @@ impl Recording {
             .record_gauges(step, sim.world().time, &g, &sim.strains())?;
         self.last_gauges = Some(step);
         Ok(())
+    }
+}
+
+/// A recording observes any run of a [`Simulation`] (bare, or inside a wrapper that
+/// lends it): after each step it writes what [`Recording::after_step`] says is due.
+impl<S: BorrowMut<Simulation>, E: From<SessionError>> Observer<S, E> for Recording {
+    fn observe(&mut self, sim: &mut S, _: &StepReport) -> Result<ControlFlow<()>, E> {
+        self.after_step(sim.borrow_mut())?;
+        Ok(ControlFlow::Continue(()))
     }
 }

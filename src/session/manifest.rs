@@ -1,7 +1,7 @@
 //! `manifest.json`: what a session is (scene, seed, method, platform, parent), written
 //! atomically and validated when read.
 
-use super::{MANIFEST_FILE, SessionError, io_err, sync_dir};
+use super::{FileAction, MANIFEST_FILE, SessionError, io_err, sync_dir};
 use crate::scene::{Method, Scene};
 use crate::sim::Action;
 use serde::{Deserialize, Serialize};
@@ -170,7 +170,7 @@ impl Manifest {
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
                 return Err(SessionError::Missing { file });
             }
-            Err(e) => return Err(io_err(&file, "read")(e)),
+            Err(e) => return Err(io_err(&file, FileAction::Read)(e)),
         };
         Manifest::from_json(&text, &file)
     }
@@ -180,12 +180,12 @@ impl Manifest {
     pub fn write(&self, dir: &Path) -> Result<(), SessionError> {
         let file = dir.join(MANIFEST_FILE);
         let tmp = dir.join(format!("{MANIFEST_FILE}.tmp"));
-        let mut f = std::fs::File::create(&tmp).map_err(io_err(&tmp, "create"))?;
+        let mut f = std::fs::File::create(&tmp).map_err(io_err(&tmp, FileAction::Create))?;
         f.write_all(self.to_json().as_bytes())
-            .map_err(io_err(&tmp, "write"))?;
-        f.sync_all().map_err(io_err(&tmp, "sync"))?;
+            .map_err(io_err(&tmp, FileAction::Write))?;
+        f.sync_all().map_err(io_err(&tmp, FileAction::Sync))?;
         drop(f);
-        std::fs::rename(&tmp, &file).map_err(io_err(&file, "rename the temporary manifest to"))?;
+        std::fs::rename(&tmp, &file).map_err(io_err(&file, FileAction::Rename))?;
         sync_dir(dir)
     }
 }

@@ -112,6 +112,7 @@ mod manifest;
 mod reader;
 mod recorder;
 mod replay;
+mod walk;
 
 pub use gauges::{GaugeRow, GaugeTable, read_gauges};
 pub use hash::{Fnv1a, state_hash};
@@ -123,6 +124,7 @@ pub use recorder::{GAUGES_HEADER, Recorder};
 pub use replay::{
     Divergence, Played, Replayable, VerifyReport, branch, replay, resume_from, verify,
 };
+pub use walk::{Visit, walk};
 
 use std::path::PathBuf;
 
@@ -141,8 +143,8 @@ pub enum SessionError {
     Io {
         /// The file or folder.
         file: PathBuf,
-        /// What was being done ("create", "write", "sync", "read", "rename"…).
-        action: &'static str,
+        /// What was being done.
+        action: FileAction,
         /// The cause.
         #[source]
         source: std::io::Error,
@@ -269,22 +271,91 @@ pub enum SessionError {
         /// The simulation's message.
         reason: String,
     },
-    /// `step()` did not advance the simulation's step count during a replay.
-    #[error(
-        "replaying session log '{file}': the simulation did not advance past step {step} when stepped"
-    )]
-    Stalled {
+    /// A step went wrong while re-simulating (it did not advance the step count).
+    #[error("replaying session log '{file}': {source}")]
+    Step {
         /// The log file.
         file: PathBuf,
-        /// The step it stayed at.
-        step: u64,
+        /// What went wrong.
+        #[source]
+        source: crate::sim::run::StepError,
     },
+}
+
+impl SessionError {
+    /// True when the session read (or the folder asked for) is at fault: a missing or
+    /// invalid file, a log the simulation cannot follow, a folder that already holds
+    /// a session. False when writing failed.
+    pub fn is_bad_input(&self) -> bool {
+        match self {
+            SessionError::Io { action, .. } => action.is_read(),
+            SessionError::Encode { .. } | SessionError::StepBackwards { .. } => false,
+            _ => true,
+        }
+    }
+}
+
+/// What was being done to a file when the operating system refused.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FileAction {
+    /// Creating a file.
+    Create,
+    /// Creating a folder.
+    CreateFolder,
+    /// Writing.
+    Write,
+    /// Syncing a file to disk.
+    Sync,
+    /// Opening a folder to sync it.
+    OpenFolder,
+    /// Syncing a folder.
+    SyncFolder,
+    /// Renaming the temporary manifest over the manifest.
+    Rename,
+    /// Reading a file.
+    Read,
+    /// Opening a file to read it.
+    Open,
+    /// Seeking in a file being read.
+    SeekIn,
+}
+
+impl FileAction {
+    /// What was being done, as a verb for messages ("cannot …").
+    pub fn text(self) -> &'static str {
+        match self {
+            FileAction::Create => "create",
+            FileAction::CreateFolder => "create folder",
+            FileAction::Write => "write",
+            FileAction::Sync => "sync",
+            FileAction::OpenFolder => "open folder",
+            FileAction::SyncFolder => "sync folder",
+            FileAction::Rename => "rename the temporary manifest to",
+            FileAction::Read => "read",
+            FileAction::Open => "open",
+            FileAction::SeekIn => "seek in",
+        }
+    }
+
+    /// True for reading a session (rather than writing one).
+    pub fn is_read(self) -> bool {
+        matches!(
+            self,
+            FileAction::Read | FileAction::Open | FileAction::SeekIn
+        )
+    }
+}
+
+impl std::fmt::Display for FileAction {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.text())
+    }
 }
 
 /// Builds an [`SessionError::Io`] for `file`.
 fn io_err(
     file: &std::path::Path,
-    action: &'static str,
+    action: FileAction,
 ) -> impl FnOnce(std::io::Error) -> SessionError {
     let file = file.to_path_buf();
     move |source| SessionError::Io {
@@ -299,8 +370,8 @@ fn io_err(
 fn sync_dir(dir: &std::path::Path) -> Result<(), SessionError> {
     #[cfg(unix)]
     {
-        let d = std::fs::File::open(dir).map_err(io_err(dir, "open folder"))?;
-        d.sync_all().map_err(io_err(dir, "sync folder"))?;
+        let d = std::fs::File::open(dir).map_err(io_err(dir, FileAction::OpenFolder))?;
+        d.sync_all().map_err(io_err(dir, FileAction::SyncFolder))?;
     }
     #[cfg(not(unix))]
     let _ = dir;

@@ -5,7 +5,7 @@
 //! sit in memory; [`SessionReader::frame`] decodes one frame when asked.
 
 use super::log::{Record, read_record, scan_with};
-use super::{LOG_FILE, LogWarning, Manifest, SessionError, io_err};
+use super::{FileAction, LOG_FILE, LogWarning, Manifest, SessionError, io_err};
 use crate::contact::ContactSet;
 use crate::sim::{Action, ActivePhase};
 use crate::world::World;
@@ -82,6 +82,8 @@ pub struct SessionReader {
     manifest: Manifest,
     entries: Vec<Entry>,
     frames: Vec<FrameInfo>,
+    /// Index in `entries` of each frame.
+    frame_entries: Vec<usize>,
     good_len: u64,
     warning: Option<LogWarning>,
 }
@@ -101,7 +103,7 @@ impl SessionReader {
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
                 return Err(SessionError::Missing { file: log_path });
             }
-            Err(e) => return Err(io_err(&log_path, "open")(e)),
+            Err(e) => return Err(io_err(&log_path, FileAction::Open)(e)),
         };
         let mut r = BufReader::with_capacity(1 << 16, file);
         let mut frame_count = 0;
@@ -126,19 +128,21 @@ impl SessionReader {
             })
         });
         let entries: Vec<Entry> = scan.records.into_iter().map(|(_, e)| e).collect();
-        let frames = entries
+        let (frame_entries, frames) = entries
             .iter()
-            .filter_map(|e| match e {
-                Entry::Frame(f) => Some(*f),
+            .enumerate()
+            .filter_map(|(i, e)| match e {
+                Entry::Frame(f) => Some((i, *f)),
                 Entry::Action { .. } => None,
             })
-            .collect();
+            .unzip();
         Ok(SessionReader {
             dir: dir.to_path_buf(),
             log_path,
             manifest,
             entries,
             frames,
+            frame_entries,
             good_len: scan.good_len,
             warning: scan.warning,
         })
@@ -167,6 +171,20 @@ impl SessionReader {
     /// The good frames, in log order.
     pub fn frames(&self) -> &[FrameInfo] {
         &self.frames
+    }
+
+    /// Position in [`SessionReader::entries`] of frame `index` (the number of entries
+    /// if there is no such frame).
+    pub fn frame_position(&self, index: usize) -> usize {
+        self.frame_entries
+            .get(index)
+            .copied()
+            .unwrap_or(self.entries.len())
+    }
+
+    /// The step of the last good record (0 for an empty log).
+    pub fn last_step(&self) -> u64 {
+        self.entries.last().map_or(0, Entry::step)
     }
 
     /// The logged actions with their steps, in log order.
@@ -199,9 +217,10 @@ impl SessionReader {
             file: self.log_path.clone(),
             problem,
         };
-        let mut f = std::fs::File::open(&self.log_path).map_err(io_err(&self.log_path, "open"))?;
+        let mut f = std::fs::File::open(&self.log_path)
+            .map_err(io_err(&self.log_path, FileAction::Open))?;
         f.seek(SeekFrom::Start(info.offset))
-            .map_err(io_err(&self.log_path, "seek in"))?;
+            .map_err(io_err(&self.log_path, FileAction::SeekIn))?;
         let mut r = BufReader::with_capacity(1 << 16, f);
         match read_record(&mut r).map_err(changed)? {
             Some((

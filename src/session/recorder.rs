@@ -3,7 +3,8 @@
 
 use super::log::{RecordRef, encode};
 use super::{
-    GAUGES_FILE, LOG_FILE, Manifest, Replayable, SessionError, io_err, state_hash, sync_dir,
+    FileAction, GAUGES_FILE, LOG_FILE, Manifest, Replayable, SessionError, io_err, state_hash,
+    sync_dir,
 };
 use crate::contact::ContactSet;
 use crate::math::Real;
@@ -43,7 +44,7 @@ impl Recorder {
         {
             return Err(SessionError::Exists(dir.to_path_buf()));
         }
-        std::fs::create_dir_all(dir).map_err(io_err(dir, "create folder"))?;
+        std::fs::create_dir_all(dir).map_err(io_err(dir, FileAction::CreateFolder))?;
         let log_path = dir.join(LOG_FILE);
         let gauges_path = dir.join(GAUGES_FILE);
         let create = |p: &Path| {
@@ -51,12 +52,14 @@ impl Recorder {
                 .append(true)
                 .create_new(true)
                 .open(p)
-                .map_err(io_err(p, "create"))
+                .map_err(io_err(p, FileAction::Create))
         };
         let log = create(&log_path)?;
         let mut gauges = BufWriter::new(create(&gauges_path)?);
-        writeln!(gauges, "{GAUGES_HEADER}").map_err(io_err(&gauges_path, "write"))?;
-        gauges.flush().map_err(io_err(&gauges_path, "write"))?;
+        writeln!(gauges, "{GAUGES_HEADER}").map_err(io_err(&gauges_path, FileAction::Write))?;
+        gauges
+            .flush()
+            .map_err(io_err(&gauges_path, FileAction::Write))?;
         manifest.write(dir)?;
         sync_dir(dir)?;
         Ok(Recorder {
@@ -165,7 +168,7 @@ impl Recorder {
         row.push('\n');
         self.gauges
             .write_all(row.as_bytes())
-            .map_err(io_err(&self.gauges_path, "write"))
+            .map_err(io_err(&self.gauges_path, FileAction::Write))
     }
 
     /// Flushes and syncs everything; the session is complete.
@@ -188,7 +191,7 @@ impl Recorder {
         // One write per record: the log only ever ends inside the last record.
         self.log
             .write_all(&bytes)
-            .map_err(io_err(&self.log_path, "write"))?;
+            .map_err(io_err(&self.log_path, FileAction::Write))?;
         self.last_step = step;
         self.records += 1;
         self.bytes += bytes.len() as u64;
@@ -198,14 +201,14 @@ impl Recorder {
     fn sync(&mut self) -> Result<(), SessionError> {
         self.log
             .sync_data()
-            .map_err(io_err(&self.log_path, "sync"))?;
+            .map_err(io_err(&self.log_path, FileAction::Sync))?;
         self.gauges
             .flush()
-            .map_err(io_err(&self.gauges_path, "write"))?;
+            .map_err(io_err(&self.gauges_path, FileAction::Write))?;
         self.gauges
             .get_ref()
             .sync_data()
-            .map_err(io_err(&self.gauges_path, "sync"))
+            .map_err(io_err(&self.gauges_path, FileAction::Sync))
     }
 }
 

@@ -1,7 +1,8 @@
 //! Replay, verification, resumption and branching, generic over any simulation that
-//! implements [`Replayable`].
+//! implements [`Replayable`]; each is a [`walk`] over the log's entries.
 
-use super::reader::{Entry, FrameInfo};
+use super::reader::FrameInfo;
+use super::walk::{Visit, apply, walk};
 use super::{
     LogWarning, Manifest, Parent, Platform, Recorder, SessionError, SessionReader, state_hash,
 };
@@ -139,35 +140,25 @@ pub fn replay<S: Replayable>(
     sim: &mut S,
     mut on_frame: impl FnMut(&S, &FrameInfo) -> ControlFlow<()>,
 ) -> Result<Played, SessionError> {
-    let entries = reader.entries();
     let start = if reader.manifest().parent.is_some() && !reader.frames().is_empty() {
         resume_from(reader, 0, sim)?;
-        entry_position(reader, 0)
+        reader.frame_position(0)
     } else {
         0
     };
-    let mut played = Played {
-        start_step: sim.current_step(),
-        steps_simulated: 0,
+    let start_step = sim.current_step();
+    let entries = start..reader.entries().len();
+    let steps_simulated = walk(reader, sim, entries, true, |sim, v| {
+        Ok::<_, SessionError>(match v {
+            Visit::Frame(f) => on_frame(sim, f),
+            Visit::Action { .. } => ControlFlow::Continue(()),
+        })
+    })?;
+    Ok(Played {
+        start_step,
+        steps_simulated,
         end_step: sim.current_step(),
-    };
-    for entry in &entries[start..] {
-        played.steps_simulated += advance(reader, sim, entry)?;
-        match entry {
-            Entry::Action {
-                step,
-                action,
-                offset,
-            } => apply(reader, sim, *step, action, *offset)?,
-            Entry::Frame(f) => {
-                if on_frame(sim, f).is_break() {
-                    break;
-                }
-            }
-        }
-    }
-    played.end_step = sim.current_step();
-    Ok(played)
+    })
 }
 
 /// Brings a fresh simulation (built from the manifest's scene) to frame `frame_index`:
@@ -180,16 +171,10 @@ pub fn resume_from<S: Replayable>(
     sim: &mut S,
 ) -> Result<u64, SessionError> {
     let frame = reader.frame(frame_index)?;
-    for entry in &reader.entries()[..entry_position(reader, frame_index)] {
-        if let Entry::Action {
-            step,
-            action,
-            offset,
-        } = entry
-        {
-            apply(reader, sim, *step, action, *offset)?;
-        }
-    }
+    let before = 0..reader.frame_position(frame_index);
+    walk(reader, sim, before, false, |_, _| {
+        Ok::<_, SessionError>(ControlFlow::Continue(()))
+    })?;
     sim.restore(frame.world, frame.contacts, frame.phase);
     Ok(frame.step)
 }
@@ -221,11 +206,14 @@ pub fn branch<S: Replayable>(
         changes: changes.to_vec(),
     });
     let mut rec = Recorder::create(new_dir, &manifest)?;
-    for entry in &reader.entries()[..entry_position(reader, frame_index)] {
-        if let Entry::Action { step, action, .. } = entry {
-            rec.record_action(*step, action)?;
+    // The parent's actions before the frame: applied to `sim` and copied to the log.
+    let before = 0..reader.frame_position(frame_index);
+    walk(reader, sim, before, false, |_, v| {
+        if let Visit::Action { step, action } = v {
+            rec.record_action(step, action)?;
         }
-    }
+        Ok::<_, SessionError>(ControlFlow::Continue(()))
+    })?;
     rec.record_frame(
         frame.step,
         &frame.world,
@@ -235,67 +223,11 @@ pub fn branch<S: Replayable>(
     for c in changes {
         rec.record_action(frame.step, c)?;
     }
-    resume_from(reader, frame_index, sim)?;
+    sim.restore(frame.world, frame.contacts, frame.phase);
     for c in changes {
         apply(reader, sim, frame.step, c, 0)?;
     }
     Ok(rec)
-}
-
-/// Position in `reader.entries()` of frame `frame_index` (which exists).
-fn entry_position(reader: &SessionReader, frame_index: usize) -> usize {
-    reader
-        .entries()
-        .iter()
-        .position(|e| matches!(e, Entry::Frame(f) if f.index == frame_index))
-        .unwrap_or(reader.entries().len())
-}
-
-/// Steps `sim` up to the entry's step; returns the steps done.
-fn advance<S: Replayable>(
-    reader: &SessionReader,
-    sim: &mut S,
-    entry: &Entry,
-) -> Result<u64, SessionError> {
-    let target = entry.step();
-    let mut done = 0;
-    loop {
-        let now = sim.current_step();
-        if now == target {
-            return Ok(done);
-        }
-        if now > target {
-            return Err(SessionError::OutOfOrder {
-                file: reader.log_path().to_path_buf(),
-                offset: entry.offset(),
-                step: target,
-                current: now,
-            });
-        }
-        sim.step();
-        done += 1;
-        if sim.current_step() <= now {
-            return Err(SessionError::Stalled {
-                file: reader.log_path().to_path_buf(),
-                step: now,
-            });
-        }
-    }
-}
-
-fn apply<S: Replayable>(
-    reader: &SessionReader,
-    sim: &mut S,
-    step: u64,
-    action: &Action,
-    offset: u64,
-) -> Result<(), SessionError> {
-    sim.apply(action).map_err(|reason| SessionError::Replay {
-        file: reader.log_path().to_path_buf(),
-        offset,
-        step,
-        reason,
-    })
 }
 
 fn platform_note(m: &Manifest) -> Option<String> {

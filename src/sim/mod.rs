@@ -18,6 +18,8 @@ use crate::solver::{Integrator, Knob, StepReport};
 use crate::world::{Drive, Side, World};
 use serde::{Deserialize, Serialize};
 
+pub mod run;
+
 /// Why a simulation could not be built or changed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SimError {
@@ -74,6 +76,45 @@ impl MethodKind {
     }
 }
 
+/// What the simulation is doing, as viewers and outputs name it (serialised as its
+/// [`PhaseName::name`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PhaseName {
+    /// No phase has started.
+    #[default]
+    Idle,
+    /// Isotropic compaction.
+    Compaction,
+    /// Biaxial shear.
+    Shear,
+}
+
+impl PhaseName {
+    /// The name of a phase of this kind.
+    pub fn of(kind: PhaseKind) -> PhaseName {
+        match kind {
+            PhaseKind::Compaction => PhaseName::Compaction,
+            PhaseKind::Shear { .. } => PhaseName::Shear,
+        }
+    }
+
+    /// "idle", "compaction" or "shear".
+    pub fn name(self) -> &'static str {
+        match self {
+            PhaseName::Idle => "idle",
+            PhaseName::Compaction => "compaction",
+            PhaseName::Shear => "shear",
+        }
+    }
+}
+
+impl std::fmt::Display for PhaseName {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 /// The phase the simulation is in.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ActivePhase {
@@ -109,10 +150,10 @@ pub struct Snapshot {
     pub family: Family,
     /// η.
     pub eta: Real,
-    /// Method name.
-    pub method: &'static str,
-    /// Phase name ("compaction", "shear", or "idle").
-    pub phase: &'static str,
+    /// Method.
+    pub method: MethodKind,
+    /// Phase.
+    pub phase: PhaseName,
     /// True once the phase reached its end criterion.
     pub phase_done: bool,
     /// Shapes.
@@ -443,8 +484,13 @@ impl Simulation {
             time: w.time,
             family: self.family,
             eta: self.eta,
-            method: self.integrator.name(),
-            phase: self.phase.map(|p| p.kind.name()).unwrap_or("idle"),
+            method: match self.method {
+                Method::Cd(_) => MethodKind::Cd,
+                Method::Md(_) => MethodKind::Md,
+            },
+            phase: self
+                .phase
+                .map_or(PhaseName::Idle, |p| PhaseName::of(p.kind)),
             phase_done: self.phase.map(|p| p.done).unwrap_or(false),
             shapes: w.bodies.shape.clone(),
             positions: w.bodies.position.clone(),

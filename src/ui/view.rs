@@ -326,7 +326,7 @@ fn replay_status_line(m: &Model, r: &Replay, f: &mut Frame, area: Rect) {
         )
     };
     let index = l.position.map_or(0, |p| p.index);
-    let strain = if s.phase == "shear" {
+    let strain = if s.phase == crate::sim::PhaseName::Shear {
         format!("εyy {:.4} εq {:.4}", s.strains.yy, s.strains.q)
     } else {
         format!("εv {:.4}", s.strains.v)
@@ -346,7 +346,7 @@ fn replay_status_line(m: &Model, r: &Replay, f: &mut Frame, area: Rect) {
             format!(
                 "{} {} · {} η {:.3}",
                 s.phase,
-                s.method.to_uppercase(),
+                s.method.name().to_uppercase(),
                 s.family.letter(),
                 s.eta
             ),

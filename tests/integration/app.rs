@@ -16,7 +16,7 @@ use grains::packing::{
 use grains::scene::Scene;
 use grains::session::GaugeTable;
 use grains::shape::Family;
-use grains::sim::{Action, MethodKind, Snapshot};
+use grains::sim::{Action, MethodKind, PhaseName, Snapshot};
 use grains::solver::{Knob, StepReport};
 use grains::ui::keys::{KEYMAP, Key, REPLAY_KEYMAP};
 use grains::ui::{self, Events, RunOptions};
@@ -41,7 +41,7 @@ struct TestEngine {
     method: MethodKind,
     knobs: Vec<(Knob, Real)>,
     step: u64,
-    phase: &'static str,
+    phase: PhaseName,
     phase_start: u64,
     /// Steps after which a phase is done (None: never).
     phase_length: Option<u64>,
@@ -67,7 +67,7 @@ impl TestEngine {
             method: MethodKind::Cd,
             knobs: cd_knobs(),
             step: 0,
-            phase: "compaction",
+            phase: PhaseName::Compaction,
             phase_start: 0,
             phase_length: None,
             step_time: Duration::ZERO,
@@ -77,10 +77,10 @@ impl TestEngine {
 
     fn reinscribe(&mut self) {
         self.packing = inscribe(&self.reference, self.family, self.eta, 1).unwrap();
-        self.start("compaction");
+        self.start(PhaseName::Compaction);
     }
 
-    fn start(&mut self, phase: &'static str) {
+    fn start(&mut self, phase: PhaseName) {
         self.phase = phase;
         self.phase_start = self.step;
     }
@@ -125,9 +125,9 @@ impl Engine for TestEngine {
                 }
                 self.reinscribe();
             }
-            Action::Compact => self.start("compaction"),
-            Action::Shear => self.start("shear"),
-            Action::StartPhase(p) => self.start(p.kind.name()),
+            Action::Compact => self.start(PhaseName::Compaction),
+            Action::Shear => self.start(PhaseName::Shear),
+            Action::StartPhase(p) => self.start(PhaseName::of(p.kind)),
             Action::SetMethod(m) => {
                 self.method = m;
                 self.knobs = match m {
@@ -144,7 +144,7 @@ impl Engine for TestEngine {
     }
 
     fn snapshot(&self) -> Snapshot {
-        let shear = self.phase == "shear";
+        let shear = self.phase == PhaseName::Shear;
         let q = if shear {
             1e-3 * (self.step - self.phase_start) as Real
         } else {
@@ -155,7 +155,7 @@ impl Engine for TestEngine {
             time: self.step as Real * 2e-3,
             family: self.family,
             eta: self.eta,
-            method: self.method.name(),
+            method: self.method,
             phase: self.phase,
             phase_done: self.phase_done(),
             shapes: self.packing.shapes.clone(),
@@ -635,7 +635,7 @@ fn the_model_follows_the_worker_and_the_chart_keeps_every_coalesced_point() {
     assert!(u.chart.len() > 20, "{} points", u.chart.len());
     assert_eq!(m.chart.len(), u.chart.len());
     assert!(m.chart.windows(2).all(|p| p[0].0 < p[1].0), "strain grows");
-    assert!(m.latest.as_ref().unwrap().snapshot.phase == "shear");
+    assert!(m.latest.as_ref().unwrap().snapshot.phase.name() == "shear");
 }
 
 #[test]
@@ -660,7 +660,7 @@ fn eta_and_family_changes_reach_the_engine_and_the_screen() {
     );
     let snap = &m.latest.as_ref().unwrap().snapshot;
     assert!((snap.eta - 0.35).abs() < 1e-12);
-    assert_eq!(snap.phase, "compaction");
+    assert_eq!(snap.phase.name(), "compaction");
     let s = screen(&draw(&m, 120, 40));
     assert!(s.contains("rounded-rectangle (B) · η 0.350"), "{s}");
 }
@@ -672,7 +672,7 @@ fn a_refused_action_is_shown_and_the_model_returns_to_the_engine_s_values() {
     press(&mut m, ch('m'));
     app::perform(&mut m, &w, std::path::Path::new("."));
     let t = Instant::now();
-    while m.latest.as_ref().unwrap().snapshot.method != "md" {
+    while m.latest.as_ref().unwrap().snapshot.method.name() != "md" {
         assert!(t.elapsed() < Duration::from_secs(5));
         wait_update(&mut m, &w);
     }
