@@ -47,7 +47,7 @@ pub enum ReplayError {
         last: usize,
     },
     /// The manifest's scene does not build.
-    #[error("session manifest '{}': cannot build its scene", .file.display())]
+    #[error("session manifest '{}': cannot build its scene: {source}", .file.display())]
     Scene {
         /// The manifest file.
         file: PathBuf,

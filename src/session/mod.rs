@@ -1,7 +1,7 @@
 //! Sessions: recording a run to a folder (crash-safe), reading it back (validated), and
 //! replaying, verifying, resuming and branching it.
 //!
-//! What it does: writes and reads the session format below; computes the deterministic
+//! What it does: writes and reads the session format; computes the deterministic
 //! [`state_hash`] of a state; drives any simulation that implements [`Replayable`]
 //! through a recorded log ([`replay`], [`verify`], [`resume_from`], [`branch`]).
 //! What it does not do: it runs no physics and knows no concrete simulation type (the
@@ -9,100 +9,9 @@
 //! is given); it prints nothing (a torn log is reported as a [`LogWarning`] value for
 //! the caller to show).
 //!
-//! # Session format (version 1)
-//!
-//! A session is a folder, e.g. `sessions/<name>/`, holding three files.
-//!
-//! ## `manifest.json`
-//!
-//! A JSON object, written once when the session is created (to `manifest.json.tmp`,
-//! synced, renamed over `manifest.json`, then the folder synced, so a crash leaves
-//! either no manifest or a complete one). Keys, all required except `parent`:
-//!
-//! | key | meaning |
-//! |---|---|
-//! | `format_version` | integer, the session format version: `1`. Readers refuse others. |
-//! | `program_version` | the version of the program that recorded it, e.g. `"0.1.0"` |
-//! | `scene` | the full validated scene (family, η, N, seed, method, pressure, phases…) |
-//! | `seed` | the scene's seed (must equal `scene.seed`) |
-//! | `method` | the method and its parameters at the start of the session |
-//! | `platform` | `{ "os", "arch", "threads" }`: determinism is promised for the same build and thread count only |
-//! | `created_unix` | creation time, seconds since 1970-01-01 UTC |
-//! | `created_utc` | the same, as `YYYY-MM-DDThh:mm:ssZ` |
-//! | `parent` | for a branch: `{ "session", "frame_index", "step", "state_hash", "changes" }`, the folder it came from, the frame it starts from and the actions applied there; `null` for a root session |
-//!
-//! Floats are written so that they read back bit for bit.
-//!
-//! ## `log.bin`
-//!
-//! An append-only sequence of records, nothing before the first one. Each record is
-//!
-//! ```text
-//! offset  size  field
-//! 0       4     magic   u32 little-endian = 0x4C53_5247 (the bytes "GRSL")
-//! 4       4     len     u32 little-endian, length of the payload in bytes (≤ 256 MiB)
-//! 8       4     crc32   u32 little-endian, CRC-32 (IEEE) of the payload bytes
-//! 12      len   payload raw DEFLATE stream of the postcard encoding of one record
-//! ```
-//!
-//! Each payload is compressed on its own, so any record can be read from its offset.
-//! A record (postcard: a varint variant index, then the fields in order; integers as
-//! varints, `f64` as its 8 little-endian bytes, so values are exact) is one of
-//!
-//! * `0 = Action { step: u64, action: Action }`: a user action applied when the
-//!   simulation had done `step` steps, before the next step;
-//! * `1 = Frame { step: u64, state_hash: u64, world: World, contacts: ContactSet,
-//!   phase: Option<ActivePhase> }`: the full exact state after `step` steps, including
-//!   contact history (warm-start impulses, tangential springs) and the RNG state.
-//!
-//! Records are in the order things happened; their steps never decrease. Each record
-//! is appended with one write, and the log is synced to disk (`sync_data`) after every
-//! frame, so after a crash (or `kill -9`) it reads up to at least the last complete
-//! frame; actions written after that frame survive a killed process but may be lost
-//! if the machine itself stops. A reader stops at the first record
-//! that is torn (shorter than its header says), has a wrong magic or CRC, does not
-//! decode, or whose frame does not match its own `state_hash`; it keeps everything
-//! before it and reports a warning naming the file and the byte offset.
-//!
-//! `state_hash` is 64-bit FNV-1a over the postcard bytes of `(world, contacts)`: a fixed
-//! order, no hash-map iteration, every `f64` bit counted. It is stable for one build of
-//! the program; compare hashes only between runs of the same version.
-//!
-//! ## `gauges.csv`
-//!
-//! Comma-separated, a header line then one line per sample: `step`, `time`, the contact
-//! stress `sxx,sxy,syx,syy`, the wall stress `wall_sxx,wall_syy`, principal stresses
-//! `s1,s2`, `sin_phi`, `sin_phi_walls`, `packing_fraction`, `z`, `z_with_walls`, `zc`,
-//! `rattler_fraction`, `mobilization` (empty when μ = 0), the contact-kind fractions
-//! `kind_point,kind_side_to_side,kind_simple,kind_double,kind_triple`,
-//! `kinetic_energy`, and the strains `eps_xx,eps_yy,eps_q,eps_v`. Numbers are written
-//! in Rust's shortest round-trip form. The file is flushed and synced with each frame.
-//! [`read_gauges`] reads it back.
-//!
-//! ## Replay, verify, resume, branch
-//!
-//! *Replay* ([`replay`]) drives a simulation through a session, handing each frame to
-//! the caller once the simulation reaches it. *Verify* re-runs a session: from a fresh simulation of the manifest's scene (or, for
-//! a branch, from its first frame), it applies each logged action at its step and, at
-//! each logged frame, compares the simulation's `state_hash` with the recorded one; it
-//! reports the number of frames checked and the first step where they differ.
-//! *Resume* restores the state of a frame. Settings that are not part of the state
-//! (method, knobs, η of the reference packing) come from actions, so resuming applies
-//! every action logged before the frame, in order, then restores the frame's state.
-//! *Branch* starts a new session from a frame of an old one: its log holds the old
-//! actions before the frame, a copy of the frame, then the changes (actions at the
-//! frame's step); its manifest names the parent.
-//!
-//! ## Recording a live run
-//!
-//! [`Recording`] records a [`crate::sim::Simulation`] as it runs (the explorer and
-//! `grains run --record` use it): the first frame and gauge row at creation, each
-//! accepted action at its step, a frame every [`RecordPolicy::frame_every`] steps
-//! (default 500) and whenever a phase reaches its end, a gauge row every
-//! [`RecordPolicy::gauges_every`] steps, and a last frame when it is finished.
-//! Verification is bit-identical only for the same build, platform and worker thread
-//! count as the recording (`platform` in the manifest); `grains replay --verify` sets
-//! the thread count from the manifest and says what differs when a frame diverges.
+//! The session format (version 1: `manifest.json`, `log.bin`, `gauges.csv`) and what
+//! replay, verify, resume and branch promise are specified at [`FORMAT_VERSION`].
+//! Everything that reads a log in order goes through one [`walk`] over its entries.
 
 mod gauges;
 mod hash;
