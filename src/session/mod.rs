@@ -1,7 +1,7 @@
 //! Sessions: recording a run to a folder (crash-safe), reading it back (validated), and
 //! replaying, verifying, resuming and branching it.
 //!
-//! What it does: writes and reads the session format below; computes the deterministic
+//! What it does: writes and reads the session format; computes the deterministic
 //! [`state_hash`] of a state; drives any simulation that implements [`Replayable`]
 //! through a recorded log ([`replay`], [`verify`], [`resume_from`], [`branch`]).
 //! What it does not do: it runs no physics and knows no concrete simulation type (the
@@ -9,100 +9,9 @@
 //! is given); it prints nothing (a torn log is reported as a [`LogWarning`] value for
 //! the caller to show).
 //!
-//! # Session format (version 1)
-//!
-//! A session is a folder, e.g. `sessions/<name>/`, holding three files.
-//!
-//! ## `manifest.json`
-//!
-//! A JSON object, written once when the session is created (to `manifest.json.tmp`,
-//! synced, renamed over `manifest.json`, then the folder synced, so a crash leaves
-//! either no manifest or a complete one). Keys, all required except `parent`:
-//!
-//! | key | meaning |
-//! |---|---|
-//! | `format_version` | integer, the session format version: `1`. Readers refuse others. |
-//! | `program_version` | the version of the program that recorded it, e.g. `"0.1.0"` |
-//! | `scene` | the full validated scene (family, η, N, seed, method, pressure, phases…) |
-//! | `seed` | the scene's seed (must equal `scene.seed`) |
-//! | `method` | the method and its parameters at the start of the session |
-//! | `platform` | `{ "os", "arch", "threads" }`: determinism is promised for the same build and thread count only |
-//! | `created_unix` | creation time, seconds since 1970-01-01 UTC |
-//! | `created_utc` | the same, as `YYYY-MM-DDThh:mm:ssZ` |
-//! | `parent` | for a branch: `{ "session", "frame_index", "step", "state_hash", "changes" }`, the folder it came from, the frame it starts from and the actions applied there; `null` for a root session |
-//!
-//! Floats are written so that they read back bit for bit.
-//!
-//! ## `log.bin`
-//!
-//! An append-only sequence of records, nothing before the first one. Each record is
-//!
-//! ```text
-//! offset  size  field
-//! 0       4     magic   u32 little-endian = 0x4C53_5247 (the bytes "GRSL")
-//! 4       4     len     u32 little-endian, length of the payload in bytes (≤ 256 MiB)
-//! 8       4     crc32   u32 little-endian, CRC-32 (IEEE) of the payload bytes
-//! 12      len   payload raw DEFLATE stream of the postcard encoding of one record
-//! ```
-//!
-//! Each payload is compressed on its own, so any record can be read from its offset.
-//! A record (postcard: a varint variant index, then the fields in order; integers as
-//! varints, `f64` as its 8 little-endian bytes, so values are exact) is one of
-//!
-//! * `0 = Action { step: u64, action: Action }`: a user action applied when the
-//!   simulation had done `step` steps, before the next step;
-//! * `1 = Frame { step: u64, state_hash: u64, world: World, contacts: ContactSet,
-//!   phase: Option<ActivePhase> }`: the full exact state after `step` steps, including
-//!   contact history (warm-start impulses, tangential springs) and the RNG state.
-//!
-//! Records are in the order things happened; their steps never decrease. Each record
-//! is appended with one write, and the log is synced to disk (`sync_data`) after every
-//! frame, so after a crash (or `kill -9`) it reads up to at least the last complete
-//! frame; actions written after that frame survive a killed process but may be lost
-//! if the machine itself stops. A reader stops at the first record
-//! that is torn (shorter than its header says), has a wrong magic or CRC, does not
-//! decode, or whose frame does not match its own `state_hash`; it keeps everything
-//! before it and reports a warning naming the file and the byte offset.
-//!
-//! `state_hash` is 64-bit FNV-1a over the postcard bytes of `(world, contacts)`: a fixed
-//! order, no hash-map iteration, every `f64` bit counted. It is stable for one build of
-//! the program; compare hashes only between runs of the same version.
-//!
-//! ## `gauges.csv`
-//!
-//! Comma-separated, a header line then one line per sample: `step`, `time`, the contact
-//! stress `sxx,sxy,syx,syy`, the wall stress `wall_sxx,wall_syy`, principal stresses
-//! `s1,s2`, `sin_phi`, `sin_phi_walls`, `packing_fraction`, `z`, `z_with_walls`, `zc`,
-//! `rattler_fraction`, `mobilization` (empty when μ = 0), the contact-kind fractions
-//! `kind_point,kind_side_to_side,kind_simple,kind_double,kind_triple`,
-//! `kinetic_energy`, and the strains `eps_xx,eps_yy,eps_q,eps_v`. Numbers are written
-//! in Rust's shortest round-trip form. The file is flushed and synced with each frame.
-//! [`read_gauges`] reads it back.
-//!
-//! ## Replay, verify, resume, branch
-//!
-//! *Replay* ([`replay`]) drives a simulation through a session, handing each frame to
-//! the caller once the simulation reaches it. *Verify* re-runs a session: from a fresh simulation of the manifest's scene (or, for
-//! a branch, from its first frame), it applies each logged action at its step and, at
-//! each logged frame, compares the simulation's `state_hash` with the recorded one; it
-//! reports the number of frames checked and the first step where they differ.
-//! *Resume* restores the state of a frame. Settings that are not part of the state
-//! (method, knobs, η of the reference packing) come from actions, so resuming applies
-//! every action logged before the frame, in order, then restores the frame's state.
-//! *Branch* starts a new session from a frame of an old one: its log holds the old
-//! actions before the frame, a copy of the frame, then the changes (actions at the
-//! frame's step); its manifest names the parent.
-//!
-//! ## Recording a live run
-//!
-//! [`Recording`] records a [`crate::sim::Simulation`] as it runs (the explorer and
-//! `grains run --record` use it): the first frame and gauge row at creation, each
-//! accepted action at its step, a frame every [`RecordPolicy::frame_every`] steps
-//! (default 500) and whenever a phase reaches its end, a gauge row every
-//! [`RecordPolicy::gauges_every`] steps, and a last frame when it is finished.
-//! Verification is bit-identical only for the same build, platform and worker thread
-//! count as the recording (`platform` in the manifest); `grains replay --verify` sets
-//! the thread count from the manifest and says what differs when a frame diverges.
+//! The session format (version 1: `manifest.json`, `log.bin`, `gauges.csv`) and what
+//! replay, verify, resume and branch promise are specified at [`FORMAT_VERSION`].
+//! Everything that reads a log in order goes through one [`walk`] over its entries.
 
 mod gauges;
 mod hash;
@@ -112,6 +21,7 @@ mod manifest;
 mod reader;
 mod recorder;
 mod replay;
+mod walk;
 
 pub use gauges::{GaugeRow, GaugeTable, read_gauges};
 pub use hash::{Fnv1a, state_hash};
@@ -123,6 +33,7 @@ pub use recorder::{GAUGES_HEADER, Recorder};
 pub use replay::{
     Divergence, Played, Replayable, VerifyReport, branch, replay, resume_from, verify,
 };
+pub use walk::{Visit, walk};
 
 use std::path::PathBuf;
 
@@ -141,8 +52,8 @@ pub enum SessionError {
     Io {
         /// The file or folder.
         file: PathBuf,
-        /// What was being done ("create", "write", "sync", "read", "rename"…).
-        action: &'static str,
+        /// What was being done.
+        action: FileAction,
         /// The cause.
         #[source]
         source: std::io::Error,
@@ -269,22 +180,91 @@ pub enum SessionError {
         /// The simulation's message.
         reason: String,
     },
-    /// `step()` did not advance the simulation's step count during a replay.
-    #[error(
-        "replaying session log '{file}': the simulation did not advance past step {step} when stepped"
-    )]
-    Stalled {
+    /// A step went wrong while re-simulating (it did not advance the step count).
+    #[error("replaying session log '{file}': {source}")]
+    Step {
         /// The log file.
         file: PathBuf,
-        /// The step it stayed at.
-        step: u64,
+        /// What went wrong.
+        #[source]
+        source: crate::sim::run::StepError,
     },
+}
+
+impl SessionError {
+    /// True when the session read (or the folder asked for) is at fault: a missing or
+    /// invalid file, a log the simulation cannot follow, a folder that already holds
+    /// a session. False when writing failed.
+    pub fn is_bad_input(&self) -> bool {
+        match self {
+            SessionError::Io { action, .. } => action.is_read(),
+            SessionError::Encode { .. } | SessionError::StepBackwards { .. } => false,
+            _ => true,
+        }
+    }
+}
+
+/// What was being done to a file when the operating system refused.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FileAction {
+    /// Creating a file.
+    Create,
+    /// Creating a folder.
+    CreateFolder,
+    /// Writing.
+    Write,
+    /// Syncing a file to disk.
+    Sync,
+    /// Opening a folder to sync it.
+    OpenFolder,
+    /// Syncing a folder.
+    SyncFolder,
+    /// Renaming the temporary manifest over the manifest.
+    Rename,
+    /// Reading a file.
+    Read,
+    /// Opening a file to read it.
+    Open,
+    /// Seeking in a file being read.
+    SeekIn,
+}
+
+impl FileAction {
+    /// What was being done, as a verb for messages ("cannot …").
+    pub fn text(self) -> &'static str {
+        match self {
+            FileAction::Create => "create",
+            FileAction::CreateFolder => "create folder",
+            FileAction::Write => "write",
+            FileAction::Sync => "sync",
+            FileAction::OpenFolder => "open folder",
+            FileAction::SyncFolder => "sync folder",
+            FileAction::Rename => "rename the temporary manifest to",
+            FileAction::Read => "read",
+            FileAction::Open => "open",
+            FileAction::SeekIn => "seek in",
+        }
+    }
+
+    /// True for reading a session (rather than writing one).
+    pub fn is_read(self) -> bool {
+        matches!(
+            self,
+            FileAction::Read | FileAction::Open | FileAction::SeekIn
+        )
+    }
+}
+
+impl std::fmt::Display for FileAction {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.text())
+    }
 }
 
 /// Builds an [`SessionError::Io`] for `file`.
 fn io_err(
     file: &std::path::Path,
-    action: &'static str,
+    action: FileAction,
 ) -> impl FnOnce(std::io::Error) -> SessionError {
     let file = file.to_path_buf();
     move |source| SessionError::Io {
@@ -299,8 +279,8 @@ fn io_err(
 fn sync_dir(dir: &std::path::Path) -> Result<(), SessionError> {
     #[cfg(unix)]
     {
-        let d = std::fs::File::open(dir).map_err(io_err(dir, "open folder"))?;
-        d.sync_all().map_err(io_err(dir, "sync folder"))?;
+        let d = std::fs::File::open(dir).map_err(io_err(dir, FileAction::OpenFolder))?;
+        d.sync_all().map_err(io_err(dir, FileAction::SyncFolder))?;
     }
     #[cfg(not(unix))]
     let _ = dir;
