@@ -16,7 +16,9 @@
 //! line shows progress and prints the summary.
 
 pub mod curves;
+pub mod runner;
 pub mod summary;
+pub mod sweep;
 
 pub use curves::curves_figure;
 pub use summary::{PhaseCost, PhaseTally, Sample, Summary, Tally};

@@ -1,0 +1,408 @@
+//! The case runner every study shares (the η sweep, the accuracy study): a study is a
+//! list of [`StudyCase`]s, each one complete run of a scene with every override
+//! applied. The runner runs the cases not yet done, `jobs` at a time, each on a rayon
+//! pool of its own with one thread (independent cases scale with the cores; one case's
+//! NLGS gains little from a second thread at these sizes); it shows progress through a
+//! callback and never prints.
+//!
+//! **Folders.** Case `c` lives in `<out>/cases/<id>-<name>/` with `scene.toml` (the
+//! canonical scene), `summary.json`, `metrics.csv` and `done.json` (the case's hash, the
+//! program version, wall seconds, status). A case is written into a temporary sibling
+//! folder and renamed into place when complete, so a folder that exists is a finished
+//! case and killing a study loses only the cases in flight. A failed case leaves its
+//! temporary folder, named, for inspection; the next run replaces it.
+//!
+//! **Identity.** A case's hash is that of its canonical scene text (every key, in a
+//! fixed order, floats in round-trip form) and the program version. A folder whose
+//! `done.json` is missing, unreadable or of another hash is *foreign*: reported by
+//! name, never used, never overwritten.
+//!
+//! **Shards.** `--shard k/n` takes the cases whose id ≡ k − 1 (mod n) and `--case I`
+//! one case: shards of one study write to one folder, and only their case folders.
+
+use super::{CaseOptions, Summary, run_case};
+use crate::scene::Scene;
+use crate::session::Fnv1a;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::time::Instant;
+
+/// One case of a study: its stable id (index in the study's case list), a name for its
+/// folder (`A-0.3-cd-s1`), and the scene it runs.
+#[derive(Clone, Debug)]
+pub struct StudyCase {
+    /// Index in the study's case list (a deterministic function of its arguments).
+    pub id: usize,
+    /// Readable part of the folder name.
+    pub name: String,
+    /// The scene with every override applied.
+    pub scene: Scene,
+}
+
+impl StudyCase {
+    /// The folder name, `<id>-<name>`.
+    pub fn folder(&self) -> String {
+        format!("{}-{}", self.id, self.name)
+    }
+
+    /// The canonical text of the case's scene.
+    pub fn canonical(&self) -> String {
+        self.scene.to_toml()
+    }
+
+    /// The case's hash: of its canonical text and the program version, in hex.
+    pub fn hash(&self) -> String {
+        let mut h = Fnv1a::new();
+        h.write(self.canonical().as_bytes());
+        h.write(b"\0");
+        h.write(VERSION.as_bytes());
+        format!("{:016x}", h.0)
+    }
+}
+
+/// The program version that goes into every case's hash.
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");
+
+/// How a finished case ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CaseStatus {
+    /// Every phase met its end criterion.
+    Finished,
+    /// Done, but some phase stopped at its step cap (flagged in the tables).
+    Capped,
+}
+
+/// `done.json`: what marks a case folder finished.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DoneMarker {
+    /// The case's hash.
+    pub hash: String,
+    /// The program version that ran it.
+    pub version: String,
+    /// Wall seconds the case took.
+    pub wall_seconds: f64,
+    /// Particle-steps it ran (N × steps), for time estimates.
+    pub particle_steps: f64,
+    /// How it ended.
+    pub status: CaseStatus,
+}
+
+/// What a case's folder holds.
+#[derive(Clone, Debug)]
+pub enum Found {
+    /// Finished, with the marker and the summary it wrote.
+    Done(DoneMarker, serde_json::Value),
+    /// No folder yet.
+    Missing,
+    /// A folder that is not this case's: why.
+    Foreign(String),
+}
+
+/// Why a study could not run or merge.
+#[derive(Debug, thiserror::Error)]
+pub enum StudyError {
+    /// Folders that belong to another study or are damaged (bad input: choose another
+    /// `--out` or remove them).
+    #[error("'{}' holds case folders that are not this study's: {}", .out.display(), .list.join("; "))]
+    Foreign {
+        /// The study folder.
+        out: PathBuf,
+        /// One entry per folder: name and reason.
+        list: Vec<String>,
+    },
+    /// A file could not be written or read.
+    #[error("{}: {source}", .path.display())]
+    Io {
+        /// The file or folder.
+        path: PathBuf,
+        /// The cause.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A case failed while running.
+    #[error("case {name} failed (its temporary folder '{}' is kept)", .dir.display())]
+    Case {
+        /// The case's folder name.
+        name: String,
+        /// Its temporary folder.
+        dir: PathBuf,
+        /// What went wrong.
+        #[source]
+        source: super::CaseError,
+    },
+    /// Cases missing at a merge.
+    #[error("{} of {total} cases are not done: {}", .missing.len(), .missing.join(", "))]
+    Missing {
+        /// Their folder names.
+        missing: Vec<String>,
+        /// Cases in the study.
+        total: usize,
+    },
+}
+
+impl StudyError {
+    /// True when the input is at fault (exit code 2).
+    pub fn is_bad_input(&self) -> bool {
+        matches!(self, StudyError::Foreign { .. })
+            || matches!(self, StudyError::Case { source, .. } if source.is_bad_input())
+    }
+}
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> StudyError + '_ {
+    move |source| StudyError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+/// The folder of the study's cases.
+pub fn cases_dir(out: &Path) -> PathBuf {
+    out.join("cases")
+}
+
+/// What `out` holds for `case`.
+pub fn find(out: &Path, case: &StudyCase) -> Found {
+    let dir = cases_dir(out).join(case.folder());
+    if !dir.exists() {
+        return Found::Missing;
+    }
+    let read = |f: &str| std::fs::read_to_string(dir.join(f)).map_err(|e| format!("{f}: {e}"));
+    let marker: DoneMarker = match read("done.json")
+        .and_then(|t| serde_json::from_str(&t).map_err(|e| format!("done.json: {e}")))
+    {
+        Ok(m) => m,
+        Err(why) => return Found::Foreign(format!("{}: {why}", case.folder())),
+    };
+    if marker.hash != case.hash() {
+        return Found::Foreign(format!(
+            "{}: hash {} in done.json, this study's case has {} (another setting or program version)",
+            case.folder(),
+            marker.hash,
+            case.hash()
+        ));
+    }
+    match read("summary.json")
+        .and_then(|t| serde_json::from_str(&t).map_err(|e| format!("summary.json: {e}")))
+    {
+        Ok(v) => Found::Done(marker, v),
+        Err(why) => Found::Foreign(format!("{}: {why}", case.folder())),
+    }
+}
+
+/// Cases of a shard: `(k, n)` takes ids ≡ k − 1 (mod n); `only` one id.
+pub fn select(cases: &[StudyCase], shard: Option<(usize, usize)>, only: Option<usize>) -> Vec<StudyCase> {
+    cases
+        .iter()
+        .filter(|c| shard.is_none_or(|(k, n)| c.id % n == k - 1))
+        .filter(|c| only.is_none_or(|i| c.id == i))
+        .cloned()
+        .collect()
+}
+
+/// Where a study stands, for a progress display.
+#[derive(Clone, Debug, Default)]
+pub struct Progress {
+    /// Cases finished (this run or before).
+    pub done: usize,
+    /// Cases running now.
+    pub running: usize,
+    /// Cases not started.
+    pub left: usize,
+    /// Estimated seconds left (None before the first case of this run ends).
+    pub eta_seconds: Option<f64>,
+    /// The case that just ended, if any, and its wall seconds.
+    pub finished: Option<(String, f64)>,
+}
+
+/// What a run of a study did.
+#[derive(Clone, Debug, Default)]
+pub struct RunReport {
+    /// Cases run now.
+    pub ran: Vec<String>,
+    /// Cases found done and skipped.
+    pub skipped: usize,
+    /// Cases run now that stopped a phase at its step cap.
+    pub capped: Vec<String>,
+}
+
+/// Runs the cases of `cases` not yet done in `out`, `jobs` at a time, each on one
+/// thread; `progress` hears of every start and end. Refuses to start (bad input) if a
+/// folder of one of the cases is foreign; stops taking new cases after the first
+/// failure, lets the running ones end, and returns that failure.
+pub fn run(
+    out: &Path,
+    cases: &[StudyCase],
+    jobs: usize,
+    sample_every: u64,
+    progress: &(dyn Fn(&Progress) + Sync),
+) -> Result<RunReport, StudyError> {
+    let dir = cases_dir(out);
+    std::fs::create_dir_all(&dir).map_err(io(&dir))?;
+    let mut todo = Vec::new();
+    let mut foreign = Vec::new();
+    let mut report = RunReport::default();
+    for c in cases {
+        match find(out, c) {
+            Found::Done(..) => report.skipped += 1,
+            Found::Missing => todo.push(c.clone()),
+            Found::Foreign(why) => foreign.push(why),
+        }
+    }
+    if !foreign.is_empty() {
+        return Err(StudyError::Foreign {
+            out: out.to_path_buf(),
+            list: foreign,
+        });
+    }
+    struct Shared {
+        queue: std::collections::VecDeque<StudyCase>,
+        state: Progress,
+        // Wall seconds and particle-steps of the cases finished in this run.
+        spent: (f64, f64),
+        failure: Option<StudyError>,
+        report: RunReport,
+    }
+    let total_left = todo.len();
+    let shared = Mutex::new(Shared {
+        queue: todo.into(),
+        state: Progress {
+            done: report.skipped,
+            running: 0,
+            left: total_left,
+            eta_seconds: None,
+            finished: None,
+        },
+        spent: (0.0, 0.0),
+        failure: None,
+        report,
+    });
+    let lock = || shared.lock().unwrap_or_else(|e| e.into_inner());
+    progress(&lock().state);
+    let workers = jobs.max(1).min(total_left.max(1));
+    std::thread::scope(|scope| {
+        for _ in 0..workers {
+            scope.spawn(|| {
+                let pool = match rayon::ThreadPoolBuilder::new().num_threads(1).build() {
+                    Ok(p) => p,
+                    Err(_) => return,
+                };
+                loop {
+                    let case = {
+                        let mut s = lock();
+                        if s.failure.is_some() {
+                            return;
+                        }
+                        let Some(c) = s.queue.pop_front() else { return };
+                        s.state.left -= 1;
+                        s.state.running += 1;
+                        s.state.finished = None;
+                        progress(&s.state);
+                        c
+                    };
+                    let t0 = Instant::now();
+                    let result = pool.install(|| run_one(out, &case, sample_every));
+                    let secs = t0.elapsed().as_secs_f64();
+                    let mut s = lock();
+                    s.state.running -= 1;
+                    match result {
+                        Ok(marker) => {
+                            s.state.done += 1;
+                            s.spent.0 += secs;
+                            s.spent.1 += marker.particle_steps.max(1.0);
+                            s.report.ran.push(case.folder());
+                            if marker.status == CaseStatus::Capped {
+                                s.report.capped.push(case.folder());
+                            }
+                            // Time left: the cases left and running, each as long as the
+                            // mean finished case scaled by its N, shared by the workers.
+                            let per_particle = s.spent.0
+                                / s.report.ran.len() as f64
+                                / mean_n(&s.report.ran, cases);
+                            let n_left: f64 = s
+                                .queue
+                                .iter()
+                                .map(|c| c.scene.n as f64)
+                                .sum::<f64>()
+                                + s.state.running as f64 * mean_n(&s.report.ran, cases) / 2.0;
+                            s.state.eta_seconds = Some(per_particle * n_left / workers as f64);
+                            s.state.finished = Some((case.folder(), secs));
+                        }
+                        Err(e) => {
+                            s.failure.get_or_insert(e);
+                        }
+                    }
+                    progress(&s.state);
+                }
+            });
+        }
+    });
+    let s = shared.into_inner().unwrap_or_else(|e| e.into_inner());
+    match s.failure {
+        Some(e) => Err(e),
+        None => Ok(s.report),
+    }
+}
+
+/// Mean N of the named cases (1 if none).
+fn mean_n(names: &[String], cases: &[StudyCase]) -> f64 {
+    let ns: Vec<f64> = cases
+        .iter()
+        .filter(|c| names.contains(&c.folder()))
+        .map(|c| c.scene.n as f64)
+        .collect();
+    if ns.is_empty() {
+        1.0
+    } else {
+        ns.iter().sum::<f64>() / ns.len() as f64
+    }
+}
+
+/// Runs one case into its temporary folder and renames it into place.
+fn run_one(out: &Path, case: &StudyCase, sample_every: u64) -> Result<DoneMarker, StudyError> {
+    let dir = cases_dir(out);
+    let tmp = dir.join(format!(".tmp-{}", case.folder()));
+    if tmp.exists() {
+        std::fs::remove_dir_all(&tmp).map_err(io(&tmp))?;
+    }
+    std::fs::create_dir_all(&tmp).map_err(io(&tmp))?;
+    let write = |name: &str, text: &str| {
+        let p = tmp.join(name);
+        std::fs::write(&p, text).map_err(io(&p))
+    };
+    write("scene.toml", &case.canonical())?;
+    let t0 = Instant::now();
+    let opts = CaseOptions {
+        out: Some(&tmp),
+        sample_every,
+        record: None,
+    };
+    let summary: Summary = run_case(&case.scene, &opts, &mut []).map_err(|source| StudyError::Case {
+        name: case.folder(),
+        dir: tmp.clone(),
+        source,
+    })?;
+    let marker = DoneMarker {
+        hash: case.hash(),
+        version: VERSION.to_string(),
+        wall_seconds: t0.elapsed().as_secs_f64(),
+        particle_steps: summary.steps as f64 * case.scene.n as f64,
+        status: if summary.capped_phases.is_empty() {
+            CaseStatus::Finished
+        } else {
+            CaseStatus::Capped
+        },
+    };
+    write(
+        "summary.json",
+        &serde_json::to_string_pretty(&summary).unwrap_or_default(),
+    )?;
+    write(
+        "done.json",
+        &serde_json::to_string_pretty(&marker).unwrap_or_default(),
+    )?;
+    let dest = dir.join(case.folder());
+    std::fs::rename(&tmp, &dest).map_err(io(&dest))?;
+    Ok(marker)
+}
