@@ -7,7 +7,8 @@
 //! pictures colour by; [`vtk`] writes the same quantities for ParaView.
 //!
 //! Outlines are exact: arcs become cubic Béziers of at most 90° (radial error below
-//! 3e-4 of the radius, far below a pixel), filled with anti-aliasing. This module does
+//! 3e-4 of the radius, far below a pixel; the arcs are cut by `draw::pieces`), filled
+//! with anti-aliasing. This module does
 //! not decide what is drawn, nor which words a caption or legend holds; `draw` does.
 //! It only places and rasterises them.
 
@@ -18,12 +19,16 @@ pub mod vtk;
 
 use crate::draw::{
     BACKGROUND, Caption, ColourMode, DEFAULT_FORCE_THRESHOLD, EDGE, Legend, LegendItem, Overlay,
-    OverlayError, PackingView, Painter, Rgba, Style, TEXT, legend, paint_packing,
+    OverlayError, PackingView, Painter, Piece, Rgba, Style, TEXT, legend, paint_packing, pieces,
 };
 use crate::math::{Real, Vec2};
-use crate::shape::{Outline, Segment};
+use crate::shape::Outline;
 use std::path::Path;
 use tiny_skia::{FillRule, LineCap, Paint, PathBuilder, Pixmap, Rect, Stroke, Transform};
+
+/// The largest arc one cubic Bézier of an outline stands for (rad): 90°, where its
+/// radial error is below 3e-4 of the radius.
+const BEZIER_ARC: Real = std::f64::consts::FRAC_PI_2;
 
 /// Why a picture could not be made or written.
 #[derive(Debug, thiserror::Error)]
@@ -162,38 +167,34 @@ impl SkiaPainter {
         let mut pb = PathBuilder::new();
         let (x, y) = cam.to_pixel(outline.start);
         pb.move_to(x, y);
-        for seg in &outline.segments {
-            match *seg {
-                Segment::Line { to } => {
+        // The handle length factor 4/3 tan(θ/4) of a piece of sweep θ: the pieces of
+        // one arc share θ, so it is computed once per arc.
+        let mut handle = (Real::NAN, 0.0);
+        for piece in pieces(outline, BEZIER_ARC) {
+            match piece {
+                Piece::Line { to } => {
                     let (x, y) = cam.to_pixel(to);
                     pb.line_to(x, y);
                 }
-                Segment::Arc {
+                Piece::Arc {
                     centre,
                     radius,
-                    start,
+                    from,
+                    to,
                     sweep,
                 } => {
-                    let pieces = (sweep.abs() / (std::f64::consts::FRAC_PI_2))
-                        .ceil()
-                        .max(1.0);
-                    let step = sweep / pieces;
-                    let k = 4.0 / 3.0 * (step / 4.0).tan();
-                    let mut a0 = start;
-                    for _ in 0..pieces as usize {
-                        let a1 = a0 + step;
-                        let (s0, c0) = a0.sin_cos();
-                        let (s1, c1) = a1.sin_cos();
-                        let p0 = centre + Vec2::new(c0, s0) * radius;
-                        let p1 = centre + Vec2::new(c1, s1) * radius;
-                        let q0 = p0 + Vec2::new(-s0, c0) * (k * radius);
-                        let q1 = p1 - Vec2::new(-s1, c1) * (k * radius);
-                        let (x1, y1) = cam.to_pixel(q0);
-                        let (x2, y2) = cam.to_pixel(q1);
-                        let (x3, y3) = cam.to_pixel(p1);
-                        pb.cubic_to(x1, y1, x2, y2, x3, y3);
-                        a0 = a1;
+                    if sweep != handle.0 {
+                        handle = (sweep, 4.0 / 3.0 * (sweep / 4.0).tan());
                     }
+                    let k = handle.1;
+                    let p0 = centre + from * radius;
+                    let p1 = centre + to * radius;
+                    let q0 = p0 + Vec2::new(-from.y, from.x) * (k * radius);
+                    let q1 = p1 - Vec2::new(-to.y, to.x) * (k * radius);
+                    let (x1, y1) = cam.to_pixel(q0);
+                    let (x2, y2) = cam.to_pixel(q1);
+                    let (x3, y3) = cam.to_pixel(p1);
+                    pb.cubic_to(x1, y1, x2, y2, x3, y3);
                 }
             }
         }

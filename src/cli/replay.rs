@@ -208,8 +208,8 @@ fn frame_snapshot(reader: &SessionReader, a: &ReplayArgs) -> Result<(), CliError
     let g = sim.gauges();
     let snap = sim.snapshot();
     let forces = sim.contact_forces().to_vec();
-    let caption = crate::app::state_caption(
-        &snap,
+    let caption = crate::draw::state_caption(
+        &crate::app::snapshot_facts(&snap),
         &g,
         format!("session {}, frame {k}, step {step}", reader.dir().display()),
     );
@@ -656,8 +656,8 @@ fn export_gif(
         let options = RenderOptions {
             width_px: width,
             height_px: height,
-            caption: Some(crate::app::state_caption(
-                &s,
+            caption: Some(crate::draw::state_caption(
+                &crate::app::snapshot_facts(&s),
                 &g,
                 format!("step {}", s.step),
             )),

@@ -206,8 +206,8 @@ pub fn run(a: SnapshotArgs) -> Result<(), CliError> {
     let g = sim.gauges();
     let snap = sim.snapshot();
     let forces = sim.contact_forces().to_vec();
-    let caption = crate::app::state_caption(
-        &snap,
+    let caption = crate::draw::state_caption(
+        &crate::app::snapshot_facts(&snap),
         &g,
         format!(
             "seed {}, step {}{}",

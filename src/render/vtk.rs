@@ -29,8 +29,9 @@
 
 use super::overlay::StateOverlay;
 use crate::contact::ContactKind;
+use crate::draw::pieces;
 use crate::math::{Real, Vec2};
-use crate::shape::{Family, Segment};
+use crate::shape::Family;
 use crate::world::World;
 use std::io::{self, Write};
 
@@ -232,23 +233,7 @@ pub fn write_contacts(
 /// the end), arcs cut into chords of at most [`ARC_STEP`].
 pub fn polygonise(outline: &crate::shape::Outline) -> Vec<Vec2> {
     let mut v = vec![outline.start];
-    for seg in &outline.segments {
-        match *seg {
-            Segment::Line { to } => v.push(to),
-            Segment::Arc {
-                centre,
-                radius,
-                start,
-                sweep,
-            } => {
-                let k = (sweep.abs() / ARC_STEP).ceil().max(1.0) as usize;
-                for j in 1..=k {
-                    let t = start + sweep * j as Real / k as Real;
-                    v.push(centre + Vec2::new(t.cos(), t.sin()) * radius);
-                }
-            }
-        }
-    }
+    v.extend(pieces(outline, ARC_STEP).map(|p| p.end()));
     // Drop the closing vertex (the outline ends where it starts) and any repeated
     // vertex where a segment ends exactly where the next begins.
     let scale = v

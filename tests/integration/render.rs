@@ -349,8 +349,22 @@ fn a_mode_without_its_data_is_an_error_and_fixed_sizes_are_exact() {
 #[test]
 fn draw_knows_nothing_of_pixels_or_fonts() {
     // The layering rule: `draw` decides what is drawn, `render` rasterises it.
-    let src = include_str!("../../src/draw.rs");
-    for forbidden in ["tiny_skia", "fontdue", "Pixmap"] {
-        assert!(!src.contains(forbidden), "src/draw.rs mentions {forbidden}");
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("src/draw");
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "rs"))
+        .collect();
+    files.sort();
+    assert!(files.iter().any(|p| p.ends_with("mod.rs")));
+    for file in &files {
+        let src = std::fs::read_to_string(file).unwrap();
+        for forbidden in ["tiny_skia", "fontdue", "Pixmap"] {
+            assert!(
+                !src.contains(forbidden),
+                "{} mentions {forbidden}",
+                file.display()
+            );
+        }
     }
 }

@@ -1,0 +1,65 @@
+//! Pictures of the model's state: a snapshot as the drawing code sees it (its
+//! packing and its caption's facts) and the PNG the `p` key writes.
+
+use super::model::Model;
+use crate::draw::{Overlay, PackingView, StateFacts, state_caption};
+use crate::render::{RenderOptions, render_packing};
+use crate::sim::Snapshot;
+use std::path::{Path, PathBuf};
+
+/// Width in pixels of the PNG that `p` writes.
+pub const PNG_WIDTH: u32 = 1200;
+
+/// The packing of a snapshot as the drawing code sees it: one conversion for the
+/// explorer's view, its PNG and a replay's frames.
+pub fn snapshot_view(s: &Snapshot) -> PackingView<'_> {
+    PackingView {
+        shapes: &s.shapes,
+        centres: &s.positions,
+        angles: &s.angles,
+        frame_min: s.frame_min,
+        frame_max: s.frame_max,
+    }
+}
+
+/// What a caption says of a snapshot besides its gauges ([`crate::draw::state_caption`]
+/// builds it): the one conversion for the explorer's PNG and the commands' pictures.
+pub fn snapshot_facts(s: &Snapshot) -> StateFacts<'static> {
+    StateFacts {
+        family: s.family,
+        eta: s.eta,
+        particles: s.shapes.len(),
+        method: s.method.name(),
+        phase: s.phase.name(),
+        shear_strain: (s.phase == crate::sim::PhaseName::Shear).then_some(s.strains.yy),
+    }
+}
+
+/// Writes the model's current frame as `snapshot-<step>.png` in `dir`.
+pub fn write_png(m: &Model, dir: &Path) -> Result<PathBuf, String> {
+    let Some(l) = &m.latest else {
+        return Err("nothing to draw yet".into());
+    };
+    let s = &l.snapshot;
+    let view = snapshot_view(s);
+    let g = &l.gauges;
+    let note = match (&m.replay, l.position) {
+        (Some(r), Some(p)) => format!(
+            "session {}, frame {}, step {}",
+            r.dir.display(),
+            p.index,
+            s.step
+        ),
+        _ => format!("step {}", s.step),
+    };
+    let options = RenderOptions {
+        width_px: PNG_WIDTH,
+        caption: Some(state_caption(&snapshot_facts(s), g, note)),
+        ..RenderOptions::default()
+    };
+    let path = dir.join(format!("snapshot-{}.png", s.step));
+    render_packing(&view, &Overlay::default(), &options)
+        .and_then(|p| p.save_png(&path))
+        .map_err(|e| e.to_string())?;
+    Ok(path)
+}
