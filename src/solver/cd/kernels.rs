@@ -1,0 +1,346 @@
+//! The NLGS sweep kernels: one Gauss–Seidel pass over a slice of rows, each point's
+//! local 2×2 problem solved exactly (`law::cd`) with every other impulse frozen and the
+//! two bodies' velocities updated in place; and [`run`], one sweep of the fixed
+//! schedule (domain 0, domain 1, interface; backwards the reverse) on one thread.
+//!
+//! **Convergence norm** (LMGC90's "Quad" norm). After each sweep, with `Δr_α` the
+//! change of the local impulse of point α over that sweep and `W_α` its local Delassus
+//! matrix,
+//!
+//! ```text
+//! ε = sqrt( Σ_α |W_α Δr_α|² / Σ_α |W_α r_α|² )
+//! ```
+//!
+//! the quadratic mean of the velocity corrections over the quadratic mean of the
+//! velocities the impulses carry (LMGC90 divides both by the number of active points,
+//! which cancels, and evaluates them in a separate check pass; here the corrections are
+//! those the sweep itself made). Without friction only the normal parts enter.
+//! Converged when `ε < tolerance`; a sweep without any impulse and no change has
+//! `ε = 0`. What it does not say: `ε` is a change per sweep, and Gauss–Seidel's slowest
+//! (collective) modes change little per sweep while far from converged, so a small `ε`
+//! does not bound the impulses' distance to the solution.
+//!
+//! **Full and partial sweeps** (`CdParams::partial_sweeps`). The first
+//! [`FULL_SWEEPS_FIRST`] sweeps of a solve are full, then one in [`FULL_SWEEP_EVERY`];
+//! the sweeps in between are *partial* and skip every point whose impulse is zero at
+//! that moment (open points within the alert distance, contacts opening). The norm is
+//! evaluated on full sweeps only, so a solve ends on a full sweep whose `ε` is below
+//! the tolerance, exactly the criterion above; an open point that should close is
+//! caught at the next full sweep (at most 7 sweeps late), and its correction then
+//! enters `ε`. This is LMGC90's skipping of vanishing contacts, with a fixed period
+//! instead of its growing back-off. `CdSolver::sweep` is always full.
+//!
+//! **One loop per kind of sweep.** Each [`Kernel`] (disks or general rows, with or
+//! without friction) has one loop for full and one for partial sweeps, chosen before
+//! the loop: a test of the kind inside the loop is slower.
+
+use super::params::CdParams;
+use super::rows::{DiskRow, Row, RowData, Vel};
+use crate::law::cd as law;
+use crate::math::Real;
+
+/// Which sweep kernel a step uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kernel {
+    /// No friction, every particle a disk: normal impulses only, no rotation (2 DOF).
+    FrictionlessDisks,
+    /// No friction, some non-circular particle: normal impulses, rotations (3 DOF).
+    Frictionless,
+    /// Friction, every particle a disk: `w_nt = 0`, decoupled exact solve.
+    FrictionDisks,
+    /// Friction, general shapes: the general exact 2×2 solve.
+    Friction,
+}
+
+impl Kernel {
+    /// True for the kernels of disk rows.
+    pub(super) fn disks(self) -> bool {
+        matches!(self, Kernel::FrictionlessDisks | Kernel::FrictionDisks)
+    }
+}
+
+/// What a sweep over some rows returns: `Σ |W Δr|²`, `Σ |W r|²` (the two sums of the
+/// convergence norm) and the number of local fallbacks.
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct Sums {
+    pub(super) dv2: Real,
+    pub(super) wr2: Real,
+    pub(super) fallbacks: u64,
+}
+
+/// The body velocities as the kernels see them: a raw pointer, so that the two
+/// domains can be swept at the same time. Sound because the rows of one domain only
+/// touch that domain's bodies (see `schedule`), and a kernel checks each index
+/// against `len` before any access.
+#[derive(Clone, Copy)]
+pub(super) struct Vels {
+    pub(super) ptr: *mut Vel,
+    pub(super) len: usize,
+}
+
+// SAFETY: see the type's docs: concurrent kernels never touch the same body.
+unsafe impl Send for Vels {}
+unsafe impl Sync for Vels {}
+
+/// How one sweep goes through its rows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) struct Pass {
+    /// From the last row to the first (symmetric Gauss–Seidel).
+    pub(super) backward: bool,
+    /// Skip the rows whose impulse is zero (module docs, "Full and partial sweeps").
+    pub(super) partial: bool,
+}
+
+impl Pass {
+    /// Sweep number `j` (from 1) of a solve, whose sweeps before it in the solver's
+    /// life number `before`.
+    pub(super) fn of(j: u64, before: u64, p: &CdParams) -> Pass {
+        Pass {
+            backward: p.symmetric && (before + j - 1) % 2 == 1,
+            partial: p.partial_sweeps
+                && !(j <= FULL_SWEEPS_FIRST || j.is_multiple_of(FULL_SWEEP_EVERY)),
+        }
+    }
+}
+
+/// The first sweeps of a solve are all full, so that a solve that converges in a few
+/// sweeps (a packing at rest) runs as without partial sweeps.
+const FULL_SWEEPS_FIRST: u64 = 8;
+/// After them, one sweep in this many is full (module docs, "Full and partial sweeps").
+const FULL_SWEEP_EVERY: u64 = 8;
+
+/// A sweep kernel over a slice of rows.
+pub(super) type KernelFn<R> = fn(&mut [R], Vels, Pass) -> Sums;
+
+/// How [`run`] goes through the rows.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Schedule {
+    /// End of domain 0's rows, end of domain 1's rows (the interface follows).
+    pub(super) split: [usize; 2],
+    pub(super) pass: Pass,
+}
+
+/// One sweep with the fixed schedule, on the calling thread: domain 0, domain 1, then
+/// the interface rows; backwards: the same in reverse. The sums are combined in the
+/// same fixed order as `parallel::TwoThreads` combines them.
+pub(super) fn run<R: RowData>(
+    rows: &mut [R],
+    vel: &mut [Vel],
+    how: Schedule,
+    kernel: KernelFn<R>,
+) -> Sums {
+    let Schedule { split, pass } = how;
+    let vels = Vels {
+        ptr: vel.as_mut_ptr(),
+        len: vel.len(),
+    };
+    let (d0, rest) = rows.split_at_mut(split[0]);
+    let (d1, iface) = rest.split_at_mut(split[1] - split[0]);
+    let (s0, s1, si);
+    if pass.backward {
+        si = kernel(iface, vels, pass);
+        s0 = kernel(d0, vels, pass);
+        s1 = kernel(d1, vels, pass);
+    } else {
+        s0 = kernel(d0, vels, pass);
+        s1 = kernel(d1, vels, pass);
+        si = kernel(iface, vels, pass);
+    }
+    Sums {
+        dv2: (s0.dv2 + s1.dv2) + si.dv2,
+        wr2: (s0.wr2 + s1.wr2) + si.wr2,
+        fallbacks: s0.fallbacks + s1.fallbacks + si.fallbacks,
+    }
+}
+
+/// The convergence norm from the sums of a sweep (module docs).
+pub(super) fn norm(s: Sums) -> Real {
+    if s.wr2 > 0.0 {
+        (s.dv2 / s.wr2).sqrt()
+    } else if s.dv2 > 0.0 {
+        Real::INFINITY
+    } else {
+        0.0
+    }
+}
+
+/// One Gauss–Seidel sweep over disk rows. `FRICTION`: tangential impulses and
+/// rotations. With `w_nt = 0` the exact local solution is
+/// `r_n = max(0, r_n⁰ − U_n / w_nn)` and `r_t` the stick impulse `r_t⁰ − U_t / w_tt`
+/// projected on `[−μ r_n, μ r_n]`, `U` the current local velocity.
+pub(super) fn sweep_disks<const FRICTION: bool>(
+    rows: &mut [DiskRow],
+    vel: Vels,
+    pass: Pass,
+) -> Sums {
+    // One loop per kind of sweep (module docs).
+    if pass.partial {
+        disk_loop::<FRICTION, true>(rows, vel, pass.backward)
+    } else {
+        disk_loop::<FRICTION, false>(rows, vel, pass.backward)
+    }
+}
+
+#[inline(never)]
+fn disk_loop<const FRICTION: bool, const PARTIAL: bool>(
+    rows: &mut [DiskRow],
+    vel: Vels,
+    backward: bool,
+) -> Sums {
+    let mut dv2 = 0.0;
+    let mut wr2 = 0.0;
+    let len = rows.len();
+    for k in 0..len {
+        let r = &mut rows[if backward { len - 1 - k } else { k }];
+        if PARTIAL && r.rn == 0.0 && r.rt == 0.0 {
+            continue;
+        }
+        let (ia, ib) = (r.a as usize, r.b as usize);
+        assert!(ia < vel.len && ib < vel.len && ia != ib);
+        // SAFETY: both indices were checked just above and differ; no other thread
+        // touches these bodies (see `Vels`).
+        let (va, vb) = unsafe { (*vel.ptr.add(ia), *vel.ptr.add(ib)) };
+        let (dx, dy) = (vb.x - va.x, vb.y - va.y);
+        let un = r.nx * dx + r.ny * dy + r.bias;
+        let (rn0, rt0) = (r.rn, r.rt);
+        // Stick impulses from the current local velocity: x = r⁰ − U / w.
+        let xn = rn0 - un * r.inv_nn;
+        // SAFETY: as above.
+        unsafe {
+            let a = &mut *vel.ptr.add(ia);
+            let b = &mut *vel.ptr.add(ib);
+            if FRICTION {
+                let ut = r.nx * dy - r.ny * dx + r.cb_t * vb.w - r.ca_t * va.w;
+                let xt = rt0 - ut * r.inv_tt;
+                let (rn, rt) = law::decoupled_from_stick(xn, xt, r.mu);
+                let dn = rn - rn0;
+                r.rn = rn;
+                let dtg = rt - rt0;
+                r.rt = rt;
+                let (px, py) = (dn * r.nx - dtg * r.ny, dn * r.ny + dtg * r.nx);
+                a.x -= r.ima * px;
+                a.y -= r.ima * py;
+                a.w -= r.ka_t * dtg;
+                let (bn, bt) = (r.imb_n * dn, r.imb_t * dtg);
+                b.x += bn * r.nx - bt * r.ny;
+                b.y += bn * r.ny + bt * r.nx;
+                b.w += r.kb_t * dtg;
+                let (en, et) = (r.w_nn * dn, r.w_tt * dtg);
+                let (fn_, ft) = (r.w_nn * rn, r.w_tt * rt);
+                dv2 += en * en + et * et;
+                wr2 += fn_ * fn_ + ft * ft;
+            } else {
+                let rn = law::decoupled_from_stick(xn, 0.0, 0.0).0;
+                let dn = rn - rn0;
+                r.rn = rn;
+                a.x -= r.ima * dn * r.nx;
+                a.y -= r.ima * dn * r.ny;
+                let bn = r.imb_n * dn;
+                b.x += bn * r.nx;
+                b.y += bn * r.ny;
+                let (en, fn_) = (r.w_nn * dn, r.w_nn * rn);
+                dv2 += en * en;
+                wr2 += fn_ * fn_;
+            }
+        }
+    }
+    Sums {
+        dv2,
+        wr2,
+        fallbacks: 0,
+    }
+}
+
+/// One Gauss–Seidel sweep over general rows (3 DOF per particle). `FRICTION`:
+/// tangential impulses and the general 2×2 exact solve (`w_nt ≠ 0`,
+/// `law::solve_prepared` with the row's reciprocals); otherwise the normal impulse
+/// only.
+pub(super) fn sweep_general<const FRICTION: bool>(rows: &mut [Row], vel: Vels, pass: Pass) -> Sums {
+    // One loop per kind of sweep (module docs).
+    if pass.partial {
+        general_loop::<FRICTION, true>(rows, vel, pass.backward)
+    } else {
+        general_loop::<FRICTION, false>(rows, vel, pass.backward)
+    }
+}
+
+#[inline(never)]
+fn general_loop<const FRICTION: bool, const PARTIAL: bool>(
+    rows: &mut [Row],
+    vel: Vels,
+    backward: bool,
+) -> Sums {
+    let mut dv2 = 0.0;
+    let mut wr2 = 0.0;
+    let mut fallbacks = 0;
+    let len = rows.len();
+    for k in 0..len {
+        let r = &mut rows[if backward { len - 1 - k } else { k }];
+        if PARTIAL && r.rn == 0.0 && r.rt == 0.0 {
+            continue;
+        }
+        let (ia, ib) = (r.a as usize, r.b as usize);
+        assert!(ia < vel.len && ib < vel.len && ia != ib);
+        // SAFETY: both indices were checked just above and differ; no other thread
+        // touches these bodies (see `Vels`).
+        let (va, vb) = unsafe { (*vel.ptr.add(ia), *vel.ptr.add(ib)) };
+        let (dx, dy) = (vb.x - va.x, vb.y - va.y);
+        let un = r.nx * dx + r.ny * dy + r.bias + (r.cb_n * vb.w - r.ca_n * va.w);
+        let (rn0, rt0) = (r.rn, r.rt);
+        let (rn, rt);
+        if FRICTION {
+            let ut = r.nx * dy - r.ny * dx + r.cb_t * vb.w - r.ca_t * va.w;
+            let qn = un - (r.w_nn * rn0 + r.w_nt * rt0);
+            let qt = ut - (r.w_nt * rn0 + r.w_tt * rt0);
+            let lp = law::LocalProblem {
+                w_nn: r.w_nn,
+                w_nt: r.w_nt,
+                w_tt: r.w_tt,
+                q_n: qn,
+                q_t: qt,
+                mu: r.mu,
+            };
+            let (a, b, s) = law::solve_prepared(&lp, &r.inv);
+            fallbacks += (s == law::LocalState::Fallback) as u64;
+            rn = a;
+            rt = b;
+        } else {
+            let qn = un - r.w_nn * rn0;
+            rn = if qn >= 0.0 { 0.0 } else { -qn * r.inv.inv_nn };
+            rt = 0.0;
+        }
+        let (dn, dtg) = (rn - rn0, rt - rt0);
+        r.rn = rn;
+        r.rt = rt;
+        // Velocity updates, in place.
+        let (px, py) = (dn * r.nx - dtg * r.ny, dn * r.ny + dtg * r.nx);
+        let (bn, bt) = (r.imb_n * dn, r.imb_t * dtg);
+        // SAFETY: as above.
+        unsafe {
+            let a = &mut *vel.ptr.add(ia);
+            a.x -= r.ima * px;
+            a.y -= r.ima * py;
+            a.w -= r.ka_n * dn + r.ka_t * dtg;
+            let b = &mut *vel.ptr.add(ib);
+            b.x += bn * r.nx - bt * r.ny;
+            b.y += bn * r.ny + bt * r.nx;
+            b.w += r.kb_n * dn + r.kb_t * dtg;
+        }
+        // Convergence sums (without friction, of the normal part only).
+        if FRICTION {
+            let (en, et) = (r.w_nn * dn + r.w_nt * dtg, r.w_nt * dn + r.w_tt * dtg);
+            let (fn_, ft) = (r.w_nn * rn + r.w_nt * rt, r.w_nt * rn + r.w_tt * rt);
+            dv2 += en * en + et * et;
+            wr2 += fn_ * fn_ + ft * ft;
+        } else {
+            let (en, fn_) = (r.w_nn * dn, r.w_nn * rn);
+            dv2 += en * en;
+            wr2 += fn_ * fn_;
+        }
+    }
+    Sums {
+        dv2,
+        wr2,
+        fallbacks,
+    }
+}

@@ -1,0 +1,453 @@
+//! Contact dynamics (CD): Moreau–Jean time stepping with nonlinear Gauss–Seidel (NLGS)
+//! and the exact Signorini–Coulomb law at every contact point, for rigid particles.
+//!
+//! [`CdSolver`] supplies the method's stages of `solver::step`; the effects (gravity,
+//! damping, wall drives) supply the free motion the solve starts from:
+//!
+//! * **detect**: every contact point with a gap below the alert distance
+//!   ([`CdParams::alert`]), found by `contact::Detector`, each keeping its last
+//!   impulses by key;
+//! * **time step**: [`CdParams::dt`], shortened by the step control
+//!   ([`CdParams::overlap_budget`], here) so that no point held gains more than the
+//!   budget of overlap in the explicit part of the step;
+//! * **contact solve**: one flat row per point, warm-started (`rows`: the Signorini law
+//!   with gap anticipation, the degrees of freedom, the warm start), in a fixed order
+//!   split between two domains (`schedule`); then sweeps until the convergence norm of
+//!   a full sweep is below [`CdParams::tolerance`] or [`CdParams::max_iterations`] is
+//!   reached (`kernels`: the local solves, the norm, partial sweeps; `parallel`: the
+//!   two domains on two threads);
+//! * **update**: the θ-method for bodies and walls, the impulses kept for the next warm
+//!   start, the walls' reactions, the largest interpenetration (`update`).
+//!
+//! Parameters, with units and the reasons for their defaults, are [`CdParams`].
+//!
+//! **Determinism.** The schedule depends only on the world and the contact set, the
+//! convergence sums are combined in one fixed order, there is no relaxation (ω = 1) and
+//! no randomised order: same inputs, same build ⇒ bit-identical results, on one thread
+//! or two. Inside a step nothing returns `Result`: an unconverged solve or a
+//! non-finite value is reported in the `StepReport`.
+//!
+//! This module does not detect contacts itself (`contact`), compute external forces
+//! (`effect`), measure stresses or coordination (`measure`), or decide when a phase
+//! ends (`scene`).
+
+mod kernels;
+mod parallel;
+mod params;
+mod rows;
+mod schedule;
+mod update;
+
+#[doc(hidden)]
+pub use kernels::Kernel;
+#[doc(hidden)]
+pub use parallel::PARALLEL_MIN_ROWS;
+pub use params::CdParams;
+
+use crate::contact::{ContactForce, ContactSet, Detector};
+use crate::effect::{Effects, FreeMotion};
+use crate::math::{Real, Vec2, perp};
+use crate::solver::{Integrator, Knob, SolveOutcome, StepReport, UpdateOutcome};
+use crate::world::{Side, World, is_wall};
+use kernels::{Pass, Schedule, Sums, Vels, norm, run, sweep_disks, sweep_general};
+use parallel::TwoThreads;
+use rows::{DiskRow, Row, RowData, Vel};
+
+/// Scratch space of the solver, never saved: rebuilt from the world each step.
+#[derive(Debug, Default)]
+struct Workspace {
+    /// Rows of the general kernels (some particle is not a disk).
+    rows: Vec<Row>,
+    /// Rows of the disk kernels.
+    disk_rows: Vec<DiskRow>,
+    /// Row `k` (of whichever vector is in use) is contact point `order[k]` of the set.
+    order: Vec<u32>,
+    /// Rows `..split[0]` are interior to domain 0, `split[0]..split[1]` to domain 1,
+    /// the rest are the interface rows.
+    split: [usize; 2],
+    keys: Vec<u64>,
+    /// Domain of each body (particles, then the four walls): 0, 1, or 2 = shared.
+    domain: Vec<u8>,
+    /// Slot of each body (particles, then the four walls) in `vel` and `vel0`.
+    slot: Vec<u32>,
+    /// Length of `vel` and `vel0` (bodies and the empty slots between domains).
+    slots: usize,
+    coords: Vec<Real>,
+    colours: Vec<u64>,
+    block: Vec<(u8, u32)>,
+    /// Velocities of the bodies by slot (start of step, `vel0`; current iterate, `vel`).
+    vel: Vec<Vel>,
+    vel0: Vec<Vel>,
+    /// Start-of-step normal velocity of each row (length / time).
+    un0: Vec<Real>,
+    gap: Vec<Real>,
+}
+
+/// The CD solver: parameters plus a workspace that is never saved.
+#[derive(Debug)]
+pub struct CdSolver {
+    /// Parameters.
+    pub params: CdParams,
+    ws: Workspace,
+    kernel: Option<Kernel>,
+    local_fallbacks: u64,
+    sweeps: u64,
+    /// Time step of the impulses stored in the contact set (the last step's), or None
+    /// before the first step: the next warm start multiplies them by `dt / this`, so
+    /// that they carry the same forces (an impulse is a force × dt) when the step
+    /// changes, by [`CdSolver::set_time_step`] or by the step control.
+    impulse_dt: Option<Real>,
+    /// Time step of the step being prepared or last done (time): `params.dt`, or less
+    /// under [`CdParams::overlap_budget`].
+    step_dt: Real,
+    /// Fewest rows in each spatial domain for the two domains to be swept on two
+    /// threads at once (default [`PARALLEL_MIN_ROWS`]; `usize::MAX` never). It decides
+    /// only *how* the fixed schedule runs, never the schedule, so it cannot change any
+    /// result.
+    #[doc(hidden)]
+    pub parallel_min_rows: usize,
+    /// Scratch of [`CdSolver::step`] (the free motion of `solver::step`).
+    motion: FreeMotion,
+}
+
+impl Default for CdSolver {
+    fn default() -> Self {
+        CdSolver {
+            params: CdParams::default(),
+            ws: Workspace::default(),
+            kernel: None,
+            local_fallbacks: 0,
+            sweeps: 0,
+            impulse_dt: None,
+            step_dt: CdParams::default().dt,
+            parallel_min_rows: PARALLEL_MIN_ROWS,
+            motion: FreeMotion::default(),
+        }
+    }
+}
+
+impl CdSolver {
+    /// A solver with these parameters.
+    pub fn new(params: CdParams) -> CdSolver {
+        CdSolver {
+            params,
+            step_dt: params.dt,
+            ..CdSolver::default()
+        }
+    }
+
+    /// Changes the time step (time units). The impulses stored in the contact set were
+    /// computed with the old step; the next warm start multiplies them by
+    /// `dt / old dt`, so that the forces they stand for carry over unchanged.
+    pub fn set_time_step(&mut self, dt: Real) {
+        self.params.dt = dt;
+    }
+
+    /// Time step of the last step done, or of the step prepared (time): `params.dt`
+    /// unless the step control shortened it. The contact forces are its impulses over it.
+    pub fn step_dt(&self) -> Real {
+        self.step_dt
+    }
+
+    /// The step's time step: `params.dt`, shortened under [`CdParams::overlap_budget`]
+    /// so that no point held gains more than the budget of overlap in the explicit half
+    /// step.
+    fn controlled_dt(&self, world: &World, contacts: &ContactSet) -> Real {
+        let p = &self.params;
+        let Some(budget) = p.overlap_budget else {
+            return p.dt;
+        };
+        let b = &world.bodies;
+        let velocity = |id: u32, at: Vec2| -> Vec2 {
+            if is_wall(id) {
+                let w = &world.walls[Side::of(id) as usize];
+                let mut v = Vec2::zeros();
+                v[w.side.axis()] = w.velocity;
+                v
+            } else {
+                let i = id as usize;
+                b.velocity[i] + perp(at - b.position[i]) * b.spin[i]
+            }
+        };
+        let approach = contacts
+            .points
+            .iter()
+            .map(|c| {
+                -c.normal
+                    .dot(&(velocity(c.b, c.point) - velocity(c.a, c.point)))
+            })
+            .fold(0.0, Real::max);
+        if approach > 0.0 {
+            p.dt.min(budget / ((1.0 - p.theta) * approach))
+                .max(1e-3 * p.dt)
+        } else {
+            p.dt
+        }
+    }
+
+    /// One time step (the stages of `solver::step`) with this solver.
+    pub fn step(
+        &mut self,
+        world: &mut World,
+        contacts: &mut ContactSet,
+        detector: &mut Detector,
+        effects: &Effects,
+    ) -> StepReport {
+        let mut motion = std::mem::take(&mut self.motion);
+        let r = crate::solver::step(self, world, contacts, detector, effects, &mut motion);
+        self.motion = motion;
+        r
+    }
+
+    /// The stages before the sweeps on an already detected contact set — step length,
+    /// the effects' free motion, rows in sweep order, warm start — for benchmarks and
+    /// studies that time sweeps ([`CdSolver::solve`] then runs them).
+    #[doc(hidden)]
+    pub fn prepare(&mut self, world: &World, contacts: &ContactSet, effects: &Effects) {
+        let effects = effects.validated();
+        let dt = self.controlled_dt(world, contacts);
+        self.step_dt = dt;
+        let motion = FreeMotion::of(world, &effects, dt);
+        self.prepare_rows(world, contacts, &motion, &effects);
+    }
+
+    /// One full NLGS sweep over the prepared rows (every row), on the calling thread;
+    /// returns the convergence norm (see the sweep kernels). Public for studies;
+    /// [`solve`] is the one that may use two threads.
+    ///
+    /// [`solve`]: CdSolver::solve
+    #[doc(hidden)]
+    pub fn sweep(&mut self) -> Real {
+        let backward = self.params.symmetric && self.sweeps % 2 == 1;
+        self.sweep_pass(Pass {
+            backward,
+            partial: false,
+        })
+    }
+
+    fn sweep_pass(&mut self, pass: Pass) -> Real {
+        let ws = &mut self.ws;
+        self.sweeps += 1;
+        let how = Schedule {
+            split: ws.split,
+            pass,
+        };
+        let vel = &mut ws.vel;
+        let s = match self.kernel {
+            Some(Kernel::FrictionlessDisks) => {
+                run(&mut ws.disk_rows, vel, how, sweep_disks::<false>)
+            }
+            Some(Kernel::FrictionDisks) => run(&mut ws.disk_rows, vel, how, sweep_disks::<true>),
+            Some(Kernel::Frictionless) => run(&mut ws.rows, vel, how, sweep_general::<false>),
+            Some(Kernel::Friction) => run(&mut ws.rows, vel, how, sweep_general::<true>),
+            None => Sums::default(),
+        };
+        self.local_fallbacks += s.fallbacks;
+        norm(s)
+    }
+
+    /// Sweeps until the norm is below the tolerance or the cap is reached.
+    ///
+    /// When the two domains are to be swept on two threads and the caller is not one of
+    /// rayon's workers, the whole loop runs inside the pool: one hand-over per solve,
+    /// not one per sweep, because entering the pool from outside is expensive.
+    #[doc(hidden)]
+    pub fn solve(&mut self) -> SolveOutcome {
+        if !self.parallel() {
+            return self.solve_here();
+        }
+        let p = self.params;
+        let ws = &mut self.ws;
+        let job = TwoThreads {
+            split: ws.split,
+            vels: Vels {
+                ptr: ws.vel.as_mut_ptr(),
+                len: ws.vel.len(),
+            },
+            params: p,
+            before: self.sweeps,
+        };
+        let (out, fallbacks) = match self.kernel {
+            Some(Kernel::FrictionlessDisks) => job.solve(&mut ws.disk_rows, sweep_disks::<false>),
+            Some(Kernel::FrictionDisks) => job.solve(&mut ws.disk_rows, sweep_disks::<true>),
+            Some(Kernel::Frictionless) => job.solve(&mut ws.rows, sweep_general::<false>),
+            Some(Kernel::Friction) => job.solve(&mut ws.rows, sweep_general::<true>),
+            None => return self.solve_here(),
+        };
+        self.sweeps += out.iterations as u64;
+        self.local_fallbacks += fallbacks;
+        out
+    }
+
+    /// True if the sweeps of the prepared rows run the two domains on two threads.
+    fn parallel(&self) -> bool {
+        let [s0, s1] = self.ws.split;
+        let min = self.parallel_min_rows.max(1);
+        s0 >= min && s1 - s0 >= min && rayon::current_num_threads() > 1
+    }
+
+    fn solve_here(&mut self) -> SolveOutcome {
+        let mut iterations = 0;
+        let mut residual = Real::INFINITY;
+        let cap = self.params.max_iterations.max(1);
+        let before = self.sweeps;
+        while iterations < cap {
+            let pass = Pass::of(iterations as u64 + 1, before, &self.params);
+            let norm = self.sweep_pass(pass);
+            iterations += 1;
+            if !pass.partial {
+                residual = norm;
+                if residual < self.params.tolerance {
+                    return SolveOutcome {
+                        iterations,
+                        residual,
+                        converged: true,
+                    };
+                }
+            }
+        }
+        SolveOutcome {
+            iterations,
+            residual,
+            converged: false,
+        }
+    }
+
+    /// The update and finalize stages after a solve prepared by hand
+    /// ([`CdSolver::prepare`], [`CdSolver::solve`]): as in a step of `solver::step`.
+    #[doc(hidden)]
+    pub fn finish(
+        &mut self,
+        world: &mut World,
+        contacts: &mut ContactSet,
+        out: SolveOutcome,
+        effects: &Effects,
+    ) -> StepReport {
+        let update = self.update_bodies(world, contacts);
+        crate::solver::finalize(world, self.step_dt, out, update, effects.validated().mask())
+    }
+
+    /// The kernel the last prepared step used.
+    #[doc(hidden)]
+    pub fn kernel(&self) -> Option<Kernel> {
+        self.kernel
+    }
+
+    /// How many local solves fell outside the proven existence regime
+    /// (`μ |w_nt| ≥ w_nn`, see `law::cd`) since the solver was made.
+    #[doc(hidden)]
+    pub fn local_fallbacks(&self) -> u64 {
+        self.local_fallbacks
+    }
+
+    /// Number of rows (contact points) prepared.
+    #[doc(hidden)]
+    pub fn rows(&self) -> usize {
+        self.ws.order.len()
+    }
+
+    /// How the prepared rows are split between the two spatial domains and their
+    /// interface (see the schedule, "Two domains"): `(domain 0, domain 1, interface)`
+    /// row counts.
+    #[doc(hidden)]
+    pub fn domain_rows(&self) -> (usize, usize, usize) {
+        let [s0, s1] = self.ws.split;
+        (s0, s1 - s0, self.ws.order.len() - s1)
+    }
+
+    /// The current iterate's impulses `(r_n, r_t)` (force × time) of each prepared
+    /// contact point, in the order of the contact set (not the sweep order). For studies
+    /// of convergence; `finish` stores the same values in the contact set.
+    #[doc(hidden)]
+    pub fn impulses(&self, out: &mut Vec<(Real, Real)>) {
+        fn fill<R: RowData>(rows: &[R], order: &[u32], out: &mut [(Real, Real)]) {
+            for (k, r) in rows.iter().enumerate() {
+                out[order[k] as usize] = r.impulses();
+            }
+        }
+        out.clear();
+        out.resize(self.ws.order.len(), (0.0, 0.0));
+        if self.kernel.is_some_and(Kernel::disks) {
+            fill(&self.ws.disk_rows, &self.ws.order, out);
+        } else {
+            fill(&self.ws.rows, &self.ws.order, out);
+        }
+    }
+}
+
+impl Integrator for CdSolver {
+    fn detect(&mut self, world: &World, contacts: &mut ContactSet, detector: &mut Detector) {
+        detector.detect(world, self.params.alert, contacts);
+    }
+
+    fn step_length(&mut self, world: &World, contacts: &ContactSet) -> Real {
+        self.step_dt = self.controlled_dt(world, contacts);
+        self.step_dt
+    }
+
+    fn solve_contacts(
+        &mut self,
+        world: &World,
+        contacts: &mut ContactSet,
+        motion: &FreeMotion,
+        effects: &Effects,
+    ) -> SolveOutcome {
+        self.prepare_rows(world, contacts, motion, effects);
+        self.solve()
+    }
+
+    fn update(
+        &mut self,
+        world: &mut World,
+        contacts: &mut ContactSet,
+        _motion: &FreeMotion,
+    ) -> UpdateOutcome {
+        self.update_bodies(world, contacts)
+    }
+
+    fn contact_forces(&self, contacts: &ContactSet, out: &mut Vec<ContactForce>) {
+        crate::solver::forces_from_impulses(contacts, self.step_dt(), out);
+    }
+
+    fn time_step(&self) -> Real {
+        self.params.dt
+    }
+
+    fn name(&self) -> &'static str {
+        "cd"
+    }
+
+    fn knob(&self, knob: Knob) -> Option<Real> {
+        match knob {
+            Knob::Tolerance => Some(self.params.tolerance),
+            Knob::TimeStep => Some(self.params.dt),
+            Knob::Stiffness => None,
+        }
+    }
+
+    fn set_knob(&mut self, knob: Knob, value: Real) -> Result<(), String> {
+        match knob {
+            Knob::Tolerance if value.is_finite() && value > 0.0 && value < 1.0 => {
+                self.params.tolerance = value;
+                Ok(())
+            }
+            Knob::Tolerance => Err(format!(
+                "CD tolerance {value:e} is not allowed: a number in (0, 1)"
+            )),
+            // (choice) CD is unconditionally stable, but a step that moves grains by more
+            // than the alert distance misses contacts: cap dt so that a grain at the
+            // quasi-static speed scale (≈ 1 ⟨d⟩ per t0) moves less than the alert.
+            Knob::TimeStep if value.is_finite() && value > 0.0 && value <= self.params.alert => {
+                self.set_time_step(value);
+                Ok(())
+            }
+            Knob::TimeStep => Err(format!(
+                "CD time step {value:e} is not allowed: a number in (0, {:e}] (t0); beyond the alert distance per step contacts would be missed",
+                self.params.alert
+            )),
+            Knob::Stiffness => {
+                Err("CD particles are rigid: stiffness is an MD knob (switch method with m)".into())
+            }
+        }
+    }
+}
