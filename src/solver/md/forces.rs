@@ -1,0 +1,572 @@
+//! The contact solve of MD: one force pass over the listed pairs, in fixed chunks of
+//! bodies.
+//!
+//! For each pair in order: its exact contact points (gap < 0, alert 0) — disk–disk and
+//! disk–wall on positions and radii read directly, trimer lobes on circles placed once
+//! per step (`circles`: the same points, features and arithmetic as `contact::narrow`),
+//! any other shape through the narrow-phase dispatcher; each point's state (tangential
+//! spring, age) taken from the previous contact set by an aligned walk (both are in key
+//! order, so a cursor that only moves forward finds it: no search, no sort, no merge);
+//! its force; the force and torques added to the two bodies. The new contact set holds
+//! exactly the overlapping points; each point of a side-to-side contact keeps its own
+//! spring.
+//!
+//! **Forces** from `law::md`: `f_n = kn δ + cn δ̇`, `cn = 2ζ√(m* kn)` (per pair, computed
+//! when the list is built); the tangential spring, capped by Coulomb, only where
+//! friction is declared (otherwise no tangential work at all); no torques when nothing
+//! can make a body spin (frictionless disks). The walls' reactions are the particles'
+//! forces on each wall along its axis.
+//!
+//! **Chunks and determinism.** The pass runs over fixed chunks of [`BODY_CHUNK`]
+//! consecutive bodies (the pairs whose first body `a` lies in the chunk), in parallel
+//! with rayon when the pool has more than one thread. A chunk sums, in key order, the
+//! forces of its pairs on its own bodies, starting from zero; a contact whose second
+//! body lies in a later chunk is kept aside (its halo) and added after the pass, chunk
+//! after chunk: a fixed grouping that depends neither on the thread count nor on the
+//! list. Wall reactions are summed per chunk, then in chunk order. On one thread the
+//! same chunks run in order and write the new contact set in place; on more, each chunk
+//! writes its own buffer and the buffers are copied end to end in parallel.
+
+use super::MdSolver;
+use super::circles::{Circles, circle_point, circles_of, wall_point};
+use super::neighbours::Neighbour;
+use super::update::INTEGRATION_CHUNK;
+use crate::contact::{ContactPoint, ContactSet, PointState, narrow};
+use crate::effect::{Effects, FreeMotion};
+use crate::law::md::{Tangential, normal_force, tangential_force};
+use crate::math::{Real, Vec2, cross, cross_scalar, perp};
+use crate::world::{Bodies, BodyId, Side, WALL_BASE, Wall, World, is_wall};
+use rayon::prelude::*;
+
+/// Bodies per chunk of the force pass. **(choice)** 256: fixed, so that the grouping of
+/// the force sums depends neither on the thread count nor on the neighbour list; small
+/// enough that N = 1 000 gives four chunks to share between threads, large enough that
+/// most contacts stay inside their chunk (the others are added after the pass).
+pub(super) const BODY_CHUNK: usize = 256;
+
+impl MdSolver {
+    /// The contact solve: the force pass over the listed pairs (forces and torques in
+    /// the workspace, the walls' reactions and the largest overlap in `self.pass`).
+    pub(super) fn force_stage(
+        &mut self,
+        world: &World,
+        contacts: &mut ContactSet,
+        motion: &FreeMotion,
+        effects: &Effects,
+    ) {
+        let friction = effects.friction.is_some();
+        let rotate = friction || !self.ws.all_disks;
+        let coefs = Coefs {
+            kn: self.kn,
+            kt: self.kt,
+            kt_over_kn_sqrt: (self.kt / self.kn).sqrt(),
+            dt: motion.dt,
+            mu_particle: effects.mu(false),
+            mu_wall: effects.mu(true),
+            wall_velocity: std::array::from_fn(|k| motion.walls[k].start),
+        };
+        let totals = self.forces(world, contacts, &coefs, friction, rotate);
+        self.pass = PassTotals {
+            reaction: totals.reaction,
+            max_overlap: totals.max_overlap,
+            rotate,
+        };
+    }
+
+    /// The force pass: exact contact points (gap < 0) of the listed pairs, their state
+    /// carried over by key from `contacts`, their forces summed on the bodies
+    /// (`ws.force`, `ws.torque`). The new points and states are in `ws.points` and
+    /// `ws.state` (one thread) or still in the first `ws.pending` chunk outputs.
+    fn forces(
+        &mut self,
+        world: &World,
+        contacts: &mut ContactSet,
+        coefs: &Coefs,
+        friction: bool,
+        rotate: bool,
+    ) -> Totals {
+        let ws = &mut self.ws;
+        let b = &world.bodies;
+        let n = b.len();
+        if !ws.all_disks {
+            ws.circles.resize(n, Circles::NONE);
+            ws.circles
+                .par_chunks_mut(INTEGRATION_CHUNK)
+                .enumerate()
+                .for_each(|(c, out)| {
+                    let base = c * INTEGRATION_CHUNK;
+                    for (k, o) in out.iter_mut().enumerate() {
+                        let i = base + k;
+                        *o = circles_of(&b.shape[i], b.position[i], b.angle[i]);
+                    }
+                });
+        }
+        ws.force.resize(n, Vec2::zeros());
+        ws.torque.resize(n, 0.0);
+        let pass = Pass {
+            pairs: &ws.pairs,
+            masks: &ws.masks,
+            bodies: b,
+            walls: &world.walls,
+            disk_radius: &ws.disk_radius,
+            circles: &ws.circles,
+            old_points: &contacts.points,
+            old_state: &contacts.state,
+            coefs: *coefs,
+        };
+        let run: ChunkFn = match (ws.all_disks, friction, rotate) {
+            (true, false, false) => run_chunk::<true, false, false>,
+            (true, false, true) => run_chunk::<true, false, true>,
+            (true, true, _) => run_chunk::<true, true, true>,
+            (false, false, _) => run_chunk::<false, false, true>,
+            (false, true, _) => run_chunk::<false, true, true>,
+        };
+        let first = &ws.chunk_first;
+        let pairs = |c: usize| first[c]..first[c + 1];
+        let mut totals = Totals::default();
+        if rayon::current_num_threads() == 1 {
+            ws.pending = 0;
+            ws.points.clear();
+            ws.state.clear();
+            ws.halo.clear();
+            // The same chunks in order, writing straight into the new set.
+            let mut sink = Sink {
+                points: &mut ws.points,
+                state: &mut ws.state,
+                halo: &mut ws.halo,
+                scratch: &mut ws.scratch,
+                cn: &mut ws.cn,
+            };
+            for (c, (f, t)) in ws
+                .force
+                .chunks_mut(BODY_CHUNK)
+                .zip(ws.torque.chunks_mut(BODY_CHUNK))
+                .enumerate()
+            {
+                totals.add(&run(&pass, pairs(c), c * BODY_CHUNK, f, t, &mut sink));
+            }
+            apply_halo(&ws.halo, &mut ws.force, &mut ws.torque);
+        } else {
+            let nchunks = n.div_ceil(BODY_CHUNK);
+            ws.outs.resize_with(nchunks, ChunkOut::default);
+            ws.force
+                .par_chunks_mut(BODY_CHUNK)
+                .zip(ws.torque.par_chunks_mut(BODY_CHUNK))
+                .zip(ws.outs.par_iter_mut())
+                .enumerate()
+                .for_each(|(c, ((f, t), out))| {
+                    out.points.clear();
+                    out.state.clear();
+                    out.halo.clear();
+                    let mut sink = Sink {
+                        points: &mut out.points,
+                        state: &mut out.state,
+                        halo: &mut out.halo,
+                        scratch: &mut out.scratch,
+                        cn: &mut out.cn,
+                    };
+                    out.totals = run(&pass, pairs(c), c * BODY_CHUNK, f, t, &mut sink);
+                });
+            for out in &ws.outs[..nchunks] {
+                totals.add(&out.totals);
+                apply_halo(&out.halo, &mut ws.force, &mut ws.torque);
+            }
+            ws.pending = nchunks;
+        }
+        totals
+    }
+}
+
+/// What the force pass leaves for the update.
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct PassTotals {
+    pub(super) reaction: [Real; 4],
+    pub(super) max_overlap: Real,
+    pub(super) rotate: bool,
+}
+
+/// Force on `b` and the torques on `a` and `b` of one contact point.
+#[derive(Clone, Copy, Debug, Default)]
+struct PointForce {
+    force: Vec2,
+    torque_a: Real,
+    torque_b: Real,
+}
+
+/// The force and torque of one contact on a body of a later chunk of the force pass,
+/// added after the pass in chunk order.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Halo {
+    body: BodyId,
+    force: Vec2,
+    torque: Real,
+}
+
+/// What one chunk of the force pass adds up besides the bodies' forces.
+#[derive(Clone, Copy, Debug, Default)]
+struct Totals {
+    /// Particles' force on each wall along its axis (force).
+    reaction: [Real; 4],
+    /// Largest overlap (length).
+    max_overlap: Real,
+}
+
+impl Totals {
+    fn add(&mut self, t: &Totals) {
+        for k in 0..4 {
+            self.reaction[k] += t.reaction[k];
+        }
+        self.max_overlap = self.max_overlap.max(t.max_overlap);
+    }
+}
+
+/// Output buffers of one chunk of the force pass when chunks run in parallel.
+#[derive(Debug, Default)]
+pub(super) struct ChunkOut {
+    points: Vec<ContactPoint>,
+    state: Vec<PointState>,
+    halo: Vec<Halo>,
+    scratch: Vec<ContactPoint>,
+    cn: Vec<Real>,
+    totals: Totals,
+}
+
+/// The parallel path's new contact set: the chunks' outputs end to end, copied in
+/// parallel. The buffers hold the set of two steps ago, of about the same length, so
+/// the resize writes little.
+pub(super) fn gather(
+    outs: &[ChunkOut],
+    points: &mut Vec<ContactPoint>,
+    state: &mut Vec<PointState>,
+) {
+    let total = outs.iter().map(|o| o.points.len()).sum();
+    let filler = ContactPoint {
+        a: 0,
+        b: 0,
+        key: 0,
+        normal: Vec2::zeros(),
+        point: Vec2::zeros(),
+        gap: 0.0,
+    };
+    points.resize(total, filler);
+    state.resize(total, PointState::default());
+    concatenate(outs, points, state);
+}
+
+/// Adds the contacts that reached into a later chunk to their bodies, in order.
+fn apply_halo(halo: &[Halo], force: &mut [Vec2], torque: &mut [Real]) {
+    for h in halo {
+        let i = h.body as usize;
+        force[i] += h.force;
+        torque[i] += h.torque;
+    }
+}
+
+/// Copies the chunks' points and states end to end into `points` and `state` (of the
+/// total length), halving the chunk list between two threads at each level.
+fn concatenate(outs: &[ChunkOut], points: &mut [ContactPoint], state: &mut [PointState]) {
+    match outs {
+        [] => return,
+        [out] => {
+            points.copy_from_slice(&out.points);
+            state.copy_from_slice(&out.state);
+            return;
+        }
+        _ => {}
+    }
+    let (left, right) = outs.split_at(outs.len() / 2);
+    let len = left.iter().map(|o| o.points.len()).sum();
+    let (pl, pr) = points.split_at_mut(len);
+    let (sl, sr) = state.split_at_mut(len);
+    rayon::join(|| concatenate(left, pl, sl), || concatenate(right, pr, sr));
+}
+
+/// What every chunk of the force pass reads.
+struct Pass<'a> {
+    /// The neighbour list and, for circle-based bodies, each pair's circle pairs.
+    pairs: &'a [Neighbour],
+    masks: &'a [u16],
+    bodies: &'a Bodies,
+    walls: &'a [Wall; 4],
+    disk_radius: &'a [Real],
+    circles: &'a [Circles],
+    /// The previous step's contact set (sorted by key): the springs to carry over.
+    old_points: &'a [ContactPoint],
+    old_state: &'a [PointState],
+    coefs: Coefs,
+}
+
+/// Where a chunk of the force pass writes, in key order.
+struct Sink<'a> {
+    points: &'a mut Vec<ContactPoint>,
+    state: &'a mut Vec<PointState>,
+    halo: &'a mut Vec<Halo>,
+    scratch: &'a mut Vec<ContactPoint>,
+    /// The dashpot of each point of the current chunk.
+    cn: &'a mut Vec<Real>,
+}
+
+type ChunkFn =
+    fn(&Pass, std::ops::Range<usize>, usize, &mut [Vec2], &mut [Real], &mut Sink) -> Totals;
+
+/// One chunk's geometry pass: the cursor into the previous contact set and the
+/// largest overlap.
+struct Acc<'a, 'b> {
+    cursor: usize,
+    max_overlap: Real,
+    sink: &'a mut Sink<'b>,
+}
+
+impl Acc<'_, '_> {
+    /// Writes `p`, its state — the spring taken from the previous set by an aligned walk
+    /// (points come in key order) — and its pair's dashpot `cn`.
+    #[inline(always)]
+    fn emit(&mut self, pass: &Pass, p: ContactPoint, cn: Real) {
+        let old = pass.old_points;
+        while self.cursor < old.len() && old[self.cursor].key < p.key {
+            self.cursor += 1;
+        }
+        let s = if self.cursor < old.len() && old[self.cursor].key == p.key {
+            let mut s = pass.old_state[self.cursor];
+            s.age = s.age.saturating_add(1);
+            s
+        } else {
+            PointState::default()
+        };
+        self.max_overlap = self.max_overlap.max(-p.gap);
+        self.sink.points.push(p);
+        self.sink.state.push(s);
+        self.sink.cn.push(cn);
+    }
+
+    /// Emits the points of a general pair (left by the narrow phase in `scratch`), in
+    /// key order.
+    #[inline(never)]
+    fn emit_scratch(&mut self, pass: &Pass, cn: Real) {
+        let mut pts = std::mem::take(self.sink.scratch);
+        pts.sort_unstable_by_key(|p| p.key);
+        for p in pts.drain(..) {
+            self.emit(pass, p, cn);
+        }
+        *self.sink.scratch = pts;
+    }
+}
+
+/// The force pass over the pairs of one body chunk (bodies `lo..lo + force.len()`):
+/// for each pair in order, its overlapping points and their states are written to the
+/// sink; then the chunk's forces are zeroed and each point's force is computed and
+/// added to its bodies, in the same (key) order. `DISKS`: every body is a disk
+/// (positions and radii read directly).
+fn run_chunk<const DISKS: bool, const FRICTION: bool, const ROTATE: bool>(
+    pass: &Pass,
+    pairs: std::ops::Range<usize>,
+    lo: usize,
+    force: &mut [Vec2],
+    torque: &mut [Real],
+    sink: &mut Sink,
+) -> Totals {
+    let first = sink.points.len();
+    sink.cn.clear();
+    let mut acc = Acc {
+        cursor: pass.old_points.partition_point(|p| (p.a as usize) < lo),
+        max_overlap: 0.0,
+        sink,
+    };
+    let b = pass.bodies;
+    for idx in pairs {
+        let nb = &pass.pairs[idx];
+        let (i, j) = (nb.a, nb.b);
+        let a = i as usize;
+        if is_wall(j) {
+            let wall = &pass.walls[(j - WALL_BASE) as usize];
+            if DISKS {
+                if let Some(p) = wall_point(b.position[a], pass.disk_radius[a], wall, i, j, 0) {
+                    acc.emit(pass, p, nb.cn);
+                }
+                continue;
+            }
+            let ca = &pass.circles[a];
+            if ca.count == 0 {
+                acc.sink.scratch.clear();
+                let s = &b.shape[a];
+                narrow::collide_wall(s, b.position[a], b.angle[a], wall, i, 0.0, acc.sink.scratch);
+                acc.emit_scratch(pass, nb.cn);
+                continue;
+            }
+            // Only the circles that were within the skin at the rebuild.
+            let mut mask = pass.masks[idx];
+            while mask != 0 {
+                let k = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                if let Some(p) = wall_point(ca.centre[k], ca.radius, wall, i, j, k as u32) {
+                    acc.emit(pass, p, nb.cn);
+                }
+            }
+            continue;
+        }
+        let c = j as usize;
+        if DISKS {
+            let (ra, rb) = (pass.disk_radius[a], pass.disk_radius[c]);
+            if let Some(p) = circle_point(b.position[a], ra, b.position[c], rb, i, j, 0, 0) {
+                acc.emit(pass, p, nb.cn);
+            }
+            continue;
+        }
+        let (ca, cb) = (&pass.circles[a], &pass.circles[c]);
+        if ca.count > 0 && cb.count > 0 {
+            // Only the circle pairs that were within the skin at the rebuild, in
+            // feature (key) order: bit 3k + l.
+            let mut mask = pass.masks[idx];
+            while mask != 0 {
+                let bit = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                let (k, l) = (bit / 3, bit % 3);
+                let (fa, fb) = (k as u32, l as u32);
+                let (pa, pb) = (ca.centre[k], cb.centre[l]);
+                if let Some(p) = circle_point(pa, ca.radius, pb, cb.radius, i, j, fa, fb) {
+                    acc.emit(pass, p, nb.cn);
+                }
+            }
+        } else {
+            acc.sink.scratch.clear();
+            narrow::collide(
+                &b.shape[a],
+                b.position[a],
+                b.angle[a],
+                &b.shape[c],
+                b.position[c],
+                b.angle[c],
+                i,
+                j,
+                0.0,
+                acc.sink.scratch,
+            );
+            acc.emit_scratch(pass, nb.cn);
+        }
+    }
+    // Forces, in a second loop over the chunk's points: the geometry above and the
+    // force chain below each keep more iterations in flight than one fused loop.
+    let mut totals = Totals {
+        reaction: [0.0; 4],
+        max_overlap: acc.max_overlap,
+    };
+    force.fill(Vec2::zeros());
+    torque.fill(0.0);
+    let hi = lo + force.len();
+    let sink = acc.sink;
+    let points = &sink.points[first..];
+    let state = &mut sink.state[first..];
+    for ((p, s), &cn) in points.iter().zip(state.iter_mut()).zip(sink.cn.iter()) {
+        let f = point_force::<FRICTION, ROTATE>(p, s, pass.bodies, &pass.coefs, cn);
+        let a = p.a as usize - lo;
+        force[a] -= f.force;
+        if ROTATE {
+            torque[a] += f.torque_a;
+        }
+        if is_wall(p.b) {
+            let side = Side::of(p.b);
+            totals.reaction[side as usize] += f.force[side.axis()];
+        } else {
+            let b = p.b as usize;
+            if b < hi {
+                force[b - lo] += f.force;
+                if ROTATE {
+                    torque[b - lo] += f.torque_b;
+                }
+            } else {
+                sink.halo.push(Halo {
+                    body: p.b,
+                    force: f.force,
+                    torque: f.torque_b,
+                });
+            }
+        }
+    }
+    totals
+}
+
+/// Constants of the force evaluation of one step.
+#[derive(Clone, Copy, Debug)]
+struct Coefs {
+    kn: Real,
+    kt: Real,
+    kt_over_kn_sqrt: Real,
+    dt: Real,
+    mu_particle: Real,
+    mu_wall: Real,
+    wall_velocity: [Real; 4],
+}
+
+/// The force on `b` of one contact point (and the torques), updating its state; `cn`
+/// is the pair's normal dashpot. `FRICTION`: friction is declared; `ROTATE`: bodies
+/// spin (otherwise spins and torques are left out).
+#[inline(always)]
+fn point_force<const FRICTION: bool, const ROTATE: bool>(
+    p: &ContactPoint,
+    s: &mut PointState,
+    bodies: &Bodies,
+    c: &Coefs,
+    cn: Real,
+) -> PointForce {
+    let overlap = -p.gap;
+    if overlap <= 0.0 {
+        *s = PointState {
+            age: s.age,
+            ..PointState::default()
+        };
+        return PointForce::default();
+    }
+    let a = p.a as usize;
+    let n = p.normal;
+    let ra = p.point - bodies.position[a];
+    let mut va = bodies.velocity[a];
+    if ROTATE {
+        va += cross_scalar(bodies.spin[a], ra);
+    }
+    let (vb, rb, mu) = if is_wall(p.b) {
+        let side = Side::of(p.b);
+        let mut vb = Vec2::zeros();
+        vb[side.axis()] = c.wall_velocity[side as usize];
+        (vb, Vec2::zeros(), c.mu_wall)
+    } else {
+        let b = p.b as usize;
+        let rb = p.point - bodies.position[b];
+        let mut vb = bodies.velocity[b];
+        if ROTATE {
+            vb += cross_scalar(bodies.spin[b], rb);
+        }
+        (vb, rb, c.mu_particle)
+    };
+    let vrel = vb - va;
+    let fn_ = normal_force(overlap, -vrel.dot(&n), c.kn, cn);
+    let mut force = n * fn_;
+    let mut ft = 0.0;
+    if FRICTION && mu > 0.0 {
+        let t = perp(n);
+        let law = Tangential {
+            kt: c.kt,
+            // 2ζ√(m* kt) = cn √(kt / kn).
+            ct: cn * c.kt_over_kn_sqrt,
+            mu,
+        };
+        ft = tangential_force(&mut s.tangent_spring, vrel.dot(&t), c.dt, fn_, law).0;
+        force += t * ft;
+    } else {
+        s.tangent_spring = 0.0;
+    }
+    s.normal_impulse = fn_ * c.dt;
+    s.tangent_impulse = ft * c.dt;
+    if ROTATE {
+        PointForce {
+            force,
+            torque_a: -cross(ra, force),
+            torque_b: cross(rb, force),
+        }
+    } else {
+        PointForce {
+            force,
+            torque_a: 0.0,
+            torque_b: 0.0,
+        }
+    }
+}
