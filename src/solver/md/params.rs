@@ -25,8 +25,9 @@ pub const DEFAULT_TANGENTIAL_RATIO: Real = 1.0 / 3.0;
 /// **(choice)** 1/20: a particle–wall contact is resolved in 20 steps and a contact
 /// between two of the lightest particles (reduced mass `m_min / 2`) in 14; this is a
 /// factor ≈ 2.3 below the single-contact stability bound
-/// ([`MdSolver::stability_limit`](super::MdSolver::stability_limit)) for disks, margin that covers the faster collective modes of a coordinated packing
-/// (the kn/p0 = 10⁵ compaction test runs at this fraction).
+/// ([`MdSolver::stability_limit`](super::MdSolver::stability_limit)) for disks, margin
+/// that covers the faster collective modes of a coordinated packing (the kn/p0 = 10⁵
+/// compaction test runs at this fraction).
 pub const DEFAULT_TIME_STEP_FRACTION: Real = 1.0 / 20.0;
 
 /// Default Verlet skin in units of the mean diameter ⟨d⟩. **(choice)** 0.05: the list
