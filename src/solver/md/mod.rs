@@ -1,0 +1,477 @@
+//! Molecular dynamics (MD, soft-particle DEM): linear spring–dashpot contacts with a
+//! tangential spring history, integrated by an explicit symplectic scheme.
+//!
+//! [`MdSolver`] supplies the method's stages of `solver::step`; the effects (gravity,
+//! damping, wall drives) supply the free motion the kick starts from:
+//!
+//! * **detect**: the Verlet neighbour list, rebuilt only when some surface point may
+//!   have moved by half the skin (`neighbours`);
+//! * **time step**: the fraction [`MdParams::time_step_fraction`] of the contact time,
+//!   refused beyond the stability limit ([`MdSolver::stability_limit`]);
+//! * **contact solve**: one force pass over the listed pairs in fixed chunks of bodies —
+//!   the exact contact points, their springs carried over by key, their forces from
+//!   `law::md` (`forces`; the circles of disks and trimers in `circles`);
+//! * **update**: symplectic Euler in its leapfrog form, kick then drift, for bodies and
+//!   pressure-driven walls (`update`).
+//!
+//! Contact forces are written into the contact state as impulses over the step
+//! (`normal_impulse = f_n dt`, `tangent_impulse = f_t dt`, on body `b`, along `n` and
+//! `perp(n)`), so gauges compute forces as impulse / dt for both solvers.
+//! `StepReport::max_overlap` is the largest overlap seen by this step's force pass, at
+//! the positions the step started from. Parameters, with units and the reasons for
+//! their defaults, are [`MdParams`] and the `DEFAULT_*` constants.
+//!
+//! **State and determinism.** The tangential springs live in the `ContactSet` (state);
+//! the neighbour list and every buffer live in the solver's workspace, never saved, and
+//! change no result. Same inputs, same build ⇒ the same bits whatever the number of
+//! threads (fixed chunks, ordered sums) and whether the run was resumed; tested bit for
+//! bit (a much larger skin rebuilt every step; a resumed run; 1 and 2 threads).
+//!
+//! This module does not: detect contacts itself beyond circles and walls (it calls
+//! `contact`), give shapes other than disks and trimers a fast path (they go through
+//! the narrow-phase dispatcher on listed pairs, without the side-to-side hysteresis
+//! history), adapt the skin, reorder bodies for locality (bodies keep their order; a
+//! deposited packing is spatially coherent), choose end criteria of a phase (the scene
+//! does), or clip the dashpot (see `law::md`).
+
+mod circles;
+mod forces;
+mod neighbours;
+mod params;
+mod update;
+
+pub use params::{
+    DEFAULT_DAMPING_RATIO, DEFAULT_SKIN_RATIO, DEFAULT_STIFFNESS_RATIO, DEFAULT_TANGENTIAL_RATIO,
+    DEFAULT_TIME_STEP_FRACTION, MdParams,
+};
+
+use crate::contact::{ContactPoint, ContactSet, Detector, PointState, broad};
+use crate::effect::{Effects, FreeMotion};
+use crate::law::md::contact_time;
+use crate::math::{Real, Vec2};
+use crate::solver::{Integrator, Knob, SolveOutcome, StepReport, UpdateOutcome};
+use crate::world::World;
+use circles::Circles;
+use forces::{ChunkOut, Halo, PassTotals};
+use neighbours::Neighbour;
+
+/// Why an MD solver could not be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MdError {
+    /// A parameter outside its range.
+    #[error("MD parameter `{name}` = {value} is out of range: {range}")]
+    OutOfRange {
+        /// The parameter.
+        name: &'static str,
+        /// Its value.
+        value: Real,
+        /// The allowed range.
+        range: &'static str,
+    },
+    /// The requested time step exceeds the explicit scheme's stability limit.
+    #[error(
+        "MD time step {dt:e} exceeds the stability limit {limit:e} \
+         (= {fraction:.4} of the contact time T_c = {contact_time:e}); use at most {limit:e}"
+    )]
+    TimeStepTooLarge {
+        /// Requested step (time).
+        dt: Real,
+        /// Largest stable step (time).
+        limit: Real,
+        /// The limit as a fraction of the contact time.
+        fraction: Real,
+        /// `T_c = π √(m_min / kn)` (time).
+        contact_time: Real,
+    },
+    /// The world has no particles (no contact time is defined).
+    #[error("the MD solver needs at least one particle")]
+    NoParticles,
+}
+
+/// Scratch space, never saved: nothing in it changes a result, only which pairs are
+/// tested (see `neighbours`).
+#[derive(Debug, Default)]
+struct Workspace {
+    /// The neighbour list, sorted by `(a, b)`: for each `a`, particles then walls, the
+    /// order of contact keys.
+    pairs: Vec<Neighbour>,
+    /// `pairs[chunk_first[c]..chunk_first[c + 1]]` are the pairs whose `a` lies in body
+    /// chunk `c`.
+    chunk_first: Vec<usize>,
+    /// Rebuild buffers: the list as contact points (general shapes), or the grid and its
+    /// candidate pairs (disks).
+    list_set: ContactSet,
+    grid: broad::Grid,
+    candidates: Vec<(u32, u32)>,
+    ref_position: Vec<Vec2>,
+    ref_angle: Vec<Real>,
+    ref_wall: [Real; 4],
+    valid: bool,
+    rebuilds: u64,
+    lever: Vec<Real>,
+    /// Radius of each disk, or a negative value for other families (fast path).
+    disk_radius: Vec<Real>,
+    /// True if every particle is a disk (cached with `disk_radius`).
+    all_disks: bool,
+    /// Each body's circles this step (disks and trimer lobes), unless all are disks.
+    circles: Vec<Circles>,
+    /// Unless all are disks: for each listed pair of circle-based bodies, bit `3k + l`
+    /// (particle pair) or `k` (wall) says circle `k` of `a` and circle `l` of `b` were
+    /// within the skin at the rebuild.
+    masks: Vec<u16>,
+    /// The next contact set, swapped with the caller's after the force pass.
+    points: Vec<ContactPoint>,
+    state: Vec<PointState>,
+    /// One-thread path: the chunks' halos, in chunk order, and a narrow-phase buffer.
+    halo: Vec<Halo>,
+    scratch: Vec<ContactPoint>,
+    cn: Vec<Real>,
+    /// Parallel path: one output per chunk; the first `pending` are yet to be gathered
+    /// into `points` and `state`.
+    outs: Vec<ChunkOut>,
+    pending: usize,
+    force: Vec<Vec2>,
+    torque: Vec<Real>,
+}
+
+/// The MD solver: parameters resolved into stiffnesses and a time step, and its
+/// workspace.
+#[derive(Debug)]
+pub struct MdSolver {
+    params: MdParams,
+    kn: Real,
+    kt: Real,
+    dt: Real,
+    contact_time: Real,
+    stability_limit: Real,
+    skin: Real,
+    /// Reference pressure (force / length).
+    p0: Real,
+    /// Lightest particle mass (mass).
+    m_min: Real,
+    /// Largest contact inverse mass `1/m + R²/I` over the bodies (1 / mass).
+    inv_mass_max: Real,
+    /// Mean diameter (length), for the skin.
+    mean_diameter: Real,
+    ws: Workspace,
+    /// What the last force pass found, for its update.
+    pass: PassTotals,
+    /// Scratch of [`MdSolver::step`] (the free motion of `solver::step`).
+    motion: FreeMotion,
+}
+
+fn check(name: &'static str, value: Real, ok: bool, range: &'static str) -> Result<(), MdError> {
+    if value.is_finite() && ok {
+        Ok(())
+    } else {
+        Err(MdError::OutOfRange { name, value, range })
+    }
+}
+
+impl MdSolver {
+    /// Resolves `params` for `world` under the reference pressure `p0` (force / length):
+    /// `kn = stiffness_ratio × p0`, `kt = tangential_ratio × kn`, the contact time
+    /// `T_c = π √(m_min / kn)` of the lightest particle, and the time step. Refuses a
+    /// time step beyond [`MdSolver::stability_limit`], with the limit in the error.
+    pub fn new(params: MdParams, world: &World, p0: Real) -> Result<MdSolver, MdError> {
+        let b = &world.bodies;
+        if b.is_empty() {
+            return Err(MdError::NoParticles);
+        }
+        let m_min = b.mass.iter().cloned().fold(Real::INFINITY, Real::min);
+        // Single-contact bound: the stiffest spring between two of the most mobile
+        // bodies, each contact point having inverse mass at most 1/m + R²/I (lever R).
+        let inv_mass_max = (0..b.len())
+            .map(|i| 1.0 / b.mass[i] + b.shape[i].circumradius().powi(2) / b.inertia[i])
+            .fold(0.0, Real::max);
+        let mut solver = MdSolver {
+            params,
+            kn: 0.0,
+            kt: 0.0,
+            dt: 0.0,
+            contact_time: 0.0,
+            stability_limit: 0.0,
+            skin: 0.0,
+            p0,
+            m_min,
+            inv_mass_max,
+            mean_diameter: world.mean_diameter(),
+            ws: Workspace::default(),
+            pass: PassTotals::default(),
+            motion: FreeMotion::default(),
+        };
+        solver.retune(params)?;
+        Ok(solver)
+    }
+
+    /// Changes the parameters of a running solver (the explorer's knobs), keeping its
+    /// workspace; refuses them, unchanged, exactly as [`MdSolver::new`] would.
+    pub fn retune(&mut self, params: MdParams) -> Result<(), MdError> {
+        let p = params;
+        let p0 = self.p0;
+        check("p0", p0, p0 > 0.0, "> 0 (force / length)")?;
+        check(
+            "stiffness_ratio",
+            p.stiffness_ratio,
+            p.stiffness_ratio >= 1.0,
+            ">= 1 (kn / p0; the benchmark asks >= 1e3)",
+        )?;
+        check(
+            "damping_ratio",
+            p.damping_ratio,
+            p.damping_ratio >= 0.0,
+            ">= 0 (fraction of critical damping)",
+        )?;
+        check(
+            "tangential_ratio",
+            p.tangential_ratio,
+            p.tangential_ratio > 0.0,
+            "> 0 (kt / kn)",
+        )?;
+        check(
+            "skin_ratio",
+            p.skin_ratio,
+            p.skin_ratio > 0.0,
+            "> 0 (skin / <d>)",
+        )?;
+        let kn = p.stiffness_ratio * p0;
+        let kt = p.tangential_ratio * kn;
+        let contact_time = contact_time(self.m_min, kn);
+        let omega = (2.0 * kn.max(kt) * self.inv_mass_max).sqrt();
+        let z = p.damping_ratio;
+        let stability_limit = 2.0 * ((1.0 + z * z).sqrt() - z) / omega;
+        let f = p.time_step_fraction;
+        check("time_step fraction", f, f > 0.0, "> 0 (dt / T_c)")?;
+        let dt = f * contact_time;
+        if dt > stability_limit {
+            return Err(MdError::TimeStepTooLarge {
+                dt,
+                limit: stability_limit,
+                fraction: stability_limit / contact_time,
+                contact_time,
+            });
+        }
+        let new_skin = p.skin_ratio * self.mean_diameter;
+        // The list holds each pair's dashpot (ζ, kn) and was built for the old skin.
+        self.ws.valid = false;
+        self.params = params;
+        self.kn = kn;
+        self.kt = kt;
+        self.dt = dt;
+        self.contact_time = contact_time;
+        self.stability_limit = stability_limit;
+        self.skin = new_skin;
+        Ok(())
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &MdParams {
+        &self.params
+    }
+    /// Normal stiffness `kn` (force / length).
+    pub fn kn(&self) -> Real {
+        self.kn
+    }
+    /// Tangential stiffness `kt` (force / length).
+    pub fn kt(&self) -> Real {
+        self.kt
+    }
+    /// Time step (time).
+    pub fn dt(&self) -> Real {
+        self.dt
+    }
+    /// Contact time `T_c = π √(m_min / kn)` (time).
+    pub fn contact_time(&self) -> Real {
+        self.contact_time
+    }
+    /// Largest stable time step (time): `2 (√(1+ζ²) − ζ) / ω` with
+    /// `ω² = 2 max(kn, kt) max_i (1/m_i + R_i²/I_i)`, the highest frequency of a single
+    /// contact between two of the most mobile bodies (lever arm bounded by the
+    /// circumradius), damped at ζ.
+    pub fn stability_limit(&self) -> Real {
+        self.stability_limit
+    }
+    /// Verlet skin (length).
+    pub fn skin(&self) -> Real {
+        self.skin
+    }
+    /// Number of neighbour-list rebuilds so far.
+    #[doc(hidden)]
+    pub fn rebuilds(&self) -> u64 {
+        self.ws.rebuilds
+    }
+    /// Number of pairs (particle–particle and particle–wall) in the neighbour list.
+    #[doc(hidden)]
+    pub fn neighbour_pairs(&self) -> usize {
+        self.ws.pairs.len()
+    }
+    /// Forces the neighbour list to be rebuilt at the next step (e.g. after bodies were
+    /// added). Moving bodies by hand needs no call: displacements are checked each step.
+    pub fn invalidate(&mut self) {
+        self.ws.valid = false;
+    }
+
+    /// One MD step (the stages of `solver::step`) with this solver.
+    pub fn step(
+        &mut self,
+        world: &mut World,
+        contacts: &mut ContactSet,
+        detector: &mut Detector,
+        effects: &Effects,
+    ) -> StepReport {
+        let mut motion = std::mem::take(&mut self.motion);
+        let r = crate::solver::step(self, world, contacts, detector, effects, &mut motion);
+        self.motion = motion;
+        r
+    }
+}
+
+impl Integrator for MdSolver {
+    fn detect(&mut self, world: &World, _contacts: &mut ContactSet, detector: &mut Detector) {
+        self.update_neighbours(world, detector);
+    }
+
+    fn step_length(&mut self, _world: &World, _contacts: &ContactSet) -> Real {
+        self.dt
+    }
+
+    fn solve_contacts(
+        &mut self,
+        world: &World,
+        contacts: &mut ContactSet,
+        motion: &FreeMotion,
+        effects: &Effects,
+    ) -> SolveOutcome {
+        self.force_stage(world, contacts, motion, effects);
+        SolveOutcome {
+            iterations: 1,
+            residual: 0.0,
+            converged: true,
+        }
+    }
+
+    fn update(
+        &mut self,
+        world: &mut World,
+        contacts: &mut ContactSet,
+        motion: &FreeMotion,
+    ) -> UpdateOutcome {
+        self.kick_and_drift(world, contacts, motion)
+    }
+
+    fn contact_forces(&self, contacts: &ContactSet, out: &mut Vec<crate::contact::ContactForce>) {
+        crate::solver::forces_from_impulses(contacts, self.dt(), out);
+    }
+
+    fn time_step(&self) -> Real {
+        self.dt()
+    }
+
+    fn name(&self) -> &'static str {
+        "md"
+    }
+
+    fn knob(&self, knob: Knob) -> Option<Real> {
+        match knob {
+            Knob::Tolerance => None,
+            Knob::TimeStep => Some(self.dt() / self.contact_time()),
+            Knob::Stiffness => Some(self.params().stiffness_ratio),
+        }
+    }
+
+    fn set_knob(&mut self, knob: Knob, value: Real) -> Result<(), String> {
+        let mut p = *self.params();
+        match knob {
+            Knob::Tolerance => {
+                return Err(
+                    "MD has no solver tolerance (it is explicit): tighten its time step instead"
+                        .into(),
+                );
+            }
+            Knob::TimeStep => p.time_step_fraction = value,
+            Knob::Stiffness => p.stiffness_ratio = value,
+        }
+        self.retune(p).map_err(|e| e.to_string())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::packing::{DEFAULT_RMIN, Packing, default_width, deposit, inscribe, sample_radii};
+
+    fn small_world() -> World {
+        let r = sample_radii(20, DEFAULT_RMIN, 1).unwrap();
+        let d = deposit(&r, default_width(&r)).unwrap();
+        let p: Packing = inscribe(&d, Family::Disk, 0.0, 1).unwrap();
+        World::enclosing(
+            &p.shapes,
+            &p.centres,
+            &p.angles,
+            (p.width, p.height),
+            1.0,
+            1,
+        )
+    }
+
+    #[test]
+    fn the_direct_circle_path_gives_the_narrow_phase_points() {
+        for family in [Family::Disk, Family::Trimer] {
+            let r = sample_radii(40, DEFAULT_RMIN, 2).unwrap();
+            let d = deposit(&r, default_width(&r)).unwrap();
+            let eta = if family == Family::Disk { 0.0 } else { 0.4 };
+            let p = inscribe(&d, family, eta, 2).unwrap();
+            let mut w = World::enclosing(
+                &p.shapes,
+                &p.centres,
+                &p.angles,
+                (p.width, p.height),
+                1.0,
+                1,
+            );
+            // Squeeze the packing so that particles and walls overlap.
+            for x in &mut w.bodies.position {
+                *x *= 0.98;
+            }
+            let mut solver = MdSolver::new(MdParams::default(), &w, 1.0).unwrap();
+            let (mut mine, mut reference) = (ContactSet::default(), ContactSet::default());
+            let before = w.clone();
+            solver.step(&mut w, &mut mine, &mut Detector::new(), &Effects::default());
+            Detector::new().detect(&before, 0.0, &mut reference);
+            assert!(mine.len() > 10);
+            assert_eq!(mine.points, reference.points);
+        }
+    }
+
+    #[test]
+    fn defaults_resolve_and_a_too_large_step_is_refused_with_the_limit() {
+        let w = small_world();
+        let s = MdSolver::new(MdParams::default(), &w, 1.0).unwrap();
+        assert!((s.kn() - DEFAULT_STIFFNESS_RATIO).abs() < 1e-9);
+        assert!((s.dt() - s.contact_time() / 20.0).abs() < 1e-18);
+        assert!(s.dt() < s.stability_limit());
+        let params = MdParams {
+            time_step_fraction: 0.5,
+            ..MdParams::default()
+        };
+        match MdSolver::new(params, &w, 1.0) {
+            Err(MdError::TimeStepTooLarge { limit, .. }) => {
+                assert!((limit - s.stability_limit()).abs() < 1e-15);
+                let msg = MdSolver::new(params, &w, 1.0).unwrap_err().to_string();
+                assert!(msg.contains("stability limit"), "{msg}");
+            }
+            other => panic!("{other:?}"),
+        }
+        let bad = MdParams {
+            stiffness_ratio: Real::NAN,
+            ..MdParams::default()
+        };
+        assert!(matches!(
+            MdSolver::new(bad, &w, 1.0),
+            Err(MdError::OutOfRange {
+                name: "stiffness_ratio",
+                ..
+            })
+        ));
+    }
+}
