@@ -141,10 +141,7 @@ impl Model {
         let (method, knobs) = match scene.method {
             Method::Cd(c) => (
                 MethodKind::Cd,
-                vec![
-                    (Knob::Tolerance, c.tolerance),
-                    (Knob::TimeStep, c.dt),
-                ],
+                vec![(Knob::Tolerance, c.tolerance), (Knob::TimeStep, c.dt)],
             ),
             Method::Md(m) => (
                 MethodKind::Md,

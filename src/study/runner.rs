@@ -130,7 +130,7 @@ pub enum StudyError {
         dir: PathBuf,
         /// What went wrong.
         #[source]
-        source: super::CaseError,
+        source: Box<super::CaseError>,
     },
     /// Cases missing at a merge.
     #[error("{} of {total} cases are not done: {}", .missing.len(), .missing.join(", "))]
@@ -192,7 +192,11 @@ pub fn find(out: &Path, case: &StudyCase) -> Found {
 }
 
 /// Cases of a shard: `(k, n)` takes ids ≡ k − 1 (mod n); `only` one id.
-pub fn select(cases: &[StudyCase], shard: Option<(usize, usize)>, only: Option<usize>) -> Vec<StudyCase> {
+pub fn select(
+    cases: &[StudyCase],
+    shard: Option<(usize, usize)>,
+    only: Option<usize>,
+) -> Vec<StudyCase> {
     cases
         .iter()
         .filter(|c| shard.is_none_or(|(k, n)| c.id % n == k - 1))
@@ -320,11 +324,7 @@ pub fn run(
                             let per_particle = s.spent.0
                                 / s.report.ran.len() as f64
                                 / mean_n(&s.report.ran, cases);
-                            let n_left: f64 = s
-                                .queue
-                                .iter()
-                                .map(|c| c.scene.n as f64)
-                                .sum::<f64>()
+                            let n_left: f64 = s.queue.iter().map(|c| c.scene.n as f64).sum::<f64>()
                                 + s.state.running as f64 * mean_n(&s.report.ran, cases) / 2.0;
                             s.state.eta_seconds = Some(per_particle * n_left / workers as f64);
                             s.state.finished = Some((case.folder(), secs));
@@ -378,11 +378,12 @@ fn run_one(out: &Path, case: &StudyCase, sample_every: u64) -> Result<DoneMarker
         sample_every,
         record: None,
     };
-    let summary: Summary = run_case(&case.scene, &opts, &mut []).map_err(|source| StudyError::Case {
-        name: case.folder(),
-        dir: tmp.clone(),
-        source,
-    })?;
+    let summary: Summary =
+        run_case(&case.scene, &opts, &mut []).map_err(|source| StudyError::Case {
+            name: case.folder(),
+            dir: tmp.clone(),
+            source: Box::new(source),
+        })?;
     let marker = DoneMarker {
         hash: case.hash(),
         version: VERSION.to_string(),

@@ -39,7 +39,7 @@ pub fn parse_grid(text: &str) -> Result<Vec<Real>, String> {
             return Err(bad("a range has three parts"));
         };
         let (start, stop, step) = (value(a)?, value(b)?, value(c)?);
-        if !(step > 0.0) {
+        if step.is_nan() || step <= 0.0 {
             return Err(bad("the step must be positive"));
         }
         if start > stop {
@@ -49,9 +49,13 @@ pub fn parse_grid(text: &str) -> Result<Vec<Real>, String> {
         if count > 1000 {
             return Err(bad("more than 1000 points"));
         }
-        (0..count).map(|i| round_grid(start + i as Real * step)).collect()
+        (0..count)
+            .map(|i| round_grid(start + i as Real * step))
+            .collect()
     } else {
-        text.split(',').map(|s| value(s).map(round_grid)).collect::<Result<_, _>>()?
+        text.split(',')
+            .map(|s| value(s).map(round_grid))
+            .collect::<Result<_, _>>()?
     };
     if values.is_empty() {
         return Err(bad("no value"));
@@ -146,12 +150,8 @@ impl SweepPlan {
                             (MethodKind::Md, _) => Method::Md(MdParams::default()),
                         };
                         scene.name = format!("{}-sweep", self.base.name);
-                        let name = format!(
-                            "{}-{:.4}-{}-s{seed}",
-                            family.letter(),
-                            eta,
-                            method.name()
-                        );
+                        let name =
+                            format!("{}-{:.4}-{}-s{seed}", family.letter(), eta, method.name());
                         cases.push(StudyCase { id, name, scene });
                     }
                 }

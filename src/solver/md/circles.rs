@@ -1,12 +1,12 @@
-//! The circles of disks and trimers, and their contact points with each other and with
-//! the walls, for MD's force pass: the narrow phase's circle geometry at alert 0, so the
-//! same points, features and arithmetic as `contact::narrow` (a unit test compares
-//! them). Kept together so that they can give way to the narrow phase's shared routines.
+//! The circles of disks and trimers, cached per body for MD's force pass, and their
+//! keyed contact point: the narrow phase's own routines (`trimer_lobes_at`,
+//! `circle_circle_geometry`; walls use `contact_circle_wall` directly) at alert 0, so MD
+//! finds the same points, features and bits as `contact::narrow`.
 
 use crate::contact::{ContactPoint, narrow, point_key};
-use crate::math::{Real, Vec2, rotate_cs};
-use crate::shape::{Geometry, Shape, trimer_lobe_centres};
-use crate::world::{BodyId, Wall};
+use crate::math::{Real, Vec2};
+use crate::shape::{Geometry, Shape};
+use crate::world::BodyId;
 
 /// Up to three circles of a body in world coordinates (a disk, a trimer's lobes);
 /// `count == 0` for the other families.
@@ -38,9 +38,8 @@ pub(super) fn circles_of(shape: &Shape, pos: Vec2, angle: Real) -> Circles {
             lobe_offset,
         } => {
             let (s, c) = angle.sin_cos();
-            let l = trimer_lobe_centres(lobe_offset);
             Circles {
-                centre: l.map(|v| pos + rotate_cs(v, c, s)),
+                centre: narrow::trimer_lobes_at(lobe_offset, pos, c, s),
                 radius: lobe_radius,
                 count: 3,
             }
@@ -74,29 +73,6 @@ pub(super) fn circle_point(
         key: point_key(a, b, fa, fb),
         normal,
         point,
-        gap,
-    })
-}
-
-/// The contact point of a circle (feature `k` of body `a`) with a wall if they overlap.
-#[inline(always)]
-pub(super) fn wall_point(
-    c: Vec2,
-    r: Real,
-    wall: &Wall,
-    a: BodyId,
-    b: BodyId,
-    k: u32,
-) -> Option<ContactPoint> {
-    let m = wall.side.inward_normal();
-    let ax = wall.side.axis();
-    let gap = (c[ax] - wall.coordinate) * m[ax] - r;
-    (gap < 0.0).then(|| ContactPoint {
-        a,
-        b,
-        key: point_key(a, b, k, 0),
-        normal: -m,
-        point: c - m * (r + 0.5 * gap),
         gap,
     })
 }

@@ -28,7 +28,7 @@
 //! writes its own buffer and the buffers are copied end to end in parallel.
 
 use super::MdSolver;
-use super::circles::{Circles, circle_point, circles_of, wall_point};
+use super::circles::{Circles, circle_point, circles_of};
 use super::neighbours::Neighbour;
 use super::update::INTEGRATION_CHUNK;
 use crate::contact::{ContactPoint, ContactSet, PointState, narrow};
@@ -380,7 +380,9 @@ fn run_chunk<const DISKS: bool, const FRICTION: bool, const ROTATE: bool>(
         if is_wall(j) {
             let wall = &pass.walls[(j - WALL_BASE) as usize];
             if DISKS {
-                if let Some(p) = wall_point(b.position[a], pass.disk_radius[a], wall, i, j, 0) {
+                if let Some(p) =
+                    narrow::contact_circle_wall(b.position[a], pass.disk_radius[a], wall, i, 0, 0.0)
+                {
                     acc.emit(pass, p, nb.cn);
                 }
                 continue;
@@ -398,7 +400,9 @@ fn run_chunk<const DISKS: bool, const FRICTION: bool, const ROTATE: bool>(
             while mask != 0 {
                 let k = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
-                if let Some(p) = wall_point(ca.centre[k], ca.radius, wall, i, j, k as u32) {
+                if let Some(p) =
+                    narrow::contact_circle_wall(ca.centre[k], ca.radius, wall, i, k as u32, 0.0)
+                {
                     acc.emit(pass, p, nb.cn);
                 }
             }

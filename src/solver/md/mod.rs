@@ -399,6 +399,7 @@ impl Integrator for MdSolver {
 mod tests {
     use super::*;
     use crate::packing::{DEFAULT_RMIN, Packing, default_width, deposit, inscribe, sample_radii};
+    use crate::shape::Family;
 
     fn small_world() -> World {
         let r = sample_radii(20, DEFAULT_RMIN, 1).unwrap();

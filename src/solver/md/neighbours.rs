@@ -23,11 +23,11 @@
 
 use super::MdSolver;
 use super::forces::BODY_CHUNK;
-use crate::contact::{Detector, broad, pair_of_key};
+use crate::contact::{Detector, broad, narrow, pair_of_key};
 use crate::law::md::dashpot;
 use crate::math::Real;
 use crate::shape::{Family, Geometry};
-use crate::world::{BodyId, WALL_BASE, World, is_wall};
+use crate::world::{BodyId, World, is_wall};
 
 /// One entry of the neighbour list: a pair of bodies whose surfaces were closer than the
 /// skin at the last rebuild.
@@ -113,14 +113,10 @@ impl MdSolver {
                     ws.pairs.push(dashpot_of(a as BodyId, ws.candidates[k].1));
                     k += 1;
                 }
-                for (side, w) in world.walls.iter().enumerate() {
-                    let m = w.side.inward_normal();
-                    let ax = w.side.axis();
-                    if (bodies.position[a][ax] - w.coordinate) * m[ax] - ws.disk_radius[a]
-                        < self.skin
+                for w in &world.walls {
+                    if narrow::wall_distance(bodies.position[a], w) - ws.disk_radius[a] < self.skin
                     {
-                        ws.pairs
-                            .push(dashpot_of(a as BodyId, WALL_BASE + side as BodyId));
+                        ws.pairs.push(dashpot_of(a as BodyId, w.side.id()));
                     }
                 }
             }
