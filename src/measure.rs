@@ -19,18 +19,14 @@
 //! **One step's stress is not an average.** Away from exact rest the identity with the
 //! boundary stress misses the inertia term `Σ x_i ⊗ m_i a_i`, and in CD the forces of
 //! a step are its impulses / dt, so the grains' velocity noise enters with the lever
-//! arm of the whole frame. Measured (integration tests): at rest (tolerance 1e-5,
-//! Ek/N < 1e-9 p0⟨d⟩²) the contact stress's σxx and σyy equal the walls' to 1e-4;
-//! under quasi-static shear means over 50 steps agree to < 0.5 %. Steady-state values
-//! (sin φ*) are means over many steps, which is what they need.
+//! arm of the whole frame. Steady-state values (sin φ*) are therefore means over many
+//! steps.
 //!
 //! **Even at rest the contact stress need not be isotropic when the walls' is.** The
 //! walls translate but cannot rotate, so they can hold a couple (the centres of
 //! pressure on opposite walls need not line up), and the packing then carries the
-//! matching shear stress σxy = σyx; [`wall_stress`] is diagonal by construction.
-//! Measured on two packings of 150 disks compacted to rest (undamped compactions at
-//! dt 2e-3 and 2e-2): σxy = 0.045 and 0.107 p0, so sin φ from the contacts 0.045 and
-//! 0.107 against 0 from the walls. It is a boundary fluctuation and shrinks with N.
+//! matching shear stress σxy = σyx; [`wall_stress`] is diagonal by construction. It is a
+//! boundary fluctuation and shrinks with N. (The figures for both: `benches/README.md`.)
 
 pub use crate::contact::ContactForce;
 use crate::contact::{ContactKind, ContactSet, pair_of_key};
@@ -149,6 +145,56 @@ pub fn mean_normal_force(forces: &[ContactForce]) -> Real {
     if n == 0 { 0.0 } else { s / n as Real }
 }
 
+/// The rattlers: particles removed recursively while they have fewer than `min`
+/// force-bearing contacts, given each pair with whether it bears force and each
+/// particle's count of bearing contacts (walls included).
+fn rattlers<'a>(
+    pairs: impl Iterator<Item = (&'a PairForce, &'a bool)> + Clone,
+    mut degree: Vec<u32>,
+    min: usize,
+) -> Vec<bool> {
+    let n = degree.len();
+    // Adjacency of force-bearing particle–particle pairs, for recursive removal.
+    let mut start = vec![0usize; n + 1];
+    for (p, &fb) in pairs.clone() {
+        if fb && !is_wall(p.b) {
+            start[p.a + 1] += 1;
+            start[p.b as usize + 1] += 1;
+        }
+    }
+    for i in 0..n {
+        start[i + 1] += start[i];
+    }
+    let mut adj = vec![0u32; start[n]];
+    let mut fill = start.clone();
+    for (p, &fb) in pairs.clone() {
+        if fb && !is_wall(p.b) {
+            adj[fill[p.a]] = p.b;
+            fill[p.a] += 1;
+            adj[fill[p.b as usize]] = p.a as u32;
+            fill[p.b as usize] += 1;
+        }
+    }
+    let mut rattler = vec![false; n];
+    let mut stack: Vec<usize> = (0..n).filter(|&i| (degree[i] as usize) < min).collect();
+    for &i in &stack {
+        rattler[i] = true;
+    }
+    while let Some(i) = stack.pop() {
+        for &j in &adj[start[i]..start[i + 1]] {
+            let j = j as usize;
+            if !rattler[j] {
+                degree[j] -= 1;
+                if (degree[j] as usize) < min {
+                    rattler[j] = true;
+                    stack.push(j);
+                }
+            }
+        }
+    }
+    rattler
+}
+
 /// Builds the force network: force-bearing contacts, rattlers removed recursively,
 /// coordination numbers and contact kinds.
 pub fn network(
@@ -172,46 +218,11 @@ pub fn network(
         }
     }
     let contacts_per_particle = degree.clone();
-    // Adjacency of force-bearing particle–particle pairs, for recursive removal.
-    let mut start = vec![0usize; n + 1];
-    for (p, &fb) in pairs.iter().zip(&bearing) {
-        if fb && !is_wall(p.b) {
-            start[p.a + 1] += 1;
-            start[p.b as usize + 1] += 1;
-        }
-    }
-    for i in 0..n {
-        start[i + 1] += start[i];
-    }
-    let mut adj = vec![0u32; start[n]];
-    let mut fill = start.clone();
-    for (p, &fb) in pairs.iter().zip(&bearing) {
-        if fb && !is_wall(p.b) {
-            adj[fill[p.a]] = p.b;
-            fill[p.a] += 1;
-            adj[fill[p.b as usize]] = p.a as u32;
-            fill[p.b as usize] += 1;
-        }
-    }
-    let mut rattler = vec![false; n];
-    let mut stack: Vec<usize> = (0..n)
-        .filter(|&i| (degree[i] as usize) < opts.rattler_min_contacts)
-        .collect();
-    for &i in &stack {
-        rattler[i] = true;
-    }
-    while let Some(i) = stack.pop() {
-        for &j in &adj[start[i]..start[i + 1]] {
-            let j = j as usize;
-            if !rattler[j] {
-                degree[j] -= 1;
-                if (degree[j] as usize) < opts.rattler_min_contacts {
-                    rattler[j] = true;
-                    stack.push(j);
-                }
-            }
-        }
-    }
+    let rattler = rattlers(
+        pairs.iter().zip(&bearing),
+        degree,
+        opts.rattler_min_contacts,
+    );
     let active = rattler.iter().filter(|r| !**r).count();
     let mut net = Network {
         active_particles: active,
@@ -336,11 +347,6 @@ pub fn wall_stress(world: &World) -> Tensor2 {
         0.0,
         fy / world.frame_width(),
     )
-}
-
-/// Principal stresses `(σ1, σ2)`, `σ1 ≥ σ2`, of a stress tensor.
-pub fn principal_stresses(s: &Tensor2) -> (Real, Real) {
-    principal_values(s)
 }
 
 /// Shear strength `sin φ = (σ1 − σ2)/(σ1 + σ2)`; 0 when the mean stress is not positive.
@@ -513,11 +519,6 @@ impl Gauges {
             kinds: net.kinds,
             kinetic_energy: kinetic_energy(world),
         }
-    }
-
-    /// The mean stress (σ1 + σ2)/2 (force / length).
-    pub fn mean_stress(&self) -> Real {
-        0.5 * (self.principal.0 + self.principal.1)
     }
 }
 

@@ -241,15 +241,6 @@ impl World {
         self.frame_width() * self.frame_height()
     }
 
-    /// Largest circumscribed radius of all particles (length).
-    pub fn max_radius(&self) -> Real {
-        self.bodies
-            .shape
-            .iter()
-            .map(|s| s.circumradius())
-            .fold(0.0, Real::max)
-    }
-
     /// Mean particle diameter ⟨2R⟩ (length).
     pub fn mean_diameter(&self) -> Real {
         let n = self.bodies.len().max(1) as Real;

@@ -67,12 +67,6 @@ pub enum LocalState {
     Fallback,
 }
 
-/// Frictionless exact solve: `r_n = max(0, −q_n / w_nn)`, `r_t = 0`.
-#[inline(always)]
-pub fn solve_frictionless(w_nn: Real, q_n: Real) -> Real {
-    if q_n >= 0.0 { 0.0 } else { -q_n / w_nn }
-}
-
 /// Exact frictional solve for a disk-like point (`w_nt = 0`): the normal and tangential
 /// parts decouple; `r_n = max(0, −q_n / w_nn)` and `r_t` is the stick impulse projected
 /// on `[−μ r_n, μ r_n]`.

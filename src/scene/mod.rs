@@ -192,6 +192,7 @@ impl Scene {
     }
 
     /// "cd" or "md".
+    #[doc(hidden)]
     pub fn method_name(&self) -> &'static str {
         self.method.name()
     }

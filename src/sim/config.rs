@@ -61,8 +61,8 @@ impl PhaseKind {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct EndCriteria {
     /// Compaction: Ek / (N p0 ⟨d⟩²) below this (default 1e-6: grains then move at
-    /// ~1e-3 ⟨d⟩/t0, the velocity noise CD leaves at its default tolerance — measured:
-    /// N = 1000 disks sit at 1e-7 with ρ constant to 1e-6 for thousands of t0).
+    /// ~1e-3 ⟨d⟩/t0, the velocity noise CD leaves at its default tolerance; see
+    /// `benches/README.md`).
     pub kinetic_energy: Real,
     /// Compaction: |Δρ| / ρ over `window` below this (default 1e-4).
     pub packing_fraction_change: Real,
@@ -70,10 +70,9 @@ pub struct EndCriteria {
     pub window: Real,
     /// Shear: final vertical strain (default 0.3).
     pub vertical_strain: Real,
-    /// Hard cap on the phase's steps (default 10 000 000: MD at the default kn/p0 = 1e5
-    /// needs about 1.2e6 steps for the benchmark's shear to ε_yy = 0.3 at N = 1 000;
-    /// a compaction that creeps instead of coming to rest is better cut by
-    /// `grains run --max-steps`).
+    /// Hard cap on the phase's steps (default 10 000 000, well above the ≈ 1e6 steps MD
+    /// at the default stiffness needs for the benchmark's shear; a compaction that
+    /// creeps instead of coming to rest is better cut by `grains run --max-steps`).
     pub max_steps: u64,
 }
 

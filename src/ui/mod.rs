@@ -75,6 +75,7 @@ pub enum RunError {
 
 /// The message a terminal event sends in the live explorer, if any (the key map;
 /// resizes just redraw).
+#[doc(hidden)]
 pub fn message_of(ev: &Event) -> Option<Message> {
     message_in(ev, app::Mode::Live)
 }

@@ -392,12 +392,6 @@ fn message_line(m: &Model, f: &mut Frame, area: Rect) {
     f.render_widget(Paragraph::new(hint).style(DIM), keys);
 }
 
-/// The lines of the live explorer's help overlay: one per binding, its keys then what
-/// they do.
-pub fn help_lines() -> Vec<Line<'static>> {
-    help_lines_for(Mode::Live)
-}
-
 /// The lines of the help overlay of a mode: one per binding of its key map, its keys
 /// then what they do (and, in a replay, what the live keys do there).
 pub fn help_lines_for(mode: Mode) -> Vec<Line<'static>> {
