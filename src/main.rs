@@ -1,6 +1,7 @@
 //! The `grains` binary: parse, dispatch, print errors with their causes. Exit codes: 0
 //! success, 1 a failure while working, 2 bad input (a value, a file, a terminal that
-//! cannot be used), as the error's kind says.
+//! cannot be used), 3 work done but some of it stopped at a cap (a study's capped
+//! cases), as the error's kind says.
 
 use clap::Parser;
 use grains::cli::{Cli, run};

@@ -17,6 +17,7 @@ pub mod run;
 pub mod scene_args;
 pub mod shape;
 pub mod snapshot;
+pub mod sweep;
 
 /// grains: particle shape and the packing and strength of 2D granular media.
 #[derive(Debug, Parser)]
@@ -44,6 +45,8 @@ pub enum Command {
     /// Run a scene's compaction (and shear to a strain) headless and write a picture of
     /// the final state, optionally with its ParaView (VTK) export.
     Snapshot(snapshot::SnapshotArgs),
+    /// Sweep η for every family (and method): the benchmark's figures, resumable, on one machine or as shards of a job array
+    Sweep(sweep::SweepArgs),
 }
 
 /// Why a command failed: the typed error of the layer that failed, or a check of the
@@ -155,6 +158,16 @@ pub enum CliError {
     /// The terminal app stopped (drawing failed, or the simulation died).
     #[error(transparent)]
     Ui(#[from] crate::ui::RunError),
+    /// A study could not run or merge.
+    #[error(transparent)]
+    Study(Box<crate::study::runner::StudyError>),
+    /// A figure could not be drawn or written.
+    #[error("cannot write a figure: {0}")]
+    Figure(String),
+    /// Every case is done, but some stopped a phase at its step cap (exit 3): their
+    /// results are kept and flagged in the tables.
+    #[error("{} case(s) stopped a phase at its step cap (kept, flagged in the tables): {}", .0.len(), .0.join(", "))]
+    Capped(Vec<String>),
 }
 
 /// Whose fault an error is, which decides the exit code.
@@ -164,6 +177,8 @@ pub enum ErrorKind {
     Input,
     /// Something failed while working (exit 1).
     Failed,
+    /// The work was done, but some of it hit a cap (exit 3).
+    Capped,
 }
 
 impl CliError {
@@ -192,6 +207,9 @@ impl CliError {
             CliError::Replay(crate::app::ReplayError::Session(e)) => input(e.is_bad_input()),
             CliError::Replay(_) => ErrorKind::Input,
             CliError::Case(e) => input(e.is_bad_input()),
+            CliError::Study(e) => input(e.is_bad_input()),
+            CliError::Capped(_) => ErrorKind::Capped,
+            CliError::Figure(_) => ErrorKind::Failed,
             CliError::Render(e) => input(matches!(e, RenderError::BadSize(..))),
             CliError::Stopped { .. }
             | CliError::BranchStopped { .. }
@@ -203,11 +221,13 @@ impl CliError {
         }
     }
 
-    /// The process exit code for this error: 2 for bad input, 1 otherwise.
+    /// The process exit code for this error: 2 for bad input, 3 for capped work, 1
+    /// otherwise.
     pub fn exit_code(&self) -> i32 {
         match self.kind() {
             ErrorKind::Input => 2,
             ErrorKind::Failed => 1,
+            ErrorKind::Capped => 3,
         }
     }
 }
@@ -224,6 +244,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Run(a) => run::run(a),
         Command::Replay(a) => replay::run(a),
         Command::Snapshot(a) => snapshot::run(a),
+        Command::Sweep(a) => sweep::run(a),
     }
 }
 

@@ -2,8 +2,9 @@
 //! DejaVu Sans, written by tiny-skia's PNG encoder like every other picture).
 //!
 //! A figure is a grid of [`Panel`]s sharing one x quantity; each panel holds a few
-//! labelled [`Curve`]s, optionally a horizontal reference line (a steady-state mean) and
-//! a shaded x window (the interval it was averaged over). This module only draws what
+//! labelled [`Curve`]s — lines, or markers with optional vertical error bars —
+//! optionally a horizontal reference line (a steady-state mean), a shaded x window (the
+//! interval it was averaged over) and the diagonal y = x (one method against another). This module only draws what
 //! it is given; which gauges are plotted, and over which window, is the caller's choice.
 
 use plotters::prelude::*;
@@ -11,13 +12,50 @@ use plotters::style::FontStyle;
 use std::path::Path;
 use std::sync::Once;
 
+/// How a curve's points are marked.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Marker {
+    /// No marker: the points are joined by a line.
+    #[default]
+    Line,
+    /// Filled circles.
+    Circle,
+    /// Filled squares.
+    Square,
+    /// Filled triangles.
+    Triangle,
+    /// Filled diamonds.
+    Diamond,
+    /// Crosses.
+    Cross,
+    /// Open circles (e.g. a second method beside the first).
+    Ring,
+}
+
 /// One labelled curve: `(x, y)` points in the caller's units, drawn in order.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default)]
 pub struct Curve {
     /// Legend text.
     pub label: String,
     /// The points; non-finite ones are skipped.
     pub points: Vec<(f64, f64)>,
+    /// How the points are drawn.
+    pub marker: Marker,
+    /// Vertical error bars, `(low, high)` in y, one per point (empty: no bars).
+    pub errors: Vec<(f64, f64)>,
+    /// Palette index of its colour (None: its position in the panel).
+    pub colour: Option<usize>,
+}
+
+impl Curve {
+    /// A line through `points`.
+    pub fn line(label: impl Into<String>, points: Vec<(f64, f64)>) -> Curve {
+        Curve {
+            label: label.into(),
+            points,
+            ..Curve::default()
+        }
+    }
 }
 
 /// One panel of a figure.
@@ -31,6 +69,8 @@ pub struct Panel {
     pub reference: Option<(f64, String)>,
     /// An x interval shaded behind the curves (e.g. the averaging window).
     pub window: Option<(f64, f64)>,
+    /// Draw the diagonal y = x, and give both axes the same range.
+    pub diagonal: bool,
 }
 
 /// A figure: a title, the shared x label and the panels, laid out `columns` wide.
@@ -47,11 +87,14 @@ pub struct Figure {
 }
 
 const FONT: &str = "sans-serif";
-const PALETTE: [RGBColor; 4] = [
+/// The curve colours (the first four of matplotlib's tab10, then brown and grey).
+pub const PALETTE: [RGBColor; 6] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
     RGBColor(44, 160, 44),
     RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(127, 127, 127),
 ];
 
 fn register_font() {
@@ -124,13 +167,23 @@ fn draw_panel(
     x_label: &str,
     x_range: (f64, f64),
 ) -> Result<(), String> {
-    let y_range = padded_range(
+    let mut y_range = padded_range(
         panel
             .curves
             .iter()
-            .flat_map(|c| c.points.iter().map(|q| q.1))
+            .flat_map(|c| {
+                c.points.iter().enumerate().flat_map(|(i, q)| {
+                    let (lo, hi) = c.errors.get(i).copied().unwrap_or((q.1, q.1));
+                    [q.1, lo, hi]
+                })
+            })
             .chain(panel.reference.iter().map(|r| r.0)),
     );
+    let mut x_range = x_range;
+    if panel.diagonal {
+        let both = (x_range.0.min(y_range.0), x_range.1.max(y_range.1));
+        (x_range, y_range) = (both, both);
+    }
     let mut chart = ChartBuilder::on(area)
         .margin(12)
         .x_label_area_size(40)
@@ -156,25 +209,76 @@ fn draw_panel(
             )))
             .map_err(|e| e.to_string())?;
     }
-    for (i, c) in panel.curves.iter().enumerate() {
-        let colour = PALETTE[i % PALETTE.len()];
-        // plotters joins thick polylines with unlimited mitres, which spike far out of
-        // the panel at the sharp turns of a dense noisy series: dense series get
-        // hairlines.
-        let width = if c.points.len() > 300 { 1 } else { 2 };
+    if panel.diagonal {
         chart
             .draw_series(LineSeries::new(
-                c.points
-                    .iter()
-                    .copied()
-                    .filter(|(x, y)| x.is_finite() && y.is_finite()),
-                colour.stroke_width(width),
+                [(x_range.0, x_range.0), (x_range.1, x_range.1)],
+                RGBColor(160, 160, 160).stroke_width(1),
             ))
             .map_err(|e| e.to_string())?
-            .label(c.label.clone())
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2))
-            });
+            .label("y = x")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], RGBColor(160, 160, 160)));
+    }
+    for (i, c) in panel.curves.iter().enumerate() {
+        let colour = PALETTE[c.colour.unwrap_or(i) % PALETTE.len()];
+        let finite = || {
+            c.points
+                .iter()
+                .copied()
+                .enumerate()
+                .filter(|(_, (x, y))| x.is_finite() && y.is_finite())
+        };
+        if c.marker == Marker::Line {
+            // plotters joins thick polylines with unlimited mitres, which spike far out
+            // of the panel at the sharp turns of a dense noisy series: dense series get
+            // hairlines.
+            let width = if c.points.len() > 300 { 1 } else { 2 };
+            chart
+                .draw_series(LineSeries::new(
+                    finite().map(|(_, p)| p),
+                    colour.stroke_width(width),
+                ))
+                .map_err(|e| e.to_string())?
+                .label(c.label.clone())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2))
+                });
+            continue;
+        }
+        let bars = finite().filter_map(|(k, (x, y))| {
+            let (lo, hi) = c.errors.get(k).copied()?;
+            (lo.is_finite() && hi.is_finite() && hi > lo)
+                .then(|| ErrorBar::new_vertical(x, lo, y, hi, colour.stroke_width(1), 8))
+        });
+        chart.draw_series(bars).map_err(|e| e.to_string())?;
+        // Each marker is an element in pixel offsets around its point, composed onto
+        // the point for the series and onto the legend's sample position (one concrete
+        // element type per marker kind, as plotters' series and legends need).
+        let (fill, ring, r) = (colour.filled(), colour.stroke_width(2), 5);
+        macro_rules! markers {
+            ($shape:expr) => {{
+                let shape = $shape;
+                chart
+                    .draw_series(finite().map(|(_, p)| EmptyElement::at(p) + shape()))
+                    .map_err(|e| e.to_string())?
+                    .label(c.label.clone())
+                    .legend(move |(x, y)| EmptyElement::at((x + 9, y)) + shape());
+            }};
+        }
+        match c.marker {
+            Marker::Line | Marker::Circle => markers!(move || Circle::new((0, 0), r, fill)),
+            Marker::Ring => markers!(move || Circle::new((0, 0), r, ring)),
+            Marker::Square => {
+                markers!(move || Rectangle::new([(1 - r, 1 - r), (r - 1, r - 1)], fill))
+            }
+            Marker::Triangle => {
+                markers!(move || { Polygon::new(vec![(0, -r - 1), (r + 1, r), (-r - 1, r)], fill) })
+            }
+            Marker::Diamond => markers!(move || {
+                Polygon::new(vec![(0, -r - 1), (r + 1, 0), (0, r + 1), (-r - 1, 0)], fill)
+            }),
+            Marker::Cross => markers!(move || Cross::new((0, 0), r, ring)),
+        }
     }
     if let Some((y, label)) = &panel.reference {
         let y = *y;
@@ -242,11 +346,13 @@ mod tests {
     use super::*;
 
     fn figure() -> Figure {
-        let curve = |label: &str, f: fn(f64) -> f64| Curve {
-            label: label.into(),
-            points: (0..100)
-                .map(|i| (i as f64 * 0.003, f(i as f64 * 0.003)))
-                .collect(),
+        let curve = |label: &str, f: fn(f64) -> f64| {
+            Curve::line(
+                label,
+                (0..100)
+                    .map(|i| (i as f64 * 0.003, f(i as f64 * 0.003)))
+                    .collect(),
+            )
         };
         Figure {
             title: "sin φ against ε_q".into(),
@@ -256,6 +362,7 @@ mod tests {
                 curves: vec![curve("contacts", |x| (10.0 * x).tanh() * 0.4)],
                 reference: Some((0.38, "sin φ* = 0.38".into())),
                 window: Some((0.2, 0.3)),
+                diagonal: false,
             }],
             columns: 1,
         }

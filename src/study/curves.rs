@@ -12,10 +12,7 @@ use crate::sim::PhaseName;
 /// with sin φ* and its window, M, Z and Zc, ρ) when the scene shears, otherwise the
 /// compaction against the step (ρ, Z and Zc, sin φ, kinetic energy).
 pub fn curves_figure(scene: &Scene, samples: &[Sample], summary: &Summary) -> Figure {
-    let curve = |label: &str, pts: Vec<(f64, f64)>| Curve {
-        label: label.into(),
-        points: pts,
-    };
+    let curve = |label: &str, pts: Vec<(f64, f64)>| Curve::line(label, pts);
     let head = format!(
         "{} — {} η = {}, N = {}, {}",
         scene.name,
@@ -59,6 +56,7 @@ pub fn curves_figure(scene: &Scene, samples: &[Sample], summary: &Summary) -> Fi
                 .sin_phi_star
                 .map(|v| (v, format!("sin φ* = {v:.3}"))),
             window,
+            diagonal: false,
         }];
         if shear.iter().any(|s| s.gauges.mobilization.is_some()) {
             panels.push(Panel {
@@ -66,6 +64,7 @@ pub fn curves_figure(scene: &Scene, samples: &[Sample], summary: &Summary) -> Fi
                 curves: vec![curve("M", series(&|s| s.gauges.mobilization))],
                 reference: summary.m_star.map(|v| (v, format!("M* = {v:.3}"))),
                 window,
+                diagonal: false,
             });
         }
         panels.push(Panel {
@@ -76,12 +75,14 @@ pub fn curves_figure(scene: &Scene, samples: &[Sample], summary: &Summary) -> Fi
             ),
             reference: None,
             window,
+            diagonal: false,
         });
         panels.push(Panel {
             y_label: "packing fraction ρ".into(),
             curves: vec![curve("ρ", series(&|s| Some(s.gauges.packing_fraction)))],
             reference: summary.rho_star.map(|v| (v, format!("ρ* = {v:.4}"))),
             window,
+            diagonal: false,
         });
         return Figure {
             title: format!("{head}: biaxial shear"),

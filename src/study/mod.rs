@@ -19,6 +19,7 @@ pub mod curves;
 pub mod runner;
 pub mod summary;
 pub mod sweep;
+pub mod sweep_figures;
 
 pub use curves::curves_figure;
 pub use summary::{PhaseCost, PhaseTally, Sample, Summary, Tally};

@@ -18,7 +18,9 @@
 //! name, never used, never overwritten.
 //!
 //! **Shards.** `--shard k/n` takes the cases whose id ≡ k − 1 (mod n) and `--case I`
-//! one case: shards of one study write to one folder, and only their case folders.
+//! one case: shards of one study write to one folder, their case folders and the
+//! study's [`Manifest`] (the same text from every shard, written atomically), which is
+//! what a merge reads the case list from and what refuses a folder of another study.
 
 use super::{CaseOptions, Summary, run_case};
 use crate::scene::Scene;
@@ -89,6 +91,201 @@ pub struct DoneMarker {
     pub status: CaseStatus,
 }
 
+/// `manifest.json` of a study: what it is (its kind and arguments), the program
+/// version, and every case with its hash and canonical scene. Equal for every shard of
+/// one study; a folder whose manifest differs holds another study.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    /// "sweep", "accuracy", ...
+    pub kind: String,
+    /// The program version.
+    pub version: String,
+    /// The study's arguments (shard and job count excluded: they do not change it).
+    pub args: serde_json::Value,
+    /// Every case of the study, in id order.
+    pub cases: Vec<ManifestCase>,
+}
+
+/// One case as the manifest lists it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ManifestCase {
+    /// Its id.
+    pub id: usize,
+    /// Its folder under `cases/`.
+    pub folder: String,
+    /// Its hash.
+    pub hash: String,
+    /// Its canonical scene (TOML).
+    pub scene: String,
+}
+
+impl Manifest {
+    /// The manifest of a study of `kind` with `args` over `cases`.
+    pub fn new(kind: &str, args: serde_json::Value, cases: &[StudyCase]) -> Manifest {
+        Manifest {
+            kind: kind.to_string(),
+            version: VERSION.to_string(),
+            args,
+            cases: cases
+                .iter()
+                .map(|c| ManifestCase {
+                    id: c.id,
+                    folder: c.folder(),
+                    hash: c.hash(),
+                    scene: c.canonical(),
+                })
+                .collect(),
+        }
+    }
+
+    /// The study's cases, rebuilt from their canonical scenes (each checked against its
+    /// hash, so a manifest edited by hand or written by another version is refused).
+    pub fn study_cases(&self, path: &Path) -> Result<Vec<StudyCase>, StudyError> {
+        let bad = |why: String| StudyError::BadManifest {
+            path: path.to_path_buf(),
+            why,
+        };
+        self.cases
+            .iter()
+            .map(|m| {
+                let scene = Scene::from_toml(&m.scene, &m.folder)
+                    .map_err(|e| bad(format!("case {}: {e}", m.folder)))?;
+                let name = m
+                    .folder
+                    .strip_prefix(&format!("{}-", m.id))
+                    .ok_or_else(|| {
+                        bad(format!(
+                            "case {}: folder does not start with its id",
+                            m.folder
+                        ))
+                    })?;
+                let case = StudyCase {
+                    id: m.id,
+                    name: name.to_string(),
+                    scene,
+                };
+                if case.hash() != m.hash {
+                    return Err(bad(format!(
+                        "case {}: hash {} does not match its scene under version {VERSION} ({})",
+                        m.folder,
+                        m.hash,
+                        case.hash()
+                    )));
+                }
+                Ok(case)
+            })
+            .collect()
+    }
+}
+
+/// The manifest's path in a study folder.
+pub fn manifest_path(out: &Path) -> PathBuf {
+    out.join("manifest.json")
+}
+
+/// Reads a study folder's manifest.
+pub fn read_manifest(out: &Path) -> Result<Manifest, StudyError> {
+    let path = manifest_path(out);
+    let text = std::fs::read_to_string(&path).map_err(io(&path))?;
+    serde_json::from_str(&text).map_err(|e| StudyError::BadManifest {
+        path: path.clone(),
+        why: e.to_string(),
+    })
+}
+
+/// Claims `out` for the study of `manifest`: creates it, refuses it (bad input) if it
+/// holds anything but this study (another manifest, or files that are not a study's),
+/// and writes the manifest atomically.
+pub fn claim(out: &Path, manifest: &Manifest) -> Result<(), StudyError> {
+    let path = manifest_path(out);
+    if out.exists() && !out.is_dir() {
+        return Err(StudyError::NotAStudy {
+            out: out.to_path_buf(),
+            why: "it is a file, not a folder".into(),
+        });
+    }
+    if path.exists() {
+        let old = read_manifest(out)?;
+        if old != *manifest {
+            let why = if old.kind != manifest.kind {
+                format!("it holds a {} study", old.kind)
+            } else if old.version != manifest.version {
+                format!("it holds a study run by version {}", old.version)
+            } else if old.args != manifest.args {
+                format!("it holds a study with other arguments: {}", old.args)
+            } else {
+                "it holds a study with another case list".into()
+            };
+            return Err(StudyError::NotAStudy {
+                out: out.to_path_buf(),
+                why,
+            });
+        }
+        return Ok(());
+    }
+    if let Ok(entries) = std::fs::read_dir(out) {
+        let names: Vec<String> = entries
+            .filter_map(|e| e.ok())
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .filter(|n| !n.starts_with(".tmp-manifest"))
+            .collect();
+        if !names.is_empty() {
+            return Err(StudyError::NotAStudy {
+                out: out.to_path_buf(),
+                why: format!(
+                    "it is not empty and has no manifest.json (it holds {})",
+                    names.join(", ")
+                ),
+            });
+        }
+    }
+    std::fs::create_dir_all(out).map_err(io(out))?;
+    let text = serde_json::to_string_pretty(manifest).unwrap_or_default();
+    write_atomically(&path, &text)
+}
+
+/// Writes `text` to `path` through a temporary sibling renamed into place, so a reader
+/// never sees half a file (and concurrent writers of the same text are harmless).
+pub fn write_atomically(path: &Path, text: &str) -> Result<(), StudyError> {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = path.with_file_name(format!(".tmp-{name}-{}", std::process::id()));
+    std::fs::write(&tmp, text).map_err(io(&tmp))?;
+    std::fs::rename(&tmp, path).map_err(io(path))
+}
+
+/// Every case of the study, done: its marker and its summary, in id order. Missing
+/// cases are named ([`StudyError::Missing`]), foreign folders too.
+pub fn collect(
+    out: &Path,
+    cases: &[StudyCase],
+) -> Result<Vec<(DoneMarker, serde_json::Value)>, StudyError> {
+    let mut done = Vec::new();
+    let (mut missing, mut foreign) = (Vec::new(), Vec::new());
+    for c in cases {
+        match find(out, c) {
+            Found::Done(m, v) => done.push((m, v)),
+            Found::Missing => missing.push(c.folder()),
+            Found::Foreign(why) => foreign.push(why),
+        }
+    }
+    if !foreign.is_empty() {
+        return Err(StudyError::Foreign {
+            out: out.to_path_buf(),
+            list: foreign,
+        });
+    }
+    if !missing.is_empty() {
+        return Err(StudyError::Missing {
+            missing,
+            total: cases.len(),
+        });
+    }
+    Ok(done)
+}
+
 /// What a case's folder holds.
 #[derive(Clone, Debug)]
 pub enum Found {
@@ -132,6 +329,22 @@ pub enum StudyError {
         #[source]
         source: Box<super::CaseError>,
     },
+    /// The study folder cannot hold this study (bad input).
+    #[error("--out '{}' cannot hold this study: {why}; give another folder", .out.display())]
+    NotAStudy {
+        /// The folder.
+        out: PathBuf,
+        /// Why.
+        why: String,
+    },
+    /// A manifest that cannot be read back into its cases (bad input).
+    #[error("'{}' is not a valid study manifest: {why}", .path.display())]
+    BadManifest {
+        /// The manifest.
+        path: PathBuf,
+        /// Why.
+        why: String,
+    },
     /// Cases missing at a merge.
     #[error("{} of {total} cases are not done: {}", .missing.len(), .missing.join(", "))]
     Missing {
@@ -145,8 +358,12 @@ pub enum StudyError {
 impl StudyError {
     /// True when the input is at fault (exit code 2).
     pub fn is_bad_input(&self) -> bool {
-        matches!(self, StudyError::Foreign { .. })
-            || matches!(self, StudyError::Case { source, .. } if source.is_bad_input())
+        matches!(
+            self,
+            StudyError::Foreign { .. }
+                | StudyError::NotAStudy { .. }
+                | StudyError::BadManifest { .. }
+        ) || matches!(self, StudyError::Case { source, .. } if source.is_bad_input())
     }
 }
 

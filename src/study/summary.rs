@@ -70,6 +70,8 @@ pub struct Summary {
     pub eta: f64,
     /// N.
     pub n: usize,
+    /// Seed of the packing.
+    pub seed: u64,
     /// Method.
     pub method: String,
     /// ρ at the end of compaction.
@@ -93,10 +95,24 @@ pub struct Summary {
     pub zc_star: Option<f64>,
     /// Mean ρ over the same window.
     pub rho_star: Option<f64>,
+    /// Mean fraction of point contacts (polygons, rectangles) over the same window.
+    pub point_star: Option<f64>,
+    /// Mean fraction of side-to-side contacts over the same window.
+    pub side_to_side_star: Option<f64>,
+    /// Mean fraction of simple contacts (trimers: one lobe touching) over the window.
+    pub simple_star: Option<f64>,
+    /// Mean fraction of double contacts (trimers) over the same window.
+    pub double_star: Option<f64>,
+    /// Mean fraction of triple contacts (trimers) over the same window.
+    pub triple_star: Option<f64>,
     /// Steps done.
     pub steps: u64,
     /// Wall-clock seconds.
     pub wall_seconds: f64,
+    /// Fraction of all steps whose solve stopped at its iteration cap (CD; 0 for MD).
+    pub unconverged_fraction: f64,
+    /// Largest overlap over every step of every phase (⟨d⟩).
+    pub max_overlap: f64,
     /// Phases that stopped at their step cap instead of their criterion.
     pub capped_phases: Vec<PhaseName>,
     /// What each phase cost and how accurate its steps were, in phase order.
@@ -210,6 +226,7 @@ impl Tally {
                 family: scene.family.name().to_string(),
                 eta: scene.eta,
                 n: scene.n,
+                seed: scene.seed,
                 method: scene.method.name().to_string(),
                 ..Default::default()
             },
@@ -231,6 +248,14 @@ impl Tally {
             self.summary.phases.push(t.finish(name));
         }
         let s = &mut self.summary;
+        let steps: u64 = s.phases.iter().map(|p| p.steps).sum();
+        let unconverged: f64 = s
+            .phases
+            .iter()
+            .map(|p| p.unconverged_fraction * p.steps as f64)
+            .sum();
+        s.unconverged_fraction = unconverged / steps.max(1) as f64;
+        s.max_overlap = s.phases.iter().map(|p| p.max_overlap).fold(0.0, f64::max);
         if sim.phase().is_some_and(|p| p.capped) {
             s.capped_phases.push(name);
         }
@@ -281,6 +306,14 @@ impl Tally {
         s.z_star = mean(&|s| Some(s.gauges.z));
         s.zc_star = mean(&|s| Some(s.gauges.zc));
         s.rho_star = mean(&|s| Some(s.gauges.packing_fraction));
+        let kind = |k: usize| mean(&|s| Some(s.gauges.kinds[k]));
+        (
+            s.point_star,
+            s.side_to_side_star,
+            s.simple_star,
+            s.double_star,
+            s.triple_star,
+        ) = (kind(0), kind(1), kind(2), kind(3), kind(4));
     }
 
     /// The summary so far.

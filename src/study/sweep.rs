@@ -160,3 +160,234 @@ impl SweepPlan {
         Ok((cases, notes))
     }
 }
+
+/// The columns of `sweep.csv`: the case, then the run summary's JSON keys.
+pub const COLUMNS: [&str; 25] = [
+    "case",
+    "family",
+    "eta",
+    "method",
+    "seed",
+    "n",
+    "rho_iso",
+    "z_iso",
+    "zc_iso",
+    "sin_phi_peak",
+    "sin_phi_star",
+    "m_star",
+    "z_star",
+    "zc_star",
+    "rho_star",
+    "point_star",
+    "side_to_side_star",
+    "simple_star",
+    "double_star",
+    "triple_star",
+    "steps",
+    "wall_seconds",
+    "unconverged_fraction",
+    "max_overlap",
+    "capped_phases",
+];
+
+/// One row of `sweep.csv`: a finished case's summary, by column.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Row {
+    /// The case's folder.
+    pub case: String,
+    /// Its family.
+    pub family: Family,
+    /// Its method.
+    pub method: MethodKind,
+    /// The summary (JSON, as `summary.json` holds it).
+    pub summary: serde_json::Value,
+}
+
+impl Row {
+    /// The row of `case` from its summary.
+    pub fn of(case: &StudyCase, summary: serde_json::Value) -> Row {
+        Row {
+            case: case.folder(),
+            family: case.scene.family,
+            method: match case.scene.method {
+                Method::Cd(_) => MethodKind::Cd,
+                Method::Md(_) => MethodKind::Md,
+            },
+            summary,
+        }
+    }
+
+    /// A number of the summary (None when absent or null).
+    pub fn get(&self, key: &str) -> Option<f64> {
+        self.summary.get(key).and_then(|v| v.as_f64())
+    }
+
+    /// The η of the case.
+    pub fn eta(&self) -> f64 {
+        self.get("eta").unwrap_or(f64::NAN)
+    }
+
+    /// The CSV fields, in [`COLUMNS`] order: numbers in round-trip form, absent values
+    /// empty, the capped phases joined by `+`.
+    pub fn fields(&self) -> Vec<String> {
+        COLUMNS
+            .iter()
+            .map(|&k| match (k, self.summary.get(k)) {
+                ("case", _) => self.case.clone(),
+                (_, None | Some(serde_json::Value::Null)) => String::new(),
+                (_, Some(serde_json::Value::String(s))) => s.clone(),
+                (_, Some(serde_json::Value::Array(a))) => a
+                    .iter()
+                    .map(|v| v.as_str().map_or_else(|| v.to_string(), str::to_string))
+                    .collect::<Vec<_>>()
+                    .join("+"),
+                (_, Some(v)) => v.to_string(),
+            })
+            .collect()
+    }
+}
+
+/// `sweep.csv`: the header, then one line per row.
+pub fn csv(rows: &[Row]) -> String {
+    let mut out = COLUMNS.join(",");
+    out.push('\n');
+    for r in rows {
+        out.push_str(&r.fields().join(","));
+        out.push('\n');
+    }
+    out
+}
+
+/// Mean and spread (smallest, largest) of a quantity over the seeds of each
+/// (family, method, η), in the rows' order of first appearance.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Point {
+    /// The family.
+    pub family: Family,
+    /// The method.
+    pub method: MethodKind,
+    /// η.
+    pub eta: f64,
+    /// Mean over the seeds that have a value.
+    pub mean: f64,
+    /// Smallest and largest value over those seeds.
+    pub spread: (f64, f64),
+    /// Seeds with a value.
+    pub seeds: usize,
+}
+
+/// The points of `key` over the seeds (a point with no seed holding a value is left
+/// out).
+pub fn points(rows: &[Row], key: &str) -> Vec<Point> {
+    let mut out: Vec<(Point, Vec<f64>)> = Vec::new();
+    for r in rows {
+        let eta = r.eta();
+        let at = out
+            .iter()
+            .position(|(p, _)| p.family == r.family && p.method == r.method && p.eta == eta);
+        let i = at.unwrap_or_else(|| {
+            out.push((
+                Point {
+                    family: r.family,
+                    method: r.method,
+                    eta,
+                    mean: f64::NAN,
+                    spread: (f64::NAN, f64::NAN),
+                    seeds: 0,
+                },
+                Vec::new(),
+            ));
+            out.len() - 1
+        });
+        if let Some(v) = r.get(key).filter(|v| v.is_finite()) {
+            out[i].1.push(v);
+        }
+    }
+    out.into_iter()
+        .filter(|(_, v)| !v.is_empty())
+        .map(|(mut p, v)| {
+            p.seeds = v.len();
+            p.mean = v.iter().sum::<f64>() / v.len() as f64;
+            p.spread = v
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+                    (a.min(x), b.max(x))
+                });
+            p
+        })
+        .collect()
+}
+
+/// The packing-fraction law of the benchmark for one family,
+/// `ρ(η) = ν̂(η) ρ₀ / (1 − h(η) ρ₀)` with `h = α x + β x²`, `x = η − η_min`,
+/// `ρ₀ = ρ(η_min)` and `ν̂ = ν(η) / ν(η_min)` (so that the law gives ρ₀ at η_min for a
+/// family that starts at η0 too), fitted by least squares on `h`, which the law makes
+/// linear in α and β: `h_i = (1 − ν̂_i ρ₀ / ρ_i) / ρ₀`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PackingFit {
+    /// The family.
+    pub family: Family,
+    /// Its first grid point.
+    pub eta_min: f64,
+    /// ρ at η_min (mean over seeds).
+    pub rho0: f64,
+    /// α.
+    pub alpha: f64,
+    /// β.
+    pub beta: f64,
+}
+
+impl PackingFit {
+    /// Fits the law to the mean ρ_iso of `points` of one family and method (None with
+    /// fewer than three η values, where α and β are not determined with a residual).
+    pub fn of(points: &[&Point]) -> Option<PackingFit> {
+        let first = points.iter().min_by(|a, b| a.eta.total_cmp(&b.eta))?;
+        let family = first.family;
+        let nu = |eta: f64| {
+            crate::shape::Shape::new(family, eta, 1.0)
+                .map(|s| s.nu())
+                .ok()
+        };
+        let (eta_min, rho0) = (first.eta, first.mean);
+        let nu0 = nu(eta_min)?;
+        // Normal equations of h ≈ α x + β x².
+        let (mut sxx, mut sx3, mut sx4, mut sxh, mut sx2h) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        let mut used = 0;
+        for p in points.iter().filter(|p| p.eta > eta_min) {
+            let x = p.eta - eta_min;
+            let h = (1.0 - nu(p.eta)? / nu0 * rho0 / p.mean) / rho0;
+            sxx += x * x;
+            sx3 += x * x * x;
+            sx4 += x * x * x * x;
+            sxh += x * h;
+            sx2h += x * x * h;
+            used += 1;
+        }
+        if used < 2 {
+            return None;
+        }
+        let det = sxx * sx4 - sx3 * sx3;
+        if det.abs() < 1e-300 {
+            return None;
+        }
+        Some(PackingFit {
+            family,
+            eta_min,
+            rho0,
+            alpha: (sxh * sx4 - sx2h * sx3) / det,
+            beta: (sxx * sx2h - sx3 * sxh) / det,
+        })
+    }
+
+    /// The law's ρ / ρ₀ at η.
+    pub fn ratio(&self, eta: f64) -> Option<f64> {
+        let nu = |e: f64| {
+            crate::shape::Shape::new(self.family, e, 1.0)
+                .map(|s| s.nu())
+                .ok()
+        };
+        let x = eta - self.eta_min;
+        let h = self.alpha * x + self.beta * x * x;
+        Some(nu(eta)? / nu(self.eta_min)? / (1.0 - h * self.rho0))
+    }
+}

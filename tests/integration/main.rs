@@ -12,3 +12,4 @@ mod scene;
 mod session;
 mod shape;
 mod snapshot;
+mod sweep;
