@@ -161,6 +161,30 @@ pub(crate) struct Circles {
     pub(crate) count: usize,
 }
 
+impl Circles {
+    /// No circle (a body that is not made of circles).
+    pub(crate) const NONE: Circles = Circles {
+        centre: [Vec2::new(0.0, 0.0); 3],
+        radius: 0.0,
+        count: 0,
+    };
+
+    /// The circles of a disk or a trimer at `pos` and `angle`, as the pair routines
+    /// see them ([`Circles::NONE`] for the other families); MD caches them per body.
+    pub(crate) fn of(shape: &Shape, pos: Vec2, angle: Real) -> Circles {
+        match shape.geometry() {
+            Geometry::Disk { .. } | Geometry::Trimer { .. } => {
+                let (s, c) = angle.sin_cos();
+                match prim_of(shape, pos, c, s) {
+                    Prim::Circles(k) => k,
+                    _ => Circles::NONE,
+                }
+            }
+            _ => Circles::NONE,
+        }
+    }
+}
+
 /// A capsule in world coordinates: the points within `r` of the segment `p[0]–p[1]`.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Capsule {

@@ -28,9 +28,10 @@
 //! writes its own buffer and the buffers are copied end to end in parallel.
 
 use super::MdSolver;
-use super::circles::{Circles, circle_point, circles_of};
+use super::circles::circle_point;
 use super::neighbours::Neighbour;
 use super::update::INTEGRATION_CHUNK;
+use crate::contact::narrow::Circles;
 use crate::contact::{ContactPoint, ContactSet, PointState, narrow};
 use crate::effect::{Effects, FreeMotion};
 use crate::law::md::{Tangential, normal_force, tangential_force};
@@ -97,7 +98,7 @@ impl MdSolver {
                     let base = c * INTEGRATION_CHUNK;
                     for (k, o) in out.iter_mut().enumerate() {
                         let i = base + k;
-                        *o = circles_of(&b.shape[i], b.position[i], b.angle[i]);
+                        *o = Circles::of(&b.shape[i], b.position[i], b.angle[i]);
                     }
                 });
         }

@@ -45,13 +45,13 @@ pub use params::{
     DEFAULT_TIME_STEP_FRACTION, MdParams,
 };
 
+use crate::contact::narrow::Circles;
 use crate::contact::{ContactPoint, ContactSet, Detector, PointState, broad};
 use crate::effect::{Effects, FreeMotion};
 use crate::law::md::contact_time;
 use crate::math::{Real, Vec2};
 use crate::solver::{Integrator, Knob, SolveOutcome, StepReport, UpdateOutcome};
 use crate::world::World;
-use circles::Circles;
 use forces::{ChunkOut, Halo, PassTotals};
 use neighbours::Neighbour;
 
