@@ -106,22 +106,24 @@ impl SweepPlan {
         let mut cases = Vec::new();
         let mut notes = Vec::new();
         for &family in &families {
-            let etas: Vec<Real> = {
-                let mut v = Vec::new();
-                for &p in &self.grid {
-                    match family_eta(family, p) {
-                        Some(e) if !v.contains(&e) => v.push(e),
-                        Some(_) => {}
-                        None => notes.push(format!(
-                            "η = {p} skipped for {} ({}): {}",
-                            family.name(),
-                            family.letter(),
-                            family.eta_range_text()
-                        )),
-                    }
+            let mut etas: Vec<Real> = Vec::new();
+            let mut skipped: Vec<String> = Vec::new();
+            for &p in &self.grid {
+                match family_eta(family, p) {
+                    Some(e) if !etas.contains(&e) => etas.push(e),
+                    Some(_) => {}
+                    None => skipped.push(p.to_string()),
                 }
-                v
-            };
+            }
+            if !skipped.is_empty() && !etas.is_empty() {
+                notes.push(format!(
+                    "η = {} skipped for {} ({}): {}",
+                    skipped.join(", "),
+                    family.name(),
+                    family.letter(),
+                    family.eta_range_text()
+                ));
+            }
             if etas.is_empty() {
                 return Err(format!(
                     "family {} ({}) has no point of the η grid in its range ({})",
@@ -389,5 +391,77 @@ impl PackingFit {
         let x = eta - self.eta_min;
         let h = self.alpha * x + self.beta * x * x;
         Some(nu(eta)? / nu(self.eta_min)? / (1.0 - h * self.rho0))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_grid_is_rounded_and_bad_grids_say_what_is_allowed() {
+        let g = parse_grid("0:0.5:0.1").unwrap();
+        assert_eq!(g, vec![0.0, 0.1, 0.2, 0.3, 0.4, 0.5]);
+        assert_eq!(g[3], 0.3);
+        assert_eq!(parse_grid("0.1,eta0").unwrap()[1], round_grid(ETA0));
+        for bad in ["0.6:0.1:0.1", "0:0.5:0", "0:1.5:0.5", "a", "0:1"] {
+            let e = parse_grid(bad).unwrap_err();
+            assert!(e.contains(bad) && e.contains("allowed"), "{bad}: {e}");
+        }
+    }
+
+    #[test]
+    fn eta0_stands_in_for_zero_only_where_a_family_starts_there() {
+        assert_eq!(family_eta(Family::TruncatedTriangle, 0.0), Some(ETA0));
+        assert_eq!(family_eta(Family::Trimer, 0.0), Some(0.0));
+        assert_eq!(family_eta(Family::TruncatedTriangle, 0.1), None);
+        assert_eq!(family_eta(Family::Disk, 0.2), None);
+    }
+
+    /// Points that follow the law exactly give back its α and β, for a family that
+    /// starts at 0 and one that starts at η0 (where ν̂ matters).
+    #[test]
+    fn the_packing_law_fit_recovers_its_coefficients() {
+        for (family, etas) in [
+            (Family::RoundedRectangle, vec![0.0, 0.1, 0.2, 0.3, 0.4, 0.5]),
+            (Family::TruncatedTriangle, vec![ETA0, 0.2, 0.3, 0.4, 0.5]),
+        ] {
+            let truth = PackingFit {
+                family,
+                eta_min: etas[0],
+                rho0: 0.82,
+                alpha: 0.4,
+                beta: -0.9,
+            };
+            let pts: Vec<Point> = etas
+                .iter()
+                .map(|&eta| Point {
+                    family,
+                    method: MethodKind::Cd,
+                    eta,
+                    mean: truth.ratio(eta).unwrap() * truth.rho0,
+                    spread: (0.0, 0.0),
+                    seeds: 1,
+                })
+                .collect();
+            let refs: Vec<&Point> = pts.iter().collect();
+            let fit = PackingFit::of(&refs).unwrap();
+            assert!((fit.alpha - 0.4).abs() < 1e-9, "{family:?} {fit:?}");
+            assert!((fit.beta + 0.9).abs() < 1e-9, "{family:?} {fit:?}");
+            assert!((fit.ratio(etas[0]).unwrap() - 1.0).abs() < 1e-12);
+        }
+        // Two points do not determine a fit with a residual.
+        let two: Vec<Point> = [0.0, 0.2]
+            .iter()
+            .map(|&eta| Point {
+                family: Family::Trimer,
+                method: MethodKind::Cd,
+                eta,
+                mean: 0.8,
+                spread: (0.8, 0.8),
+                seeds: 1,
+            })
+            .collect();
+        assert!(PackingFit::of(&two.iter().collect::<Vec<_>>()).is_none());
     }
 }
