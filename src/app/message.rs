@@ -61,6 +61,14 @@ pub enum Message {
     /// Bring the recorded session up to date on disk and say where it is (the run is
     /// recorded as it goes; this syncs a frame of the current state).
     SaveSession,
+    /// Show or hide the η map (sin φ* against η) in place of the shear curve.
+    ToggleEtaMap,
+    /// Select the next point of the η map (by family, then η).
+    NextMapPoint,
+    /// Select the previous point of the η map.
+    PreviousMapPoint,
+    /// Take the selected point's family, η and method: re-inscribe and compact.
+    JumpToMapPoint,
     /// Show or hide the help overlay.
     ToggleHelp,
     /// Hide the help overlay.

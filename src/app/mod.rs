@@ -28,12 +28,14 @@
 //! This module does not draw and imports no terminal crate: the views, the key map
 //! and the event loop are in `ui`, which turns keys into these messages.
 //!
-//! Files: [`message`] (messages and effects), [`model`] (the state), [`update`](mod@update)
+//! Files: [`message`] (messages and effects), [`model`] (the state), [`eta_map`] (sin φ*
+//! against η from a sweep and the shears done here), [`update`](mod@update)
 //! (the live answers and the dispatch), [`playback`] (a replay's answers), [`picture`]
 //! (snapshot to picture, the PNG), [`perform`](mod@perform) (effects carried out, news
 //! taken in); [`worker`], [`engine`] and [`replay`] run the simulation or the recording.
 
 pub mod engine;
+pub mod eta_map;
 pub mod message;
 pub mod model;
 pub mod perform;
@@ -44,6 +46,7 @@ pub mod update;
 pub mod worker;
 
 pub use engine::{Engine, EngineError, Position, RecordedSimulation, build};
+pub use eta_map::{EtaMap, MapPoint, Origin};
 pub use message::{Effect, Message};
 pub use model::{ETA_STEP, Latest, Level, Mode, Model, Replay, SPEEDS, Status};
 pub use perform::{perform, poll};

@@ -133,6 +133,8 @@ pub struct Model {
     pub session: Option<PathBuf>,
     /// Set when the model plays a recording instead of a live simulation.
     pub replay: Option<Replay>,
+    /// sin φ* against η: a loaded sweep and the shears completed here.
+    pub eta_map: super::EtaMap,
 }
 
 impl Model {
@@ -174,6 +176,7 @@ impl Model {
             updates: 0,
             session: None,
             replay: None,
+            eta_map: super::EtaMap::new(),
         }
     }
 

@@ -57,6 +57,7 @@ fn live_only(msg: &Message) -> Option<(&'static str, &'static str)> {
         }
         Message::SmallerTimeStep | Message::LargerTimeStep => ("the time step is", "--dt X"),
         Message::StifferContacts | Message::SofterContacts => ("the stiffness is", "--stiffness X"),
+        Message::JumpToMapPoint => ("the packing is", "--family F --eta X"),
         _ => return None,
     })
 }

@@ -2,6 +2,7 @@
 //! answers: η, family, method, knobs, speed, and the worker's news. A replay's keys
 //! are answered first by [`super::playback`]; what both modes treat alike comes here.
 
+use super::eta_map::{MapPoint, Origin};
 use super::message::{Effect, Message};
 use super::model::{ETA_STEP, Latest, Level, Model, SPEEDS};
 use super::playback::{receive_replay, replay_update};
@@ -209,6 +210,13 @@ fn receive(m: &mut Model, up: WorkerUpdate) {
         }
     }
     let was_done = m.latest.as_ref().is_some_and(|l| l.phase_done);
+    if up.phase_done
+        && !was_done
+        && m.replay.is_none()
+        && up.snapshot.phase == crate::sim::PhaseName::Shear
+    {
+        add_live_shear(m, &up);
+    }
     if up.phase_done && !was_done && m.replay.is_none() {
         let next = if up.snapshot.phase == crate::sim::PhaseName::Shear {
             "c compacts again, ↑ ↓ → ← change the packing"
@@ -231,6 +239,97 @@ fn receive(m: &mut Model, up: WorkerUpdate) {
         phase_done: up.phase_done,
         position: up.position,
     });
+}
+
+/// A shear just reached its end: its point on the η map.
+fn add_live_shear(m: &mut Model, up: &WorkerUpdate) {
+    let s = &up.snapshot;
+    let (f, eta) = (s.family, s.eta);
+    let added = m
+        .eta_map
+        .add_shear(
+            f,
+            eta,
+            s.method,
+            &m.chart,
+            s.strains.yy,
+            up.gauges.packing_fraction,
+        )
+        .cloned();
+    if let Some(p) = added {
+        let apart = if p.origin == Origin::LiveShort {
+            format!(
+                " (ended at ε_yy {:.3}, below the map's {:.3}: drawn apart)",
+                s.strains.yy, m.eta_map.final_strain
+            )
+        } else {
+            String::new()
+        };
+        m.say(
+            Level::Info,
+            format!(
+                "η map: {} η {:.3} sin φ* {:.3} added{apart} — e shows the map",
+                f.letter(),
+                eta,
+                p.sin_phi_star
+            ),
+        );
+    }
+}
+
+fn point_text(p: &MapPoint) -> String {
+    let origin = match p.origin {
+        Origin::Sweep => "sweep",
+        Origin::Live => "explored here",
+        Origin::LiveShort => "explored here, short shear",
+    };
+    let rho = p.rho.map_or(String::new(), |r| format!(", ρ {r:.4}"));
+    format!(
+        "{} ({}) η {:.3} {}: sin φ* {:.3}{rho} [{origin}]",
+        p.family.name(),
+        p.family.letter(),
+        p.eta,
+        p.method.name().to_uppercase(),
+        p.sin_phi_star
+    )
+}
+
+fn select_point(m: &mut Model, forward: bool) {
+    m.eta_map.visible = true;
+    match m.eta_map.step_selection(forward).map(point_text) {
+        Some(t) => m.say(Level::Info, format!("selected {t} — j jumps there")),
+        None => m.say(
+            Level::Warning,
+            "the η map is empty: load a sweep (grains explore --sweep DIR) or complete a shear (s)",
+        ),
+    }
+}
+
+fn jump_to_point(m: &mut Model) {
+    let Some(p) = m.eta_map.selected_point().cloned() else {
+        m.say(
+            Level::Warning,
+            "no point selected on the η map: < and > select one",
+        );
+        return;
+    };
+    if p.method != m.method {
+        m.method = p.method;
+        m.send(Command::Apply(Action::SetMethod(p.method)));
+    }
+    if p.family != m.family {
+        m.family = p.family;
+        m.send(Command::Apply(Action::SetFamily(p.family)));
+    }
+    m.eta = p.eta;
+    m.send(Command::Apply(Action::SetEta(p.eta)));
+    m.say(
+        Level::Info,
+        format!(
+            "jumped to {}: re-inscribing and compacting, then s shears",
+            point_text(&p)
+        ),
+    );
 }
 
 /// Changes the model for one message; effects go to [`Model::outbox`].
@@ -307,6 +406,18 @@ pub fn update(m: &mut Model, msg: Message) {
             m.send(Command::SaveSession);
             m.say(Level::Info, "saving the session…");
         }
+        Message::ToggleEtaMap => {
+            m.eta_map.visible = !m.eta_map.visible;
+            if m.eta_map.visible && m.eta_map.points.is_empty() {
+                m.say(
+                    Level::Info,
+                    "η map shown: complete a shear (s) to add a point, or load a sweep with grains explore --sweep DIR",
+                );
+            }
+        }
+        Message::NextMapPoint => select_point(m, true),
+        Message::PreviousMapPoint => select_point(m, false),
+        Message::JumpToMapPoint => jump_to_point(m),
         Message::ToggleHelp => m.help = !m.help,
         Message::CloseHelp => m.help = false,
         Message::Quit => {

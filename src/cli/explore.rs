@@ -40,6 +40,10 @@ pub struct ExploreArgs {
     /// Folder under which sessions are recorded (default: `sessions`).
     #[arg(long, value_name = "DIR", default_value = "sessions")]
     pub sessions: PathBuf,
+    /// A finished sweep (`grains sweep --out DIR`) whose sin φ* against η the η map
+    /// shows (key e), beside the shears completed in the explorer
+    #[arg(long, value_name = "DIR")]
+    pub sweep: Option<PathBuf>,
 }
 
 /// The scene the arguments ask for: the built-in or file scene with the overrides
@@ -56,6 +60,10 @@ pub const NOT_A_TERMINAL: &str = "grains explore needs an interactive terminal, 
 /// Runs `grains explore`.
 pub fn run(a: ExploreArgs) -> Result<(), CliError> {
     let scene = scene_of(&a)?;
+    // The sweep is read and checked before the terminal is taken over.
+    if let Some(dir) = &a.sweep {
+        app::EtaMap::load(dir)?;
+    }
     require_terminal()?;
     if a.no_record {
         let engine = app::build(&scene)?;
@@ -96,6 +104,17 @@ pub fn run_engine(
         Some(dir) => Model::recording(scene, &settings, dir),
         None => Model::new(scene, &settings),
     };
+    if let Some(dir) = &a.sweep {
+        model.eta_map = app::EtaMap::load(dir)?;
+        let n = model.eta_map.points.len();
+        model.status = Some(app::Status {
+            text: format!(
+                "η map of {}: {n} points (e hides it, < > select, j jumps) — press ? for the keys",
+                dir.display()
+            ),
+            level: app::Level::Info,
+        });
+    }
     // The explorer starts by compacting the prepared packing, as any run does.
     let start = [Command::Apply(crate::sim::Action::Compact)];
     run_in_terminal(&mut model, engine, settings, &start)

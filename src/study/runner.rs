@@ -186,7 +186,13 @@ pub fn manifest_path(out: &Path) -> PathBuf {
 /// Reads a study folder's manifest.
 pub fn read_manifest(out: &Path) -> Result<Manifest, StudyError> {
     let path = manifest_path(out);
-    let text = std::fs::read_to_string(&path).map_err(io(&path))?;
+    let text = std::fs::read_to_string(&path).map_err(|e| match e.kind() {
+        std::io::ErrorKind::NotFound => StudyError::NotAStudy {
+            out: out.to_path_buf(),
+            why: "it has no manifest.json (not a folder a study wrote)".into(),
+        },
+        _ => io(&path)(e),
+    })?;
     serde_json::from_str(&text).map_err(|e| StudyError::BadManifest {
         path: path.clone(),
         why: e.to_string(),
@@ -330,7 +336,7 @@ pub enum StudyError {
         source: Box<super::CaseError>,
     },
     /// The study folder cannot hold this study (bad input).
-    #[error("--out '{}' cannot hold this study: {why}; give another folder", .out.display())]
+    #[error("'{}' is not this study's folder: {why}; give another folder", .out.display())]
     NotAStudy {
         /// The folder.
         out: PathBuf,

@@ -7,7 +7,8 @@
 
 use super::keys::{REPLAY_LIVE_KEYS, keymap};
 use super::packing::PackingWidget;
-use crate::app::{Latest, Level, Mode, Model, Replay, fps_text};
+use crate::app::{Latest, Level, Mode, Model, Origin, Replay, fps_text};
+use crate::shape::Family;
 use crate::sim::MethodKind;
 use crate::solver::Knob;
 use ratatui::Frame;
@@ -49,7 +50,11 @@ pub fn view(m: &Model, f: &mut Frame) {
     let [gauges, chart] =
         Layout::vertical([Constraint::Length(9), Constraint::Min(5)]).areas(right);
     gauges_panel(m, f, gauges);
-    chart_panel(m, f, chart);
+    if m.eta_map.visible {
+        eta_map_panel(m, f, chart);
+    } else {
+        chart_panel(m, f, chart);
+    }
     match &m.replay {
         Some(r) => replay_status_line(m, r, f, status),
         None => status_line(m, f, status),
@@ -216,6 +221,111 @@ fn chart_panel(m: &Model, f: &mut Frame, area: Rect) {
             .labels(["0".to_string(), format!("{ymax:.2}")])
             .style(DIM),
     );
+    f.render_widget(chart, area);
+}
+
+/// A family's colour on the η map (the sweep figures' palette).
+fn family_colour(f: Family) -> Color {
+    match f {
+        Family::Disk => Color::Rgb(31, 119, 180),
+        Family::Trimer => Color::Rgb(214, 39, 40),
+        Family::RoundedRectangle => Color::Rgb(44, 160, 44),
+        Family::TruncatedTriangle => Color::Rgb(148, 103, 189),
+        Family::ElongatedHexagon => Color::Rgb(140, 86, 75),
+    }
+}
+
+/// sin φ* against η: a dataset per family and origin (sweep points as dots, shears
+/// completed here as blocks, short ones as half blocks), the selected point ringed.
+fn eta_map_panel(m: &Model, f: &mut Frame, area: Rect) {
+    let map = &m.eta_map;
+    let title = match &map.source {
+        Some(s) => format!(" sin φ* against η · {s} · e hides "),
+        None => " sin φ* against η · e hides ".to_string(),
+    };
+    let block = Block::bordered().title(title);
+    if map.points.is_empty() {
+        let inner = block.inner(area);
+        f.render_widget(block, area);
+        f.render_widget(
+            Paragraph::new(
+                "no points yet: complete a shear (s) to add one, or load a sweep with grains explore --sweep DIR",
+            )
+            .style(DIM)
+            .wrap(Wrap { trim: true }),
+            inner,
+        );
+        return;
+    }
+    type Group = (Family, Origin, MethodKind, Vec<(f64, f64)>);
+    let mut groups: Vec<Group> = Vec::new();
+    for &fam in &Family::ALL {
+        for o in [Origin::Sweep, Origin::Live, Origin::LiveShort] {
+            for k in [MethodKind::Cd, MethodKind::Md] {
+                let pts: Vec<(f64, f64)> = map
+                    .points
+                    .iter()
+                    .filter(|p| p.family == fam && p.origin == o && p.method == k)
+                    .map(|p| (p.eta, p.sin_phi_star))
+                    .collect();
+                if !pts.is_empty() {
+                    groups.push((fam, o, k, pts));
+                }
+            }
+        }
+    }
+    let selected: Vec<(f64, f64)> = map
+        .selected_point()
+        .map(|p| vec![(p.eta, p.sin_phi_star)])
+        .unwrap_or_default();
+    let mut sets: Vec<Dataset> = groups
+        .iter()
+        .map(|(fam, o, k, pts)| {
+            let marker = match o {
+                Origin::Sweep => Marker::Dot,
+                Origin::Live => Marker::Block,
+                Origin::LiveShort => Marker::HalfBlock,
+            };
+            let method = if *k == MethodKind::Md { " MD" } else { "" };
+            let name = match o {
+                Origin::Sweep => format!("{}{method}", fam.letter()),
+                Origin::Live => format!("{}{method} here", fam.letter()),
+                Origin::LiveShort => format!("{}{method} short", fam.letter()),
+            };
+            Dataset::default()
+                .name(name)
+                .marker(marker)
+                .graph_type(GraphType::Scatter)
+                .style(Style::new().fg(family_colour(*fam)))
+                .data(pts)
+        })
+        .collect();
+    sets.push(
+        Dataset::default()
+            .marker(Marker::Block)
+            .graph_type(GraphType::Scatter)
+            .style(Style::new().fg(Color::White).add_modifier(Modifier::BOLD))
+            .data(&selected),
+    );
+    let ys = map.points.iter().map(|p| p.sin_phi_star);
+    let (lo, hi) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| {
+        (a.min(y), b.max(y))
+    });
+    let (lo, hi) = ((lo - 0.05).max(0.0), hi + 0.05);
+    let chart = Chart::new(sets)
+        .block(block)
+        .x_axis(
+            Axis::default()
+                .bounds([0.0, 0.6])
+                .labels(["η 0".to_string(), "0.3".to_string(), "0.6".to_string()])
+                .style(DIM),
+        )
+        .y_axis(
+            Axis::default()
+                .bounds([lo, hi])
+                .labels([format!("{lo:.2}"), format!("{hi:.2}")])
+                .style(DIM),
+        );
     f.render_widget(chart, area);
 }
 
@@ -400,7 +510,7 @@ pub fn help_lines_for(mode: Mode) -> Vec<Line<'static>> {
         .map(|b| {
             Line::from(vec![
                 Span::styled(
-                    format!("{:>9}  ", b.label),
+                    format!("{:>8}  ", b.label),
                     Style::new().fg(ACCENT).add_modifier(Modifier::BOLD),
                 ),
                 Span::raw(b.description),

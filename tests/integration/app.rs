@@ -5,8 +5,8 @@
 //! recorded), so these tests check the explorer, not the physics.
 
 use grains::app::{
-    self, Command, Effect, Engine, Level, Message, Mode, Model, ReplayEngine, Worker,
-    WorkerSettings, WorkerUpdate,
+    self, Command, Effect, Engine, Level, MapPoint, Message, Mode, Model, Origin, ReplayEngine,
+    Worker, WorkerSettings, WorkerUpdate,
 };
 use grains::math::{Real, Vec2};
 use grains::measure::{Gauges, Strains};
@@ -1482,4 +1482,82 @@ fn p_in_a_replay_writes_the_frame_shown_with_its_frame_in_the_caption() {
     let bytes = std::fs::read(&png).unwrap();
     assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+// ------------------------------------------------------------------ the η map
+
+/// The update that ends a shear at vertical strain `yy` (the model's chart holds the
+/// curve already).
+fn shear_end(e: &mut TestEngine, yy: Real, done: bool) -> Message {
+    let mut up = update_of(e);
+    up.chart.clear();
+    up.snapshot.phase = PhaseName::Shear;
+    up.snapshot.strains.yy = yy;
+    up.phase_done = done;
+    Message::Worker(Box::new(up))
+}
+
+#[test]
+fn completed_shears_join_the_eta_map_and_j_jumps_to_the_selected_point() {
+    let mut e = TestEngine::new(50, Family::Trimer, 0.3);
+    let mut m = demo_model();
+    // A curve rising to a plateau of 0.4 over its last two thirds.
+    m.chart = (0..=90)
+        .map(|i| {
+            let q = i as f64 * 1e-3;
+            (q, if q > 0.03 { 0.4 } else { q * 10.0 })
+        })
+        .collect();
+    app::update(&mut m, shear_end(&mut e, 0.1, true));
+    assert_eq!(m.eta_map.points.len(), 1);
+    let p = m.eta_map.points[0].clone();
+    assert!((p.sin_phi_star - 0.4).abs() < 1e-12, "{p:?}");
+    assert_eq!((p.family, p.eta), (Family::Trimer, 0.3));
+    // The demo shears to 10 %, below the benchmark's 30 %: drawn apart.
+    assert_eq!(p.origin, Origin::LiveShort);
+    // The same shear's later updates add nothing; a new one to the final strain does.
+    app::update(&mut m, shear_end(&mut e, 0.1, true));
+    assert_eq!(m.eta_map.points.len(), 1);
+    app::update(&mut m, shear_end(&mut e, 0.2, false));
+    app::update(&mut m, shear_end(&mut e, 0.3, true));
+    assert_eq!(m.eta_map.points.len(), 2);
+    assert_eq!(m.eta_map.points[1].origin, Origin::Live);
+
+    // e shows the map in place of the shear curve.
+    assert!(!m.eta_map.visible);
+    press(&mut m, ch('e'));
+    assert!(m.eta_map.visible);
+    assert!(screen(&draw(&m, 120, 40)).contains("sin φ* against η"));
+    press(&mut m, ch('e'));
+    assert!(!screen(&draw(&m, 120, 40)).contains("sin φ* against η"));
+
+    // > selects in (family, η) order; j takes the point's method, family and η.
+    m.eta_map.points.push(MapPoint {
+        family: Family::RoundedRectangle,
+        eta: 0.4,
+        method: MethodKind::Md,
+        sin_phi_star: 0.5,
+        rho: Some(0.8),
+        origin: Origin::Sweep,
+    });
+    m.eta_map.selected = None;
+    for _ in 0..3 {
+        press(&mut m, ch('>'));
+    }
+    assert_eq!(
+        m.eta_map.selected_point().unwrap().family,
+        Family::RoundedRectangle
+    );
+    m.outbox.clear();
+    press(&mut m, ch('j'));
+    assert_eq!(
+        sent(&m),
+        vec![
+            Command::Apply(Action::SetMethod(MethodKind::Md)),
+            Command::Apply(Action::SetFamily(Family::RoundedRectangle)),
+            Command::Apply(Action::SetEta(0.4)),
+        ]
+    );
+    press(&mut m, ch('<'));
+    assert_eq!(m.eta_map.selected_point().unwrap().family, Family::Trimer);
 }

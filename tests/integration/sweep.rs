@@ -170,6 +170,24 @@ fn shards_merged_give_the_unsharded_table_and_foreign_folders_are_named() {
         );
     }
 
+    // The explorer's η map of the sweep: one point per (family, η), the mean of the
+    // seeds' sin φ*.
+    let map = grains::app::EtaMap::load(&sharded).unwrap();
+    assert_eq!(map.points.len(), 3, "{:?}", map.points);
+    assert_eq!(map.final_strain, 0.004);
+    let csv = std::fs::read_to_string(sharded.join("sweep.csv")).unwrap();
+    let star: Vec<f64> = csv
+        .lines()
+        .skip(1)
+        .filter(|l| l.contains(",disk,"))
+        .map(|l| l.split(',').nth(10).unwrap().parse().unwrap())
+        .collect();
+    let disk = map
+        .points
+        .iter()
+        .find(|p| p.eta == 0.0 && p.family == grains::shape::Family::Disk);
+    assert!((disk.unwrap().sin_phi_star - (star[0] + star[1]) / 2.0).abs() < 1e-12);
+
     // A case folder of another setting (its hash edited) is named and not used, by a
     // run and by a merge.
     let case = finished(&sharded)[1].clone();
@@ -253,6 +271,10 @@ fn bad_sweep_input_exits_2_with_one_line_before_any_case() {
         &["truncated", "no point"],
     );
     check(&["--eta", "0:0.5:0"], &["step must be positive"]);
+    check(
+        &["--merge", "/nonexistent/sweep"],
+        &["/nonexistent/sweep", "no manifest.json"],
+    );
     // An --out folder that holds something else, or another study.
     std::fs::create_dir_all(&out).unwrap();
     std::fs::write(out.join("notes.txt"), "mine").unwrap();
