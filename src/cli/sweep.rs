@@ -177,7 +177,7 @@ fn plan(a: &SweepArgs) -> Result<SweepPlan, CliError> {
 }
 
 /// The manifest's record of the arguments (not the shard, jobs or output folder, which
-/// do not change the study).
+/// do not change the study; the sampling period does: sin φ* is a mean over samples).
 fn args_json(a: &SweepArgs, p: &SweepPlan) -> serde_json::Value {
     serde_json::json!({
         "families": p.families.iter().map(|f| f.letter()).collect::<Vec<_>>(),
@@ -189,6 +189,7 @@ fn args_json(a: &SweepArgs, p: &SweepPlan) -> serde_json::Value {
         "scene": p.base.name,
         "strain": a.strain,
         "tolerance": a.tolerance,
+        "sample_every": a.sample_every,
     })
 }
 
