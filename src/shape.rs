@@ -324,6 +324,14 @@ impl Shape {
                 PI * r * r,
                 0.5 * PI * r.powi(4),
             ),
+            // At η = 0 the three lobes coincide: the trimer is the disk, and is given
+            // the disk's geometry so that a contact is one point, not nine copies of
+            // it (which multiply MD's stiffness by up to nine and blow up its step).
+            Family::Trimer if eta == 0.0 => (
+                Geometry::Disk { radius: r },
+                PI * r * r,
+                0.5 * PI * r.powi(4),
+            ),
             Family::Trimer => {
                 let a = (1.0 - s + s * s) / (2.0 - s);
                 let d = 1.0 - a;

@@ -301,10 +301,25 @@ fn finish(out: &Path, cases: &[StudyCase]) -> Result<(), CliError> {
     let mut seeds: Vec<u64> = cases.iter().map(|c| c.scene.seed).collect();
     seeds.sort_unstable();
     seeds.dedup();
+    let capped: Vec<String> = cases
+        .iter()
+        .zip(&done)
+        .filter(|(_, (m, _))| m.status == runner::CaseStatus::Capped)
+        .map(|(c, _)| c.folder())
+        .collect();
+    // Capped cases are drawn like the others; the title says how many there are (the
+    // table names them in `capped_phases`).
     let head = format!(
-        "N = {n}, {} seed{}",
+        "N = {n}, {} seed{}{}",
         seeds.len(),
-        if seeds.len() == 1 { "" } else { "s" }
+        if seeds.len() == 1 { "" } else { "s" },
+        match capped.len() {
+            0 => String::new(),
+            k => format!(
+                " ({k} case{} capped, see sweep.csv)",
+                if k == 1 { "" } else { "s" }
+            ),
+        }
     );
     let fits = sweep_figures::packing_fits(&rows);
     let mut fit_csv = String::from("family,eta_min,rho0,alpha,beta\n");
@@ -333,12 +348,6 @@ fn finish(out: &Path, cases: &[StudyCase]) -> Result<(), CliError> {
     for p in &pngs {
         println!("figure: {}", p.display());
     }
-    let capped: Vec<String> = cases
-        .iter()
-        .zip(&done)
-        .filter(|(_, (m, _))| m.status == runner::CaseStatus::Capped)
-        .map(|(c, _)| c.folder())
-        .collect();
     if capped.is_empty() {
         Ok(())
     } else {

@@ -757,3 +757,41 @@ fn detection_is_deterministic_and_reuses_state() {
     d1.detect(&world, ALERT, &mut s1);
     assert!(s1.state.iter().all(|s| s.age == 1));
 }
+
+/// The degenerate ends of the η ranges touch at one point per pair, as the disks they
+/// are: a trimer at η = 0 (three coincident lobes) and a rounded-cap rectangle at η = 0
+/// (a capsule of zero length), against each other and against a disk.
+#[test]
+fn degenerate_shapes_at_eta_zero_touch_at_one_point() {
+    let shapes = [
+        Shape::new(Family::Trimer, 0.0, 0.5).unwrap(),
+        Shape::new(Family::RoundedRectangle, 0.0, 0.5).unwrap(),
+        Shape::new(Family::Disk, 0.0, 0.5).unwrap(),
+    ];
+    for a in &shapes {
+        for b in &shapes {
+            for angle in [0.0, 0.3, 1.7] {
+                let mut out = Vec::new();
+                narrow::collide(
+                    a,
+                    Vec2::new(0.0, 0.0),
+                    angle,
+                    b,
+                    Vec2::new(0.99, 0.05),
+                    -angle,
+                    0,
+                    1,
+                    0.0,
+                    &mut out,
+                );
+                assert_eq!(
+                    out.len(),
+                    1,
+                    "{:?} against {:?} at {angle}: {out:?}",
+                    a.family(),
+                    b.family()
+                );
+            }
+        }
+    }
+}

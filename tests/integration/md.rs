@@ -363,6 +363,35 @@ fn a_stiff_compaction_does_not_blow_up() {
     assert!(run.world.frame_area() < area0);
 }
 
+/// A trimer at η = 0 is a disk (its three lobes coincide). Given as three coincident
+/// circles, every contact came out as nine identical points, nine times the stiffness
+/// the time step was chosen for, and an MD compaction of such trimers blew up within
+/// 10 000 steps (ρ 0.72 → 6e-5). It must touch as a disk and compact like one.
+#[test]
+fn trimers_at_eta_zero_touch_as_disks_and_compact_without_blowing_up() {
+    let s = Shape::new(Family::Trimer, 0.0, 0.5).unwrap();
+    assert!(
+        matches!(s.geometry(), Geometry::Disk { .. }),
+        "{:?}",
+        s.geometry()
+    );
+    let mut run = md_compaction(40, Family::Trimer, 0.0, 1, MdParams::default(), 1.0, 0.0);
+    let area0 = run.world.frame_area();
+    let mut worst: Real = 0.0;
+    for _ in 0..15_000 {
+        let rep = run.step();
+        assert!(!rep.non_finite, "step {}", rep.step);
+        worst = worst.max(rep.max_overlap);
+    }
+    // Every pair touches at one point at most.
+    let mut pairs: Vec<(u32, u32)> = run.contacts.points.iter().map(|p| (p.a, p.b)).collect();
+    let n = pairs.len();
+    pairs.dedup();
+    assert_eq!(pairs.len(), n, "a pair with several points");
+    assert!(worst < 1e-2, "largest overlap {worst}");
+    assert!(run.world.frame_area() < area0, "the packing expanded");
+}
+
 /// Determinism contract: same seed, same build ⇒ the same bits, whatever the thread
 /// count. N = 700 spans three chunks of the force pass, so contacts cross from one chunk
 /// into the next and the parallel path really runs in parallel.
