@@ -293,8 +293,21 @@ fn draw_panel(
                 PathElement::new(vec![(x, y), (x + 18, y)], BLACK.stroke_width(1))
             });
     }
-    // The legend goes in the right-hand corner that the curves' last quarter leaves
-    // emptier.
+    let corner = legend_corner(panel, x_range, y_range);
+    chart
+        .configure_series_labels()
+        .position(corner)
+        .background_style(WHITE.mix(0.85))
+        .border_style(RGBColor(200, 200, 200))
+        .label_font((FONT, 14))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    Ok(())
+}
+
+/// The right-hand corner for a panel's legend: the one the curves' last quarter leaves
+/// emptier.
+fn legend_corner(panel: &Panel, x_range: (f64, f64), y_range: (f64, f64)) -> SeriesLabelPosition {
     let x_tail = x_range.1 - 0.25 * (x_range.1 - x_range.0);
     let y_mid = 0.5 * (y_range.0 + y_range.1);
     let (above, below) = panel
@@ -308,20 +321,11 @@ fn draw_panel(
                 if *y > y_mid { (a + 1, b) } else { (a, b + 1) }
             },
         );
-    let corner = if above > below {
+    if above > below {
         SeriesLabelPosition::LowerRight
     } else {
         SeriesLabelPosition::UpperRight
-    };
-    chart
-        .configure_series_labels()
-        .position(corner)
-        .background_style(WHITE.mix(0.85))
-        .border_style(RGBColor(200, 200, 200))
-        .label_font((FONT, 14))
-        .draw()
-        .map_err(|e| e.to_string())?;
-    Ok(())
+    }
 }
 
 /// Draws `figure` and writes it as a PNG at `path`.
@@ -403,5 +407,53 @@ mod tests {
         f.panels[0].curves[0].points = vec![(0.0, 1.0), (1.0, 1.0), (2.0, f64::NAN)];
         f.panels.push(Panel::default());
         assert!(render_rgb(&f, 300, 400).is_ok());
+    }
+
+    #[test]
+    fn markers_draw_their_error_bars_and_the_diagonal() {
+        let curve = Curve {
+            label: "C".into(),
+            points: vec![(0.2, 0.5), (0.8, 0.5)],
+            errors: vec![(0.1, 0.9), (0.45, 0.55)],
+            marker: Marker::Square,
+            colour: Some(1),
+        };
+        let f = Figure {
+            title: "t".into(),
+            x_label: "x".into(),
+            panels: vec![Panel {
+                y_label: "y".into(),
+                curves: vec![curve],
+                diagonal: true,
+                ..Panel::default()
+            }],
+            columns: 1,
+        };
+        let (w, h) = (400, 400);
+        let rgb = render_rgb(&f, w, h).unwrap();
+        let red = |x: usize, y: usize| {
+            let p = &rgb[3 * (y * w as usize + x)..][..3];
+            p == [214, 39, 40]
+        };
+        // Rows holding the curve's colour: the first point's bar spans 0.1–0.9 in y,
+        // far more rows than a marker (11 pixels) alone.
+        let rows = (0..h as usize)
+            .filter(|&y| (0..w as usize).any(|x| red(x, y)))
+            .count();
+        assert!(rows > 150, "{rows} rows of the curve's colour");
+        // The diagonal adds a grey line (antialiased: count grey levels).
+        let greys = |rgb: &[u8]| {
+            rgb.chunks_exact(3)
+                .filter(|p| p[0] == p[1] && p[1] == p[2] && (100..=215).contains(&p[0]))
+                .count()
+        };
+        let mut plain = f.clone();
+        plain.panels[0].diagonal = false;
+        let without = greys(&render_rgb(&plain, w, h).unwrap());
+        assert!(
+            greys(&rgb) > without + 100,
+            "{} against {without}",
+            greys(&rgb)
+        );
     }
 }
