@@ -245,7 +245,7 @@ fn fit_figure(rows: &[Row], head: &str) -> Figure {
         });
     }
     figure(
-        format!("{head}: packing fraction against the law ρ = ν̂ ρ₀ / (1 − (α x + β x²) ρ₀)"),
+        format!("{head}: packing fraction against the law ρ = (ν / ν₀) ρ₀ / (1 − (α x + β x²) ρ₀)"),
         "x = η − η_min",
         vec![panel("ρ_iso / ρ(η_min)", curves)],
     )
