@@ -47,13 +47,10 @@ fn label(f: Family, m: MethodKind, methods: usize) -> String {
 type Value = Option<(f64, (f64, f64))>;
 
 fn series(pts: &[Point], y: &dyn Fn(&Point) -> Value) -> Vec<Curve> {
-    let methods = {
-        let mut m: Vec<MethodKind> = pts.iter().map(|p| p.method).collect();
-        m.dedup();
-        m.sort_by_key(|k| k.name());
-        m.dedup();
-        m.len()
-    };
+    let both = [MethodKind::Cd, MethodKind::Md]
+        .iter()
+        .all(|k| pts.iter().any(|p| p.method == *k));
+    let methods = if both { 2 } else { 1 };
     let mut keys: Vec<(Family, MethodKind)> = Vec::new();
     for p in pts {
         if !keys.contains(&(p.family, p.method)) {
