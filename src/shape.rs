@@ -435,6 +435,22 @@ impl Shape {
     pub fn polar_moment(&self) -> Real {
         self.polar_moment
     }
+    /// The largest distance from the centroid of the line of a contact normal through
+    /// a point of the boundary (length): 0 for a disk (every normal passes through its
+    /// centre), the lobe offset for a trimer and the core half-length for a rounded-cap
+    /// rectangle (normals pass through a lobe's or a cap's centre, or cross the flank),
+    /// the circumradius for a polygon (a vertex pressed by any face). A normal force at
+    /// this lever turns the body as well as pushing it: the contact's effective mass
+    /// along its normal is `1 / (1/m + ℓ²/I)`, which sets MD's contact time.
+    pub fn normal_lever(&self) -> Real {
+        match self.geometry {
+            Geometry::Disk { .. } => 0.0,
+            Geometry::Trimer { lobe_offset, .. } => lobe_offset,
+            Geometry::RoundedRectangle { half_length, .. } => half_length,
+            Geometry::Polygon(_) => self.radius,
+        }
+    }
+
     /// Mass for an areal density (mass / length²).
     pub fn mass(&self, density: Real) -> Real {
         density * self.area

@@ -49,7 +49,7 @@ pub struct SceneArgs {
     #[arg(long, value_parser = positive_arg)]
     pub tolerance: Option<f64>,
     /// Time step instead of the scene's: CD in t0 = ⟨d⟩ √(ρ_s / p0); MD as a fraction
-    /// of the contact time π √(m_min / kn) (refused beyond the stability limit).
+    /// of the contact time π √(m_c / kn) of the most mobile contact (refused beyond the stability limit).
     #[arg(long, value_parser = positive_arg)]
     pub dt: Option<f64>,
 }

@@ -115,7 +115,7 @@ pub struct MdSpec {
     pub damping: Option<Real>,
     /// Tangential to normal stiffness ratio kt / kn.
     pub tangential_ratio: Option<Real>,
-    /// Time step as a fraction of the contact time π √(m_min / kn).
+    /// Time step as a fraction of the contact time π √(m_c / kn) of the most mobile contact.
     pub time_step_fraction: Option<Real>,
 }
 

@@ -80,7 +80,7 @@ pub enum MdError {
         limit: Real,
         /// The limit as a fraction of the contact time.
         fraction: Real,
-        /// `T_c = π √(m_min / kn)` (time).
+        /// `T_c = π √(m_c / kn)` (time).
         contact_time: Real,
     },
     /// The world has no particles (no contact time is defined).
@@ -147,7 +147,7 @@ pub struct MdSolver {
     skin: Real,
     /// Reference pressure (force / length).
     p0: Real,
-    /// Lightest particle mass (mass).
+    /// Smallest effective mass along a contact normal, `m_c` (mass).
     m_min: Real,
     /// Largest contact inverse mass `1/m + R²/I` over the bodies (1 / mass).
     inv_mass_max: Real,
@@ -171,14 +171,22 @@ fn check(name: &'static str, value: Real, ok: bool, range: &'static str) -> Resu
 impl MdSolver {
     /// Resolves `params` for `world` under the reference pressure `p0` (force / length):
     /// `kn = stiffness_ratio × p0`, `kt = tangential_ratio × kn`, the contact time
-    /// `T_c = π √(m_min / kn)` of the lightest particle, and the time step. Refuses a
+    /// `T_c = π √(m_c / kn)` of the most mobile contact (`m_c` the smallest effective
+    /// mass along a contact normal, `1 / (1/m + ℓ²/I)` with the shape's
+    /// [`Shape::normal_lever`](crate::shape::Shape::normal_lever) ℓ; the lightest mass
+    /// for disks), and the time step. Refuses a
     /// time step beyond [`MdSolver::stability_limit`], with the limit in the error.
     pub fn new(params: MdParams, world: &World, p0: Real) -> Result<MdSolver, MdError> {
         let b = &world.bodies;
         if b.is_empty() {
             return Err(MdError::NoParticles);
         }
-        let m_min = b.mass.iter().cloned().fold(Real::INFINITY, Real::min);
+        // The contact time is that of the most mobile contact: the smallest effective
+        // mass along a contact normal, a normal force at lever ℓ turning the body too.
+        // For disks ℓ = 0 and this is the lightest mass.
+        let m_min = (0..b.len())
+            .map(|i| 1.0 / (1.0 / b.mass[i] + b.shape[i].normal_lever().powi(2) / b.inertia[i]))
+            .fold(Real::INFINITY, Real::min);
         // Single-contact bound: the stiffest spring between two of the most mobile
         // bodies, each contact point having inverse mass at most 1/m + R²/I (lever R).
         let inv_mass_max = (0..b.len())
@@ -280,7 +288,7 @@ impl MdSolver {
     pub fn dt(&self) -> Real {
         self.dt
     }
-    /// Contact time `T_c = π √(m_min / kn)` (time).
+    /// Contact time `T_c = π √(m_c / kn)` of the most mobile contact (time).
     pub fn contact_time(&self) -> Real {
         self.contact_time
     }

@@ -21,13 +21,15 @@ pub const DEFAULT_DAMPING_RATIO: Real = 0.9;
 /// same period; neither mode then sets a shorter time step.
 pub const DEFAULT_TANGENTIAL_RATIO: Real = 1.0 / 3.0;
 
-/// Default time step as a fraction of the contact time `T_c = π √(m_min / kn)`.
-/// **(choice)** 1/20: a particle–wall contact is resolved in 20 steps and a contact
-/// between two of the lightest particles (reduced mass `m_min / 2`) in 14; this is a
-/// factor ≈ 2.3 below the single-contact stability bound
-/// ([`MdSolver::stability_limit`](super::MdSolver::stability_limit)) for disks, margin
-/// that covers the faster collective modes of a coordinated packing (the kn/p0 = 10⁵
-/// compaction test runs at this fraction).
+/// Default time step as a fraction of the contact time `T_c = π √(m_c / kn)`, `m_c` the
+/// smallest effective mass along a contact normal (the lightest mass for disks; for
+/// other shapes a normal force also turns the grain, see
+/// [`MdSolver::new`](super::MdSolver::new)). **(choice)** 1/20: a particle–wall contact
+/// is resolved in 20 steps and a contact between two of the most mobile particles in
+/// 14; for disks this is a factor ≈ 2.3 below the single-contact stability bound
+/// ([`MdSolver::stability_limit`](super::MdSolver::stability_limit)), margin that covers
+/// the faster collective modes of a coordinated packing. Measured on the translational
+/// `T_c` alone, flat-sided piles at rest kept a kinetic-energy floor (hard case 7).
 pub const DEFAULT_TIME_STEP_FRACTION: Real = 1.0 / 20.0;
 
 /// Default Verlet skin in units of the mean diameter ⟨d⟩. **(choice)** 0.05: the list
@@ -56,7 +58,7 @@ pub struct MdParams {
     pub damping_ratio: Real,
     /// `kt / kn` (dimensionless, > 0). Default [`DEFAULT_TANGENTIAL_RATIO`].
     pub tangential_ratio: Real,
-    /// The time step as a fraction of the contact time `T_c = π √(m_min / kn)`
+    /// The time step as a fraction of the contact time `T_c = π √(m_c / kn)`
     /// (dimensionless, > 0). Default [`DEFAULT_TIME_STEP_FRACTION`].
     pub time_step_fraction: Real,
     /// Verlet skin in units of the mean diameter (dimensionless, > 0). Default
