@@ -78,7 +78,7 @@ impl EtaMap {
     pub fn load(dir: &Path) -> Result<EtaMap, StudyError> {
         let manifest = runner::read_manifest(dir)?;
         let cases = manifest.study_cases(&runner::manifest_path(dir))?;
-        let done = runner::collect(dir, &cases)?;
+        let done = runner::collect(dir, &cases, &manifest.version)?;
         let rows: Vec<Row> = cases
             .iter()
             .zip(done)

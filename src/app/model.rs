@@ -50,6 +50,8 @@ pub struct Latest {
     pub gauges: Gauges,
     /// Mean wall time per step of the last batch (ms).
     pub ms_per_step: f64,
+    /// Share of the last second's steps that ended at the iteration cap (CD).
+    pub capped_share: f64,
     /// True while the simulation steps.
     pub running: bool,
     /// True once the phase met its end criterion.

@@ -235,6 +235,7 @@ fn receive(m: &mut Model, up: WorkerUpdate) {
         snapshot: up.snapshot,
         gauges: up.gauges,
         ms_per_step: up.ms_per_step,
+        capped_share: up.capped_share,
         running: up.running,
         phase_done: up.phase_done,
         position: up.position,

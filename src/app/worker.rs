@@ -70,6 +70,9 @@ pub struct WorkerUpdate {
     pub ms_per_step: f64,
     /// Steps in the last batch.
     pub batch_steps: u32,
+    /// Share of the steps of the last second that ended at the solver's iteration cap
+    /// before its tolerance (CD; 0 for MD and when no step ran).
+    pub capped_share: f64,
     /// True while the worker is stepping (not paused, phase not done, not stopped).
     pub running: bool,
     /// True if the phase has met its end criterion.
@@ -238,6 +241,8 @@ struct Loop<E> {
     notes: Vec<Note>,
     chart_reset: bool,
     last_phase: Option<PhaseName>,
+    /// The batches of the last second: (start, steps, steps at the iteration cap).
+    recent: VecDeque<(Instant, u32, u32)>,
 }
 
 impl<E: Engine> Loop<E> {
@@ -259,6 +264,7 @@ impl<E: Engine> Loop<E> {
             notes: Vec::new(),
             chart_reset: true,
             last_phase: None,
+            recent: VecDeque::new(),
         }
     }
 
@@ -338,11 +344,19 @@ impl<E: Engine> Loop<E> {
             chart.push((snapshot.strains.q, gauges.sin_phi));
         }
         let position = self.engine.position();
+        let (steps, capped) = self.recent.iter().fold((0u64, 0u64), |(a, b), &(_, s, u)| {
+            (a + u64::from(s), b + u64::from(u))
+        });
         let mut up = WorkerUpdate {
             snapshot,
             gauges,
             ms_per_step,
             batch_steps,
+            capped_share: if steps > 0 {
+                capped as f64 / steps as f64
+            } else {
+                0.0
+            },
             running: self.running && !self.stopped && !phase_done,
             phase_done,
             commands_seen: self.seen,
@@ -412,6 +426,7 @@ impl<E: Engine> Loop<E> {
             let mut batch = Batch {
                 engine: &mut self.engine,
                 steps: 0,
+                unconverged: 0,
                 last_step: 0,
             };
             let mut waiting = Waiting {
@@ -424,6 +439,14 @@ impl<E: Engine> Loop<E> {
                 .or_phase_end();
             let ran = drive(&mut batch, until, &mut [&mut waiting]);
             let steps = batch.steps;
+            self.recent.push_back((start, steps, batch.unconverged));
+            while self
+                .recent
+                .front()
+                .is_some_and(|(t, ..)| start.duration_since(*t) > Duration::from_secs(1))
+            {
+                self.recent.pop_front();
+            }
             if waiting.disconnected {
                 return;
             }
@@ -455,6 +478,7 @@ impl<E: Engine> Loop<E> {
 struct Batch<'a, E> {
     engine: &'a mut E,
     steps: u32,
+    unconverged: u32,
     last_step: u64,
 }
 
@@ -462,6 +486,7 @@ impl<E: Engine> Stepper for Batch<'_, E> {
     fn step(&mut self) -> StepReport {
         let r = self.engine.step();
         self.steps += 1;
+        self.unconverged += u32::from(!r.converged);
         self.last_step = r.step;
         r
     }

@@ -9,6 +9,7 @@
 use crate::shape::{Family, parse_eta};
 use clap::{Parser, Subcommand};
 
+pub mod accuracy;
 pub mod explore;
 pub mod pack;
 pub mod progress;
@@ -47,6 +48,8 @@ pub enum Command {
     Snapshot(snapshot::SnapshotArgs),
     /// Sweep η for every family (and method): the benchmark's figures, resumable, on one machine or as shards of a job array
     Sweep(sweep::SweepArgs),
+    /// Measure what accuracy costs in time: one scene on ladders of each knob (CD tolerance, time step, sweep cap; MD stiffness, time step) against converged references, resumable and shardable like a sweep
+    Accuracy(accuracy::AccuracyArgs),
 }
 
 /// Why a command failed: the typed error of the layer that failed, or a check of the
@@ -245,6 +248,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Replay(a) => replay::run(a),
         Command::Snapshot(a) => snapshot::run(a),
         Command::Sweep(a) => sweep::run(a),
+        Command::Accuracy(a) => accuracy::run(a),
     }
 }
 

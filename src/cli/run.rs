@@ -185,7 +185,7 @@ fn print_summary(s: &Summary) {
     println!("  {} steps in {:.1} s", s.steps, s.wall_seconds);
     for p in &s.phases {
         println!(
-            "  {}: {} steps ({} shortened), {:.2} ms/step, iterations median {} (mean {:.1}), {:.1} % unconverged, largest overlap {:.2e} ⟨d⟩",
+            "  {}: {} steps ({} shortened), {:.2} ms/step, iterations median {} (mean {:.1}), {:.1} % unconverged (largest norm {:.1e}), largest overlap {:.2e} ⟨d⟩",
             p.phase,
             p.steps,
             p.shortened_steps,
@@ -193,11 +193,12 @@ fn print_summary(s: &Summary) {
             p.median_iterations,
             p.mean_iterations,
             100.0 * p.unconverged_fraction,
+            p.max_residual,
             p.max_overlap
         );
     }
-    for p in &s.capped_phases {
-        println!("  warning: phase {p} stopped at its step cap before its end criterion");
+    for w in &s.warnings {
+        println!("  warning: {w}");
     }
     if let Some(m) = &s.metrics_csv {
         println!("  metrics written to {m}");

@@ -69,7 +69,7 @@ pub struct SweepArgs {
     pub sample_every: u64,
 }
 
-fn jobs_arg(s: &str) -> Result<usize, String> {
+pub(super) fn jobs_arg(s: &str) -> Result<usize, String> {
     match s.trim().parse::<usize>() {
         Ok(n) if (1..=1024).contains(&n) => Ok(n),
         _ => Err(format!(
@@ -78,7 +78,7 @@ fn jobs_arg(s: &str) -> Result<usize, String> {
     }
 }
 
-fn shard_arg(s: &str) -> Result<(usize, usize), String> {
+pub(super) fn shard_arg(s: &str) -> Result<(usize, usize), String> {
     let bad = || format!("'{s}' is not a shard: give k/n with 1 ≤ k ≤ n (e.g. 3/8)");
     let (k, n) = s.split_once('/').ok_or_else(bad)?;
     let (k, n) = (
@@ -205,7 +205,7 @@ pub fn run(a: SweepArgs) -> Result<(), CliError> {
             )));
         }
         let cases = manifest.study_cases(&runner::manifest_path(dir))?;
-        return finish(dir, &cases);
+        return finish(dir, &cases, &manifest.version);
     }
     let plan = plan(&a)?;
     let (cases, notes) = plan.cases().map_err(CliError::Usage)?;
@@ -257,11 +257,11 @@ pub fn run(a: SweepArgs) -> Result<(), CliError> {
             Err(CliError::Capped(report.capped))
         };
     }
-    finish(&a.out, &cases)
+    finish(&a.out, &cases, runner::VERSION)
 }
 
 /// The progress line: cases done / running / left and the time left.
-fn show_progress(p: &Progress) {
+pub(super) fn show_progress(p: &Progress) {
     let left = p.eta_seconds.map_or("estimating".to_string(), |s| {
         format!("about {} left", duration(s))
     });
@@ -288,8 +288,8 @@ fn duration(s: f64) -> String {
 
 /// Reads every case of the study in `out`, writes `sweep.csv`, the fits and the
 /// figures, and prints where they are.
-fn finish(out: &Path, cases: &[StudyCase]) -> Result<(), CliError> {
-    let done = runner::collect(out, cases)?;
+fn finish(out: &Path, cases: &[StudyCase], version: &str) -> Result<(), CliError> {
+    let done = runner::collect(out, cases, version)?;
     let rows: Vec<Row> = cases
         .iter()
         .zip(&done)

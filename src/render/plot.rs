@@ -71,6 +71,8 @@ pub struct Panel {
     pub window: Option<(f64, f64)>,
     /// Draw the diagonal y = x, and give both axes the same range.
     pub diagonal: bool,
+    /// A y interval shaded across the panel (e.g. an allowed error), with its legend.
+    pub band: Option<(f64, f64, String)>,
 }
 
 /// A figure: a title, the shared x label and the panels, laid out `columns` wide.
@@ -84,6 +86,8 @@ pub struct Figure {
     pub panels: Vec<Panel>,
     /// Panels per row (≥ 1).
     pub columns: usize,
+    /// A logarithmic x axis (points with x ≤ 0 are left out).
+    pub x_log: bool,
 }
 
 const FONT: &str = "sans-serif";
@@ -132,6 +136,18 @@ fn tick(v: f64) -> String {
     if s == "-0" { "0".into() } else { s.into() }
 }
 
+/// A tick label of a log axis drawn in log10 x: x itself with two significant digits
+/// (`0.5`, `20`, `3e+03`).
+fn tick_log(v: f64) -> String {
+    let x = 10f64.powf(v);
+    if (0.01..10_000.0).contains(&x) {
+        let digits = (1 - x.log10().floor() as i32).max(0) as usize;
+        tick(format!("{x:.digits$}").parse().unwrap_or(x))
+    } else {
+        format!("{x:.0e}")
+    }
+}
+
 /// Draws `figure` at `width`×`height` pixels into an RGB buffer (row-major, 3 bytes per
 /// pixel). Errors name what failed in plotters.
 pub fn render_rgb(figure: &Figure, width: u32, height: u32) -> Result<Vec<u8>, String> {
@@ -147,14 +163,35 @@ pub fn render_rgb(figure: &Figure, width: u32, height: u32) -> Result<Vec<u8>, S
         let columns = figure.columns.max(1);
         let rows = figure.panels.len().div_ceil(columns).max(1);
         let cells = body.split_evenly((rows, columns));
-        let x_range = padded_range(
+        // A log axis is drawn as a linear one in log10 x, its ticks labelled in x.
+        let log_x = |x: f64| if x > 0.0 { x.log10() } else { f64::NAN };
+        let panels: Vec<Panel> = if figure.x_log {
             figure
                 .panels
                 .iter()
+                .map(|p| Panel {
+                    curves: p
+                        .curves
+                        .iter()
+                        .map(|c| Curve {
+                            points: c.points.iter().map(|&(x, y)| (log_x(x), y)).collect(),
+                            ..c.clone()
+                        })
+                        .collect(),
+                    window: p.window.map(|(a, b)| (log_x(a), log_x(b))),
+                    ..p.clone()
+                })
+                .collect()
+        } else {
+            figure.panels.clone()
+        };
+        let x_range = padded_range(
+            panels
+                .iter()
                 .flat_map(|p| p.curves.iter().flat_map(|c| c.points.iter().map(|q| q.0))),
         );
-        for (panel, cell) in figure.panels.iter().zip(cells.iter()) {
-            draw_panel(panel, cell, &figure.x_label, x_range)?;
+        for (panel, cell) in panels.iter().zip(cells.iter()) {
+            draw_panel(panel, cell, &figure.x_label, x_range, figure.x_log)?;
         }
         root.present().map_err(|e| e.to_string())?;
     }
@@ -166,6 +203,7 @@ fn draw_panel(
     area: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>,
     x_label: &str,
     x_range: (f64, f64),
+    x_log: bool,
 ) -> Result<(), String> {
     let mut y_range = padded_range(
         panel
@@ -177,7 +215,8 @@ fn draw_panel(
                     [q.1, lo, hi]
                 })
             })
-            .chain(panel.reference.iter().map(|r| r.0)),
+            .chain(panel.reference.iter().map(|r| r.0))
+            .chain(panel.band.iter().flat_map(|b| [b.0, b.1])),
     );
     let mut x_range = x_range;
     if panel.diagonal {
@@ -195,7 +234,7 @@ fn draw_panel(
         .x_desc(x_label)
         .y_desc(&panel.y_label)
         .label_style((FONT, 14))
-        .x_label_formatter(&|v| tick(*v))
+        .x_label_formatter(&|v| if x_log { tick_log(*v) } else { tick(*v) })
         .y_label_formatter(&|v| tick(*v))
         .axis_desc_style((FONT, 16))
         .light_line_style(RGBColor(235, 235, 235))
@@ -208,6 +247,17 @@ fn draw_panel(
                 RGBColor(255, 236, 179).filled(),
             )))
             .map_err(|e| e.to_string())?;
+    }
+    if let Some((lo, hi, label)) = &panel.band {
+        let shade = RGBColor(220, 235, 220);
+        chart
+            .draw_series(std::iter::once(Rectangle::new(
+                [(x_range.0, *lo), (x_range.1, *hi)],
+                shade.filled(),
+            )))
+            .map_err(|e| e.to_string())?
+            .label(label.clone())
+            .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 18, y + 5)], shade.filled()));
     }
     if panel.diagonal {
         chart
@@ -366,9 +416,10 @@ mod tests {
                 curves: vec![curve("contacts", |x| (10.0 * x).tanh() * 0.4)],
                 reference: Some((0.38, "sin φ* = 0.38".into())),
                 window: Some((0.2, 0.3)),
-                diagonal: false,
+                ..Panel::default()
             }],
             columns: 1,
+            x_log: false,
         }
     }
 
@@ -428,6 +479,7 @@ mod tests {
                 ..Panel::default()
             }],
             columns: 1,
+            x_log: false,
         };
         let (w, h) = (400, 400);
         let rgb = render_rgb(&f, w, h).unwrap();

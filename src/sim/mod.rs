@@ -303,6 +303,29 @@ impl Simulation {
         self.phase = phase;
     }
 
+    /// A copy of this state (bodies, walls, contacts with their warm-start impulses, the
+    /// phase) driven by a fresh integrator for `method`: what a step would give from here
+    /// with other settings, leaving this simulation untouched (the accuracy study's
+    /// per-step check).
+    pub fn fork(&self, method: &Method) -> Result<Simulation, SimError> {
+        Ok(Simulation {
+            config: self.config.clone(),
+            reference: self.reference.clone(),
+            family: self.family,
+            eta: self.eta,
+            world: self.world.clone(),
+            contacts: self.contacts.clone(),
+            detector: Detector::new(),
+            integrator: build_integrator(method, &self.world, self.config.pressure)?,
+            method: *method,
+            phase: self.phase,
+            report: self.report,
+            motion: FreeMotion::default(),
+            forces: Vec::new(),
+            network: self.network,
+        })
+    }
+
     /// The configuration's phase of a kind, or a default one (frictionless compaction; shear
     /// at μ = 0.5, I = 1e-3).
     fn phase_of(&self, compaction: bool) -> Phase {

@@ -56,7 +56,7 @@ pub fn curves_figure(scene: &Scene, samples: &[Sample], summary: &Summary) -> Fi
                 .sin_phi_star
                 .map(|v| (v, format!("sin φ* = {v:.3}"))),
             window,
-            diagonal: false,
+            ..Panel::default()
         }];
         if shear.iter().any(|s| s.gauges.mobilization.is_some()) {
             panels.push(Panel {
@@ -64,7 +64,7 @@ pub fn curves_figure(scene: &Scene, samples: &[Sample], summary: &Summary) -> Fi
                 curves: vec![curve("M", series(&|s| s.gauges.mobilization))],
                 reference: summary.m_star.map(|v| (v, format!("M* = {v:.3}"))),
                 window,
-                diagonal: false,
+                ..Panel::default()
             });
         }
         panels.push(Panel {
@@ -75,20 +75,21 @@ pub fn curves_figure(scene: &Scene, samples: &[Sample], summary: &Summary) -> Fi
             ),
             reference: None,
             window,
-            diagonal: false,
+            ..Panel::default()
         });
         panels.push(Panel {
             y_label: "packing fraction ρ".into(),
             curves: vec![curve("ρ", series(&|s| Some(s.gauges.packing_fraction)))],
             reference: summary.rho_star.map(|v| (v, format!("ρ* = {v:.4}"))),
             window,
-            diagonal: false,
+            ..Panel::default()
         });
         return Figure {
             title: format!("{head}: biaxial shear"),
             x_label: "deviatoric strain ε_q = ε_yy − ε_xx".into(),
             panels,
             columns: 2,
+            x_log: false,
         };
     }
     let series = |f: &dyn Fn(&Sample) -> f64| -> Vec<(f64, f64)> {
@@ -126,5 +127,6 @@ pub fn curves_figure(scene: &Scene, samples: &[Sample], summary: &Summary) -> Fi
             },
         ],
         columns: 2,
+        x_log: false,
     }
 }

@@ -15,7 +15,9 @@
 //! What this module does not do: it prints nothing and knows no terminal; the command
 //! line shows progress and prints the summary.
 
+pub mod accuracy;
 pub mod curves;
+pub mod probe;
 pub mod runner;
 pub mod summary;
 pub mod sweep;
@@ -333,6 +335,7 @@ pub fn run_case(
         tally.summary_mut().session = Some(r.dir().display().to_string());
         r.finish(&mut case.sim)?;
     }
+    tally.warn(scene);
     let (mut summary, _) = tally.into_parts();
     summary.steps = case.sim.world().step;
     summary.wall_seconds = t0.elapsed().as_secs_f64();

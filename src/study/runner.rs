@@ -22,6 +22,7 @@
 //! study's [`Manifest`] (the same text from every shard, written atomically), which is
 //! what a merge reads the case list from and what refuses a folder of another study.
 
+use super::probe::ImpulseProbe;
 use super::{CaseOptions, Summary, run_case};
 use crate::scene::Scene;
 use crate::session::Fnv1a;
@@ -40,6 +41,9 @@ pub struct StudyCase {
     pub name: String,
     /// The scene with every override applied.
     pub scene: Scene,
+    /// Shear strains after which the accuracy study checks a step's impulses against a
+    /// converged solve ([`super::probe`]); empty for every other study.
+    pub checks: Vec<f64>,
 }
 
 impl StudyCase {
@@ -53,12 +57,24 @@ impl StudyCase {
         self.scene.to_toml()
     }
 
-    /// The case's hash: of its canonical text and the program version, in hex.
+    /// The case's hash under this program's version.
     pub fn hash(&self) -> String {
+        self.hash_for(VERSION)
+    }
+
+    /// The case's hash: of its canonical text, its checks (if any) and a program
+    /// version, in hex.
+    pub fn hash_for(&self, version: &str) -> String {
         let mut h = Fnv1a::new();
         h.write(self.canonical().as_bytes());
         h.write(b"\0");
-        h.write(VERSION.as_bytes());
+        h.write(version.as_bytes());
+        if !self.checks.is_empty() {
+            h.write(b"\0checks");
+            for c in &self.checks {
+                h.write(&c.to_le_bytes());
+            }
+        }
         format!("{:016x}", h.0)
     }
 }
@@ -117,6 +133,9 @@ pub struct ManifestCase {
     pub hash: String,
     /// Its canonical scene (TOML).
     pub scene: String,
+    /// Its impulse checks' strains (accuracy study only).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub checks: Vec<f64>,
 }
 
 impl Manifest {
@@ -133,13 +152,16 @@ impl Manifest {
                     folder: c.folder(),
                     hash: c.hash(),
                     scene: c.canonical(),
+                    checks: c.checks.clone(),
                 })
                 .collect(),
         }
     }
 
-    /// The study's cases, rebuilt from their canonical scenes (each checked against its
-    /// hash, so a manifest edited by hand or written by another version is refused).
+    /// The study's cases, rebuilt from their canonical scenes, each checked against its
+    /// hash under the manifest's version (so a manifest edited by hand is refused; one
+    /// written by another version reads, for merging and viewing, and
+    /// [`claim`] refuses to run more cases in it).
     pub fn study_cases(&self, path: &Path) -> Result<Vec<StudyCase>, StudyError> {
         let bad = |why: String| StudyError::BadManifest {
             path: path.to_path_buf(),
@@ -163,13 +185,15 @@ impl Manifest {
                     id: m.id,
                     name: name.to_string(),
                     scene,
+                    checks: m.checks.clone(),
                 };
-                if case.hash() != m.hash {
+                if case.hash_for(&self.version) != m.hash {
                     return Err(bad(format!(
-                        "case {}: hash {} does not match its scene under version {VERSION} ({})",
+                        "case {}: hash {} does not match its scene under version {} ({})",
                         m.folder,
                         m.hash,
-                        case.hash()
+                        self.version,
+                        case.hash_for(&self.version)
                     )));
                 }
                 Ok(case)
@@ -262,16 +286,18 @@ pub fn write_atomically(path: &Path, text: &str) -> Result<(), StudyError> {
     std::fs::rename(&tmp, path).map_err(io(path))
 }
 
-/// Every case of the study, done: its marker and its summary, in id order. Missing
-/// cases are named ([`StudyError::Missing`]), foreign folders too.
+/// Every case of the study, done by program `version` (this one's, or a manifest's
+/// for a study read back): its marker and its summary, in id order. Missing cases are
+/// named ([`StudyError::Missing`]), foreign folders too.
 pub fn collect(
     out: &Path,
     cases: &[StudyCase],
+    version: &str,
 ) -> Result<Vec<(DoneMarker, serde_json::Value)>, StudyError> {
     let mut done = Vec::new();
     let (mut missing, mut foreign) = (Vec::new(), Vec::new());
     for c in cases {
-        match find(out, c) {
+        match find(out, c, version) {
             Found::Done(m, v) => done.push((m, v)),
             Found::Missing => missing.push(c.folder()),
             Found::Foreign(why) => foreign.push(why),
@@ -385,8 +411,8 @@ pub fn cases_dir(out: &Path) -> PathBuf {
     out.join("cases")
 }
 
-/// What `out` holds for `case`.
-pub fn find(out: &Path, case: &StudyCase) -> Found {
+/// What `out` holds for `case`, as program `version` would have written it.
+pub fn find(out: &Path, case: &StudyCase, version: &str) -> Found {
     let dir = cases_dir(out).join(case.folder());
     if !dir.exists() {
         return Found::Missing;
@@ -398,12 +424,12 @@ pub fn find(out: &Path, case: &StudyCase) -> Found {
         Ok(m) => m,
         Err(why) => return Found::Foreign(format!("{}: {why}", case.folder())),
     };
-    if marker.hash != case.hash() {
+    let hash = case.hash_for(version);
+    if marker.hash != hash {
         return Found::Foreign(format!(
-            "{}: hash {} in done.json, this study's case has {} (another setting or program version)",
+            "{}: hash {} in done.json, this study's case has {hash} (another setting or program version)",
             case.folder(),
             marker.hash,
-            case.hash()
         ));
     }
     match read("summary.json")
@@ -471,7 +497,7 @@ pub fn run(
     let mut foreign = Vec::new();
     let mut report = RunReport::default();
     for c in cases {
-        match find(out, c) {
+        match find(out, c, VERSION) {
             Found::Done(..) => report.skipped += 1,
             Found::Missing => todo.push(c.clone()),
             Found::Foreign(why) => foreign.push(why),
@@ -601,12 +627,14 @@ fn run_one(out: &Path, case: &StudyCase, sample_every: u64) -> Result<DoneMarker
         sample_every,
         record: None,
     };
-    let summary: Summary =
-        run_case(&case.scene, &opts, &mut []).map_err(|source| StudyError::Case {
+    let mut probe = ImpulseProbe::new(case.checks.clone());
+    let mut summary: Summary =
+        run_case(&case.scene, &opts, &mut [&mut probe]).map_err(|source| StudyError::Case {
             name: case.folder(),
             dir: tmp.clone(),
             source: Box::new(source),
         })?;
+    summary.impulse_checks = probe.into_checks();
     let marker = DoneMarker {
         hash: case.hash(),
         version: VERSION.to_string(),

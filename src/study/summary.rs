@@ -22,6 +22,9 @@ use crate::solver::StepReport;
 use std::ops::ControlFlow;
 use std::time::Instant;
 
+/// Share of a phase's steps at the sweep cap above which the summary warns (1 %).
+pub const UNCONVERGED_WARNING: f64 = 0.01;
+
 /// One row of the metrics time series: the state after a step, as sampled.
 #[derive(Clone, Debug)]
 pub struct Sample {
@@ -113,6 +116,21 @@ pub struct Summary {
     pub unconverged_fraction: f64,
     /// Largest overlap over every step of every phase (⟨d⟩).
     pub max_overlap: f64,
+    /// Largest final convergence norm of any step (CD: the NLGS norm the step ended
+    /// with, above the tolerance only for the steps that stopped at the sweep cap; 0
+    /// for MD).
+    pub max_residual: f64,
+    /// Mean over the shear window of |p_contacts − p_walls| / p_walls, the mean stress
+    /// of the contact forces against that of the wall reactions: 0 in equilibrium, a
+    /// measure of how far the solve leaves the packing from balancing its walls.
+    pub stress_balance_star: Option<f64>,
+    /// What the run should be read with (steps at the sweep cap, phases cut at their
+    /// step cap), each naming the knob that helps. Empty when nothing is to be said.
+    pub warnings: Vec<String>,
+    /// The accuracy study's per-step checks: a step's impulses against a solve of the
+    /// same step converged far tighter, at a few strains (absent outside that study).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub impulse_checks: Vec<crate::study::probe::ImpulseCheck>,
     /// Phases that stopped at their step cap instead of their criterion.
     pub capped_phases: Vec<PhaseName>,
     /// What each phase cost and how accurate its steps were, in phase order.
@@ -150,6 +168,8 @@ pub struct PhaseCost {
     /// Steps that CD's step control (`method.cd.overlap_budget`) made shorter than the
     /// scene's time step.
     pub shortened_steps: u64,
+    /// Largest final convergence norm of any step of the phase (CD; 0 for MD).
+    pub max_residual: f64,
 }
 
 /// The steps of a phase so far, for its [`PhaseCost`].
@@ -161,6 +181,7 @@ pub struct PhaseTally {
     unconverged: u64,
     shortened: u64,
     max_overlap: f64,
+    max_residual: f64,
 }
 
 impl PhaseTally {
@@ -173,6 +194,7 @@ impl PhaseTally {
             unconverged: 0,
             shortened: 0,
             max_overlap: 0.0,
+            max_residual: 0.0,
         }
     }
 
@@ -182,6 +204,7 @@ impl PhaseTally {
         self.unconverged += u64::from(!r.converged);
         self.shortened += u64::from(r.dt < self.nominal_dt);
         self.max_overlap = self.max_overlap.max(r.max_overlap);
+        self.max_residual = self.max_residual.max(r.residual);
     }
 
     /// The phase's cost, its time measured until now.
@@ -205,6 +228,7 @@ impl PhaseTally {
             unconverged_fraction: per_step(self.unconverged as f64),
             max_overlap: self.max_overlap,
             shortened_steps: self.shortened,
+            max_residual: self.max_residual,
         }
     }
 }
@@ -256,6 +280,7 @@ impl Tally {
             .sum();
         s.unconverged_fraction = unconverged / steps.max(1) as f64;
         s.max_overlap = s.phases.iter().map(|p| p.max_overlap).fold(0.0, f64::max);
+        s.max_residual = s.phases.iter().map(|p| p.max_residual).fold(0.0, f64::max);
         if sim.phase().is_some_and(|p| p.capped) {
             s.capped_phases.push(name);
         }
@@ -306,6 +331,11 @@ impl Tally {
         s.z_star = mean(&|s| Some(s.gauges.z));
         s.zc_star = mean(&|s| Some(s.gauges.zc));
         s.rho_star = mean(&|s| Some(s.gauges.packing_fraction));
+        s.stress_balance_star = mean(&|s| {
+            let g = &s.gauges;
+            let walls = 0.5 * (g.wall_stress.0 + g.wall_stress.1);
+            (walls > 0.0).then(|| (0.5 * (g.principal.0 + g.principal.1) - walls).abs() / walls)
+        });
         let kind = |k: usize| mean(&|s| Some(s.gauges.kinds[k]));
         (
             s.point_star,
@@ -314,6 +344,37 @@ impl Tally {
             s.double_star,
             s.triple_star,
         ) = (kind(0), kind(1), kind(2), kind(3), kind(4));
+    }
+
+    /// Writes the summary's [`Summary::warnings`] once every phase has ended: each
+    /// phase with more than [`UNCONVERGED_WARNING`] of its steps at the sweep cap, and
+    /// each phase cut at its step cap, with the knob that helps.
+    pub fn warn(&mut self, scene: &Scene) {
+        let s = &mut self.summary;
+        if let crate::solver::Method::Cd(cd) = &scene.method {
+            for p in &s.phases {
+                if p.unconverged_fraction > UNCONVERGED_WARNING {
+                    s.warnings.push(format!(
+                        "{:.1} % of the {} steps stopped at the sweep cap ({}) above the tolerance {:e} (largest norm {:.1e}): raise method.cd.max_iterations or loosen method.cd.tolerance (`grains accuracy` measures what either costs)",
+                        100.0 * p.unconverged_fraction,
+                        p.phase,
+                        cd.max_iterations,
+                        cd.tolerance,
+                        p.max_residual
+                    ));
+                }
+            }
+        }
+        for name in &s.capped_phases {
+            let cap = scene
+                .phases
+                .iter()
+                .find(|p| PhaseName::of(p.kind) == *name)
+                .map_or(0, |p| p.end.max_steps);
+            s.warnings.push(format!(
+                "phase {name} stopped at its step cap ({cap} steps) before its end criterion: its results are not those of a finished phase; raise max_steps in its [phase.end] (or --max-steps)"
+            ));
+        }
     }
 
     /// The summary so far.

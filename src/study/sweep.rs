@@ -154,7 +154,12 @@ impl SweepPlan {
                         scene.name = format!("{}-sweep", self.base.name);
                         let name =
                             format!("{}-{:.4}-{}-s{seed}", family.letter(), eta, method.name());
-                        cases.push(StudyCase { id, name, scene });
+                        cases.push(StudyCase {
+                            id,
+                            name,
+                            scene,
+                            checks: Vec::new(),
+                        });
                     }
                 }
             }
@@ -164,7 +169,7 @@ impl SweepPlan {
 }
 
 /// The columns of `sweep.csv`: the case, then the run summary's JSON keys.
-pub const COLUMNS: [&str; 25] = [
+pub const COLUMNS: [&str; 26] = [
     "case",
     "family",
     "eta",
@@ -188,6 +193,7 @@ pub const COLUMNS: [&str; 25] = [
     "steps",
     "wall_seconds",
     "unconverged_fraction",
+    "max_residual",
     "max_overlap",
     "capped_phases",
 ];

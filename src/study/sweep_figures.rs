@@ -98,6 +98,7 @@ fn figure(title: String, x_label: &str, panels: Vec<Panel>) -> Figure {
         x_label: x_label.into(),
         panels,
         columns,
+        x_log: false,
     }
 }
 

@@ -333,7 +333,7 @@ fn knob_text(method: MethodKind, k: Knob, v: f64) -> String {
     match (k, method) {
         (Knob::Tolerance, _) => format!("tol {v:.1e}"),
         (Knob::TimeStep, MethodKind::Cd) => format!("dt {v:.1e}"),
-        // MD's time-step knob is the fraction of the contact time π√(m_min/kn).
+        // MD's time-step knob is the fraction of the contact time π√(m_c/kn) of the most mobile contact.
         (Knob::TimeStep, MethodKind::Md) => format!("dt/Tc {v:.3}"),
         (Knob::Stiffness, _) => format!("kn/p0 {v:.1e}"),
     }
@@ -382,12 +382,32 @@ fn status_line(m: &Model, f: &mut Frame, area: Rect) {
             spans.push(sep.clone());
             spans.push(Span::raw(format!("{:.2} ms/step", l.ms_per_step)));
             spans.push(sep.clone());
-            spans.push(Span::raw(format!(
-                "{} it res {:.1e}{}",
-                r.iterations,
-                r.residual,
-                if r.converged { "" } else { " (not converged)" }
-            )));
+            // More than 1 % of the last second's steps at the cap: the solve is not
+            // reaching its tolerance, which the user should see at a glance.
+            let at_cap = l.capped_share > crate::study::summary::UNCONVERGED_WARNING;
+            let text = if at_cap {
+                format!(
+                    "{} it res {:.1e} ({:.0} % at cap)",
+                    r.iterations,
+                    r.residual,
+                    100.0 * l.capped_share
+                )
+            } else {
+                format!(
+                    "{} it res {:.1e}{}",
+                    r.iterations,
+                    r.residual,
+                    if r.converged { "" } else { " (not converged)" }
+                )
+            };
+            spans.push(if at_cap {
+                Span::styled(
+                    text,
+                    Style::new().fg(Color::Yellow).add_modifier(Modifier::BOLD),
+                )
+            } else {
+                Span::raw(text)
+            });
         }
         None => spans.push(Span::styled("starting", DIM)),
     }

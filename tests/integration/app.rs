@@ -831,6 +831,7 @@ fn update_of(e: &mut TestEngine) -> WorkerUpdate {
         gauges,
         ms_per_step: 1.0,
         batch_steps: 1,
+        capped_share: 0.0,
         running: true,
         phase_done: false,
         commands_seen: 0,
@@ -1560,4 +1561,34 @@ fn completed_shears_join_the_eta_map_and_j_jumps_to_the_selected_point() {
     );
     press(&mut m, ch('<'));
     assert_eq!(m.eta_map.selected_point().unwrap().family, Family::Trimer);
+}
+
+// ------------------------------------------------------------------ convergence
+
+#[test]
+fn the_status_line_warns_when_over_1_percent_of_the_last_seconds_steps_hit_the_cap() {
+    let mut e = TestEngine::new(50, Family::Disk, 0.0);
+    let mut m = demo_model();
+    for (share, warned) in [(0.0, false), (0.01, false), (0.05, true)] {
+        let mut up = update_of(&mut e);
+        up.capped_share = share;
+        app::update(&mut m, Message::Worker(Box::new(up)));
+        let t = draw(&m, 120, 40);
+        let text = screen(&t);
+        assert_eq!(text.contains("% at cap"), warned, "share {share}:\n{text}");
+        if warned {
+            assert!(text.contains("5 % at cap"), "{text}");
+            let buf = t.backend().buffer();
+            let w = buf.area.width as usize;
+            let at = buf
+                .content()
+                .chunks(w)
+                .flat_map(|row| row.iter())
+                .position(|c| c.symbol() == "%")
+                .unwrap();
+            // The warning is in the warning colour, not the plain text's.
+            let cell = &buf.content()[at];
+            assert_eq!(cell.fg, ratatui::style::Color::Yellow, "{cell:?}");
+        }
+    }
 }

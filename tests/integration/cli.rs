@@ -244,6 +244,57 @@ fn run_compaction_reports_the_isostatic_count() {
     assert!(s["isostatic"].is_null(), "no count with friction: {s}");
 }
 
+/// A run whose solves stop at the sweep cap says so: its share of such steps, the
+/// largest norm they ended with and a warning naming the knob, in the JSON and in the
+/// printed summary; a phase cut at its step cap is warned about too.
+#[test]
+fn a_run_with_steps_at_the_sweep_cap_says_so_in_its_summary_and_json() {
+    let scene = std::env::temp_dir().join(format!("grains-capped-{}.toml", std::process::id()));
+    std::fs::write(
+        &scene,
+        "name = \"capped\"\n[packing]\nfamily = \"disk\"\nn = 30\n[method]\nkind = \"cd\"\n\
+         [method.cd]\ntolerance = 1e-9\nmax_iterations = 3\n[[phase]]\nkind = \"compaction\"\n\
+         [phase.end]\nmax_steps = 150\n",
+    )
+    .unwrap();
+    let path = scene.to_str().unwrap();
+    let out = grains(&["run", "--scene", path, "--json"]);
+    let printed = grains(&["run", "--scene", path]);
+    let _ = std::fs::remove_file(&scene);
+    assert!(out.status.code().is_some(), "{}", text(&out.stderr));
+    let s: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let share = s["unconverged_fraction"].as_f64().unwrap();
+    assert!(share > 0.5, "three sweeps cannot reach 1e-9: {s}");
+    assert!(s["max_residual"].as_f64().unwrap() > 1e-9, "{s}");
+    assert!(
+        s["phases"][0]["max_residual"].as_f64().unwrap() > 1e-9,
+        "{s}"
+    );
+    let warnings: Vec<&str> = s["warnings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|w| w.as_str().unwrap())
+        .collect();
+    assert!(
+        warnings
+            .iter()
+            .any(|w| w.contains("sweep cap (3)") && w.contains("max_iterations")),
+        "{warnings:?}"
+    );
+    assert!(
+        warnings
+            .iter()
+            .any(|w| w.contains("step cap (150 steps)") && w.contains("max_steps")),
+        "{warnings:?}"
+    );
+    let printed = text(&printed.stdout);
+    assert!(
+        printed.contains("warning:") && printed.contains("sweep cap (3)"),
+        "{printed}"
+    );
+}
+
 /// `grains run --max-steps K` cuts each phase at K steps and says so in the summary;
 /// `--family` alone on a disk scene takes the family's usual η, not the disk's 0.
 #[test]

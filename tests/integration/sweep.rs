@@ -292,3 +292,41 @@ fn bad_sweep_input_exits_2_with_one_line_before_any_case() {
     assert!(err.contains("other arguments"), "{err}");
     let _ = std::fs::remove_dir_all(&other);
 }
+
+/// A sweep written by another program version (a committed study read by a newer
+/// grains) merges and loads into the explorer's η map from its own records, and a run
+/// refuses to add cases of this version to it.
+#[test]
+fn a_sweep_of_another_version_reads_back_but_takes_no_new_cases() {
+    use grains::study::runner;
+    let out = fresh("old");
+    let a = grains(&tiny(&out, &[]));
+    assert_eq!(a.status.code(), Some(0), "{}", text(&a.stderr));
+    let old = "0.0.1";
+    let mut manifest = runner::read_manifest(&out).unwrap();
+    let cases = manifest.study_cases(&runner::manifest_path(&out)).unwrap();
+    manifest.version = old.into();
+    for (m, c) in manifest.cases.iter_mut().zip(&cases) {
+        m.hash = c.hash_for(old);
+        let done = out.join("cases").join(c.folder()).join("done.json");
+        let text_done = std::fs::read_to_string(&done).unwrap();
+        std::fs::write(&done, text_done.replace(&c.hash(), &m.hash)).unwrap();
+    }
+    std::fs::write(
+        runner::manifest_path(&out),
+        serde_json::to_string_pretty(&manifest).unwrap(),
+    )
+    .unwrap();
+    let before = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    let merge = grains(&["sweep".into(), "--merge".into(), out.display().to_string()]);
+    assert_eq!(merge.status.code(), Some(0), "{}", text(&merge.stderr));
+    assert_eq!(
+        std::fs::read_to_string(out.join("sweep.csv")).unwrap(),
+        before
+    );
+    assert_eq!(grains::app::EtaMap::load(&out).unwrap().points.len(), 3);
+    let r = grains(&tiny(&out, &[]));
+    assert_eq!(r.status.code(), Some(2), "{}", text(&r.stderr));
+    assert!(text(&r.stderr).contains(old), "{}", text(&r.stderr));
+    let _ = std::fs::remove_dir_all(&out);
+}

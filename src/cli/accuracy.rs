@@ -1,0 +1,349 @@
+//! `grains accuracy`: the accuracy study (`study::accuracy`) from the command line —
+//! the case list from the arguments, the cases run by the study runner with the
+//! sweep's progress display, then the table (printed and as `accuracy.csv`), the
+//! recommendation it supports and the Pareto figure; `--merge DIR` joins the shards of
+//! a study from its folder alone. Every argument is checked, and the output folder
+//! claimed, before the first case starts.
+
+use super::scene_args::cap_phases;
+use super::sweep::{jobs_arg, shard_arg, show_progress};
+use super::{CliError, count_arg, positive_arg};
+use crate::render::plot;
+use crate::scene::Scene;
+use crate::shape::{Family, Shape};
+use crate::study::accuracy::{self, ALL_LADDERS, AccuracyPlan, Ladder, ShapeSpec};
+use crate::study::runner::{self, CaseStatus, Manifest};
+use clap::Args;
+use std::path::{Path, PathBuf};
+
+/// Arguments of `grains accuracy`.
+#[derive(Debug, Args)]
+pub struct AccuracyArgs {
+    /// A built-in scene (compaction then shear; default biaxial)
+    #[arg(value_name = "SCENE", conflicts_with = "scene_file")]
+    pub scene: Option<String>,
+    /// A scene file (TOML) instead of a built-in scene
+    #[arg(long = "scene", value_name = "FILE")]
+    pub scene_file: Option<PathBuf>,
+    /// Particles per case (default: the scene's)
+    #[arg(short = 'n', long = "particles", value_parser = count_arg)]
+    pub n: Option<usize>,
+    /// Shapes, comma-separated: disk, or a family letter and η as A:0.3 (default: the
+    /// scene's)
+    #[arg(long, value_delimiter = ',', value_parser = shape_arg)]
+    pub shapes: Vec<ShapeSpec>,
+    /// Seeds, comma-separated: one packing each, shared by every setting
+    #[arg(long, value_delimiter = ',', default_value = "1,2,3")]
+    pub seeds: Vec<u64>,
+    /// Ladders, comma-separated: cd-tolerance, cd-dt, cd-cap, md-stiffness, md-dt
+    /// (default: all)
+    #[arg(long, value_delimiter = ',', value_parser = ladder_arg)]
+    pub ladders: Vec<Ladder>,
+    /// Sweep cap of CD's references (the tightest tolerance and time step), so that
+    /// fewer than 5 % of their steps stop at it
+    #[arg(long, default_value_t = 20_000, value_parser = clap::value_parser!(u32).range(1..=10_000_000))]
+    pub reference_cap: u32,
+    /// Final vertical strain of the shear, instead of the scene's
+    #[arg(long, value_parser = positive_arg)]
+    pub strain: Option<f64>,
+    /// Cases run at once, each on one thread (default: one per core)
+    #[arg(long, value_parser = jobs_arg)]
+    pub jobs: Option<usize>,
+    /// Run only the cases whose id ≡ k − 1 (mod n), for a job array: k/n
+    #[arg(long, value_parser = shard_arg, conflicts_with = "merge")]
+    pub shard: Option<(usize, usize)>,
+    /// Run only the case with this id (see the ids in manifest.json)
+    #[arg(long = "case", value_name = "I", conflicts_with = "merge")]
+    pub case: Option<usize>,
+    /// Join the shards of the study in DIR and write its table and figure (no other
+    /// argument needed)
+    #[arg(long, value_name = "DIR")]
+    pub merge: Option<PathBuf>,
+    /// Output folder (created; must be empty or hold this same study)
+    #[arg(long, default_value = "accuracy")]
+    pub out: PathBuf,
+    /// Sample the gauges every K steps in each case's metrics.csv
+    #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u64).range(1..))]
+    pub sample_every: u64,
+}
+
+/// clap value parser for a shape: `disk`, or `A:0.3` (family letter or name, η).
+fn shape_arg(s: &str) -> Result<ShapeSpec, String> {
+    let (f, eta) = match s.split_once(':') {
+        Some((f, e)) => (f, Some(e)),
+        None => (s, None),
+    };
+    let family: Family = f.parse().map_err(|e| format!("{e}"))?;
+    let eta = match (family, eta) {
+        (Family::Disk, None) => 0.0,
+        (_, Some(e)) => crate::shape::parse_eta(e).map_err(|e| e.to_string())?,
+        (_, None) => {
+            return Err(format!(
+                "'{s}': give the η of {} as {}:η ({})",
+                family.name(),
+                family.letter(),
+                family.eta_range_text()
+            ));
+        }
+    };
+    if !family.accepts(eta) {
+        return Err(format!(
+            "'{s}': η = {eta} is not valid for {}: {}",
+            family.name(),
+            family.eta_range_text()
+        ));
+    }
+    Shape::new(family, eta, 1.0).map_err(|e| e.to_string())?;
+    Ok((family, eta))
+}
+
+fn ladder_arg(s: &str) -> Result<Ladder, String> {
+    Ladder::parse(s).ok_or_else(|| {
+        format!(
+            "'{s}' is not a ladder: give {}",
+            ALL_LADDERS.map(|l| l.key()).join(", ")
+        )
+    })
+}
+
+/// The plan the arguments describe.
+fn plan(a: &AccuracyArgs) -> Result<AccuracyPlan, CliError> {
+    let mut base = match (&a.scene_file, &a.scene) {
+        (Some(p), _) => Scene::from_file(p)?,
+        (None, Some(name)) => Scene::builtin(name)?,
+        (None, None) => Scene::builtin("biaxial")?,
+    };
+    if !base
+        .phases
+        .iter()
+        .any(|p| matches!(p.kind, crate::sim::PhaseKind::Shear { .. }))
+    {
+        return Err(CliError::Usage(format!(
+            "scene '{}' has no shear phase: the study compares sin φ*, so its scene must compact then shear",
+            base.name
+        )));
+    }
+    cap_phases(&mut base, a.strain, None)?;
+    if let Some(n) = a.n {
+        base.n = n;
+    }
+    let mut seeds = a.seeds.clone();
+    seeds.sort_unstable();
+    seeds.dedup();
+    if seeds.is_empty() {
+        return Err(CliError::Usage("--seeds: give at least one seed".into()));
+    }
+    let mut shapes = a.shapes.clone();
+    if shapes.is_empty() {
+        shapes.push((base.family, base.eta));
+    }
+    shapes.dedup();
+    let mut ladders = if a.ladders.is_empty() {
+        ALL_LADDERS.to_vec()
+    } else {
+        a.ladders.clone()
+    };
+    ladders.sort_by_key(|l| ALL_LADDERS.iter().position(|m| m == l));
+    ladders.dedup();
+    Ok(AccuracyPlan {
+        base,
+        shapes,
+        seeds,
+        ladders,
+        reference_cap: a.reference_cap,
+        check_fractions: vec![0.1, 0.5, 0.9],
+    })
+}
+
+/// The manifest's record of the arguments: all a merge needs to rebuild the plan.
+fn args_json(a: &AccuracyArgs, p: &AccuracyPlan) -> serde_json::Value {
+    serde_json::json!({
+        "base": p.base.to_toml(),
+        "shapes": p.shapes.iter().map(|(f, e)| (f.letter(), e)).collect::<Vec<_>>(),
+        "seeds": p.seeds,
+        "ladders": p.ladders.iter().map(|l| l.key()).collect::<Vec<_>>(),
+        "reference_cap": p.reference_cap,
+        "check_fractions": p.check_fractions,
+        "sample_every": a.sample_every,
+    })
+}
+
+/// The plan a study folder's manifest records.
+fn plan_of(manifest: &Manifest, path: &Path) -> Result<AccuracyPlan, CliError> {
+    let bad = |why: &str| {
+        CliError::Usage(format!(
+            "'{}' is not an accuracy study's manifest: {why}",
+            path.display()
+        ))
+    };
+    let a = &manifest.args;
+    let base = a["base"].as_str().ok_or_else(|| bad("no base scene"))?;
+    let base = Scene::from_toml(base, "manifest base scene")?;
+    let shapes = a["shapes"]
+        .as_array()
+        .ok_or_else(|| bad("no shapes"))?
+        .iter()
+        .map(|s| {
+            let f: Family = s[0].as_str().unwrap_or("").parse().ok()?;
+            Some((f, s[1].as_f64()?))
+        })
+        .collect::<Option<Vec<_>>>()
+        .ok_or_else(|| bad("a shape is not (family, η)"))?;
+    let seeds = a["seeds"]
+        .as_array()
+        .ok_or_else(|| bad("no seeds"))?
+        .iter()
+        .map(|s| s.as_u64())
+        .collect::<Option<Vec<_>>>()
+        .ok_or_else(|| bad("a seed is not a whole number"))?;
+    let ladders = a["ladders"]
+        .as_array()
+        .ok_or_else(|| bad("no ladders"))?
+        .iter()
+        .map(|s| Ladder::parse(s.as_str()?))
+        .collect::<Option<Vec<_>>>()
+        .ok_or_else(|| bad("an unknown ladder"))?;
+    let check_fractions = a["check_fractions"]
+        .as_array()
+        .ok_or_else(|| bad("no check strains"))?
+        .iter()
+        .map(|s| s.as_f64())
+        .collect::<Option<Vec<_>>>()
+        .ok_or_else(|| bad("a check strain is not a number"))?;
+    Ok(AccuracyPlan {
+        base,
+        shapes,
+        seeds,
+        ladders,
+        reference_cap: a["reference_cap"]
+            .as_u64()
+            .ok_or_else(|| bad("no reference cap"))? as u32,
+        check_fractions,
+    })
+}
+
+/// Runs `grains accuracy`.
+pub fn run(a: AccuracyArgs) -> Result<(), CliError> {
+    if let Some(dir) = &a.merge {
+        let manifest = runner::read_manifest(dir)?;
+        if manifest.kind != "accuracy" {
+            return Err(CliError::Usage(format!(
+                "'{}' holds a {} study, not an accuracy study",
+                dir.display(),
+                manifest.kind
+            )));
+        }
+        let path = runner::manifest_path(dir);
+        let plan = plan_of(&manifest, &path)?;
+        let layout = plan.layout().map_err(CliError::Usage)?;
+        let mut expected = Manifest::new("accuracy", manifest.args.clone(), &layout.cases);
+        for (c, m) in expected.cases.iter_mut().zip(&layout.cases) {
+            c.hash = m.hash_for(&manifest.version);
+        }
+        expected.version = manifest.version.clone();
+        if expected != manifest {
+            return Err(CliError::Usage(format!(
+                "'{}': its case list is not the one its arguments give",
+                path.display()
+            )));
+        }
+        return finish(dir, &plan, &layout, &manifest.version);
+    }
+    let plan = plan(&a)?;
+    let layout = plan.layout().map_err(CliError::Usage)?;
+    if let Some(i) = a.case
+        && i >= layout.cases.len()
+    {
+        return Err(CliError::Usage(format!(
+            "--case {i}: this study has cases 0 to {}",
+            layout.cases.len() - 1
+        )));
+    }
+    let manifest = Manifest::new("accuracy", args_json(&a, &plan), &layout.cases);
+    runner::claim(&a.out, &manifest)?;
+    for e in layout.entries.iter().filter(|e| e.refused.is_some()) {
+        eprintln!(
+            "note: {} {} = {} for {} seed {} is refused: {}",
+            e.ladder.label(),
+            if e.reference { "(reference)" } else { "" },
+            e.ladder.show(e.value),
+            accuracy::shape_name(plan.shapes[e.shape]),
+            e.seed,
+            e.refused.as_deref().unwrap_or("")
+        );
+    }
+    let mine = runner::select(&layout.cases, a.shard, a.case);
+    let jobs = a
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    eprintln!(
+        "accuracy: {} cases ({} in this run), {jobs} at a time, into '{}'",
+        layout.cases.len(),
+        mine.len(),
+        a.out.display()
+    );
+    let report = runner::run(&a.out, &mine, jobs, a.sample_every, &show_progress)?;
+    eprintln!(
+        "accuracy: ran {}, {} already done",
+        report.ran.len(),
+        report.skipped
+    );
+    if a.shard.is_some() || a.case.is_some() {
+        eprintln!(
+            "accuracy: this run's cases are done; when every shard is, join them with `grains accuracy --merge {}`",
+            a.out.display()
+        );
+        return if report.capped.is_empty() {
+            Ok(())
+        } else {
+            Err(CliError::Capped(report.capped))
+        };
+    }
+    finish(&a.out, &plan, &layout, runner::VERSION)
+}
+
+/// Reads every case, writes `accuracy.csv`, `accuracy.txt` (the table and the
+/// recommendation) and `pareto.png`, and prints the table.
+fn finish(
+    out: &Path,
+    plan: &AccuracyPlan,
+    layout: &accuracy::Layout,
+    version: &str,
+) -> Result<(), CliError> {
+    let done = runner::collect(out, &layout.cases, version)?;
+    let summaries: Vec<serde_json::Value> = done.iter().map(|(_, s)| s.clone()).collect();
+    let rows = accuracy::table(plan, layout, &summaries);
+    runner::write_atomically(&out.join("accuracy.csv"), &accuracy::csv(&rows))?;
+    let head = format!(
+        "{}, N = {}, {} seed{}",
+        plan.base.name,
+        plan.base.n,
+        plan.seeds.len(),
+        if plan.seeds.len() == 1 { "" } else { "s" }
+    );
+    let mut text = format!("{head}\n{}\n", accuracy::text_table(&rows));
+    text.push_str("(* the scene's setting; ref the ladder's reference, CD with the sweep cap raised; s/ε/1k: shear wall seconds per unit strain per 1 000 particles; impulses: ‖p − p*‖/‖p*‖ of checked steps against a converged solve)\n\n");
+    for line in accuracy::recommendation(&rows) {
+        text.push_str(&line);
+        text.push('\n');
+    }
+    runner::write_atomically(&out.join("accuracy.txt"), &text)?;
+    print!("{text}");
+    let png = out.join("pareto.png");
+    plot::write_png(&accuracy::pareto_figure(&rows, &head), 1600, 1000, &png)
+        .map_err(CliError::Figure)?;
+    println!("accuracy.csv: {}", out.join("accuracy.csv").display());
+    println!("figure: {}", png.display());
+    let capped: Vec<String> = layout
+        .cases
+        .iter()
+        .zip(&done)
+        .filter(|(_, (m, _))| m.status == CaseStatus::Capped)
+        .map(|(c, _)| c.folder())
+        .collect();
+    if capped.is_empty() {
+        Ok(())
+    } else {
+        Err(CliError::Capped(capped))
+    }
+}

@@ -1,0 +1,971 @@
+//! The accuracy study: what each knob that trades accuracy for time does to the
+//! results, measured. For one scene and a few shapes, the same packings (one per seed)
+//! run on ladders of settings, one knob varied at a time with the others at the
+//! scene's values ([`Ladder`]); each setting is compared with the reference of its
+//! seed — the tightest value of its ladder, run with the sweep cap raised so that it
+//! converges — and the differences are averaged over the seeds as a bias with its
+//! standard error (paired by seed, so the sample's noise largely cancels).
+//!
+//! The cases are a study's like the sweep's ([`super::runner`]): one case per distinct
+//! scene, so the default setting shared by every ladder of a method runs once.
+//! Settings the solver refuses (an MD step beyond the stability limit) are found when
+//! the case list is made, kept out of it and reported as refused.
+//!
+//! This module builds the case list and turns the finished cases' summaries into
+//! [`AccuracyRow`]s, the table, its CSV and the Pareto figure; it runs nothing
+//! itself and prints nothing.
+
+use super::runner::StudyCase;
+use crate::math::Real;
+use crate::render::plot::{Curve, Figure, Marker, Panel};
+use crate::scene::{Method, Scene};
+use crate::shape::Family;
+use crate::sim::{MethodKind, PhaseKind, Simulation};
+use crate::solver::cd::CdParams;
+use crate::solver::md::MdParams;
+use serde_json::Value;
+use std::collections::HashMap;
+
+/// A knob varied over a ladder of values.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Ladder {
+    /// CD: NLGS tolerance.
+    CdTolerance,
+    /// CD: time step (t0).
+    CdTimeStep,
+    /// CD: most NLGS sweeps per step.
+    CdSweepCap,
+    /// MD: kn / p0.
+    MdStiffness,
+    /// MD: time step as a fraction of the contact time.
+    MdTimeStep,
+}
+
+/// What `grains accuracy` takes as the default list of ladders.
+pub const ALL_LADDERS: [Ladder; 5] = [
+    Ladder::CdTolerance,
+    Ladder::CdTimeStep,
+    Ladder::CdSweepCap,
+    Ladder::MdStiffness,
+    Ladder::MdTimeStep,
+];
+
+impl Ladder {
+    /// The name on the command line and in the CSV.
+    pub fn key(self) -> &'static str {
+        match self {
+            Ladder::CdTolerance => "cd-tolerance",
+            Ladder::CdTimeStep => "cd-dt",
+            Ladder::CdSweepCap => "cd-cap",
+            Ladder::MdStiffness => "md-stiffness",
+            Ladder::MdTimeStep => "md-dt",
+        }
+    }
+
+    /// The ladder named `s` (its key).
+    pub fn parse(s: &str) -> Option<Ladder> {
+        ALL_LADDERS.into_iter().find(|l| l.key() == s.trim())
+    }
+
+    /// For people: the knob and its unit.
+    pub fn label(self) -> &'static str {
+        match self {
+            Ladder::CdTolerance => "CD tolerance",
+            Ladder::CdTimeStep => "CD time step (t0)",
+            Ladder::CdSweepCap => "CD sweep cap",
+            Ladder::MdStiffness => "MD kn/p0",
+            Ladder::MdTimeStep => "MD time step (T_c)",
+        }
+    }
+
+    /// The method whose knob this is.
+    pub fn method(self) -> MethodKind {
+        match self {
+            Ladder::CdTolerance | Ladder::CdTimeStep | Ladder::CdSweepCap => MethodKind::Cd,
+            Ladder::MdStiffness | Ladder::MdTimeStep => MethodKind::Md,
+        }
+    }
+
+    /// The values, loosest (cheapest) first. The CD time step runs from the largest
+    /// allowed, the alert distance per t0 (a grain at the quasi-static speed scale
+    /// must not cross it in one step), down to 2.5e-3 by halves.
+    pub fn values(self, cd: &CdParams) -> Vec<Real> {
+        match self {
+            Ladder::CdTolerance => vec![1e-2, 1e-3, 1.666e-4, 1e-4, 1e-5, 1e-6],
+            Ladder::CdTimeStep => {
+                let mut v = vec![cd.alert];
+                while *v.last().unwrap_or(&0.0) / 2.0 >= 2.5e-3 * (1.0 - 1e-9) {
+                    let next = v.last().copied().unwrap_or(0.0) / 2.0;
+                    v.push(next);
+                }
+                v
+            }
+            Ladder::CdSweepCap => vec![500.0, 2000.0, 10_000.0],
+            Ladder::MdStiffness => vec![1e3, 1e4, 1e5, 1e6],
+            Ladder::MdTimeStep => vec![1.0 / 10.0, 1.0 / 20.0, 1.0 / 40.0, 1.0 / 80.0],
+        }
+    }
+
+    /// The value of this knob in `method` (None for the other method's).
+    pub fn value_in(self, method: &Method) -> Option<Real> {
+        match (self, method) {
+            (Ladder::CdTolerance, Method::Cd(p)) => Some(p.tolerance),
+            (Ladder::CdTimeStep, Method::Cd(p)) => Some(p.dt),
+            (Ladder::CdSweepCap, Method::Cd(p)) => Some(p.max_iterations as Real),
+            (Ladder::MdStiffness, Method::Md(p)) => Some(p.stiffness_ratio),
+            (Ladder::MdTimeStep, Method::Md(p)) => Some(p.time_step_fraction),
+            _ => None,
+        }
+    }
+
+    /// `method` with this knob set to `v`.
+    fn set(self, method: Method, v: Real) -> Method {
+        match (self, method) {
+            (Ladder::CdTolerance, Method::Cd(p)) => Method::Cd(CdParams { tolerance: v, ..p }),
+            (Ladder::CdTimeStep, Method::Cd(p)) => Method::Cd(CdParams { dt: v, ..p }),
+            (Ladder::CdSweepCap, Method::Cd(p)) => Method::Cd(CdParams {
+                max_iterations: v.round() as u32,
+                ..p
+            }),
+            (Ladder::MdStiffness, Method::Md(p)) => Method::Md(MdParams {
+                stiffness_ratio: v,
+                ..p
+            }),
+            (Ladder::MdTimeStep, Method::Md(p)) => Method::Md(MdParams {
+                time_step_fraction: v,
+                ..p
+            }),
+            (_, m) => m,
+        }
+    }
+
+    /// A value as it is written in folder names and tables.
+    pub fn show(self, v: Real) -> String {
+        match self {
+            Ladder::CdSweepCap => format!("{v:.0}"),
+            Ladder::MdTimeStep => format!("1/{:.0}", 1.0 / v),
+            Ladder::CdTimeStep => format!("{v}"),
+            _ => format!("{v:e}"),
+        }
+    }
+}
+
+/// A shape of the study: a family and its η.
+pub type ShapeSpec = (Family, Real);
+
+/// The shape as written in case names and tables: `disk`, `A0.3`.
+pub fn shape_name((family, eta): ShapeSpec) -> String {
+    if family == Family::Disk {
+        "disk".into()
+    } else {
+        format!("{}{}", family.letter(), eta)
+    }
+}
+
+/// What an accuracy study runs.
+#[derive(Clone, Debug)]
+pub struct AccuracyPlan {
+    /// The scene every case starts from (compaction then shear), N applied.
+    pub base: Scene,
+    /// The shapes.
+    pub shapes: Vec<ShapeSpec>,
+    /// The seeds: one packing each, shared by every setting.
+    pub seeds: Vec<u64>,
+    /// The ladders run.
+    pub ladders: Vec<Ladder>,
+    /// The sweep cap of CD's references (the tightest tolerance and time step).
+    pub reference_cap: u32,
+    /// The shear strains, as fractions of the final strain, after which a CD case's
+    /// step is checked against a converged solve of the same step.
+    pub check_fractions: Vec<Real>,
+}
+
+/// One setting of the study for one shape and seed, and the case that runs it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Entry {
+    /// Index into the plan's shapes.
+    pub shape: usize,
+    /// The seed.
+    pub seed: u64,
+    /// The ladder.
+    pub ladder: Ladder,
+    /// The knob's value.
+    pub value: Real,
+    /// True for the ladder's reference (its tightest value, CD with the raised cap).
+    pub reference: bool,
+    /// The case's id (None when refused).
+    pub case: Option<usize>,
+    /// Why the solver refused the setting.
+    pub refused: Option<String>,
+}
+
+/// The case list of a plan and what each entry of the ladders runs as.
+#[derive(Clone, Debug)]
+pub struct Layout {
+    /// The distinct cases, in id order.
+    pub cases: Vec<StudyCase>,
+    /// Every (shape, seed, ladder, value) and its case.
+    pub entries: Vec<Entry>,
+}
+
+impl AccuracyPlan {
+    /// The CD parameters the ladders start from: the scene's, or the defaults.
+    pub fn cd(&self) -> CdParams {
+        match self.base.method {
+            Method::Cd(p) => p,
+            Method::Md(_) => CdParams::default(),
+        }
+    }
+
+    /// The MD parameters the ladders start from: the scene's, or the defaults.
+    pub fn md(&self) -> MdParams {
+        match self.base.method {
+            Method::Md(p) => p,
+            Method::Cd(_) => MdParams::default(),
+        }
+    }
+
+    /// The method a ladder varies, at the scene's settings.
+    pub fn start(&self, ladder: Ladder) -> Method {
+        match ladder.method() {
+            MethodKind::Cd => Method::Cd(self.cd()),
+            MethodKind::Md => Method::Md(self.md()),
+        }
+    }
+
+    /// A ladder's values, loosest first, with the scene's own value among them.
+    pub fn ladder_values(&self, ladder: Ladder) -> Vec<Real> {
+        let mut v = ladder.values(&self.cd());
+        if let Some(own) = ladder.value_in(&self.start(ladder))
+            && !v.contains(&own)
+        {
+            v.push(own);
+        }
+        // Loosest first: larger tolerances and steps, smaller caps and stiffnesses.
+        match ladder {
+            Ladder::CdSweepCap | Ladder::MdStiffness => v.sort_by(Real::total_cmp),
+            _ => v.sort_by(|a, b| b.total_cmp(a)),
+        }
+        v
+    }
+
+    /// A ladder's tightest value: its reference.
+    pub fn tightest(&self, ladder: Ladder) -> Real {
+        self.ladder_values(ladder).last().copied().unwrap_or(0.0)
+    }
+
+    fn final_strain(&self) -> Real {
+        self.base
+            .phases
+            .iter()
+            .rev()
+            .find(|p| matches!(p.kind, PhaseKind::Shear { .. }))
+            .map_or(0.0, |p| p.end.vertical_strain)
+    }
+
+    /// The cases in a stable order and the entries that use them. A setting the solver
+    /// refuses for a packing is an entry without a case; `Err` is a setting refused
+    /// for another reason (bad input).
+    pub fn layout(&self) -> Result<Layout, String> {
+        let mut cases: Vec<StudyCase> = Vec::new();
+        let mut by_text: HashMap<(String, String), usize> = HashMap::new();
+        let mut entries = Vec::new();
+        let strain = self.final_strain();
+        let checks: Vec<Real> = self.check_fractions.iter().map(|f| f * strain).collect();
+        for (si, &shape) in self.shapes.iter().enumerate() {
+            for &seed in &self.seeds {
+                for &ladder in &self.ladders {
+                    let start = self.start(ladder);
+                    let mut settings: Vec<(Real, bool)> = self
+                        .ladder_values(ladder)
+                        .iter()
+                        .map(|&v| (v, false))
+                        .collect();
+                    settings.push((self.tightest(ladder), true));
+                    for (value, reference) in settings {
+                        let mut method = ladder.set(start, value);
+                        // CD's references run with the cap raised, except the cap
+                        // ladder's, whose tightest value is the cap itself.
+                        if let (true, Method::Cd(p)) = (reference, &mut method)
+                            && ladder != Ladder::CdSweepCap
+                        {
+                            p.max_iterations = p.max_iterations.max(self.reference_cap);
+                        }
+                        let mut scene = self.base.clone();
+                        (scene.family, scene.eta) = shape;
+                        scene.seed = seed;
+                        scene.method = method;
+                        scene.name = format!("{}-accuracy", self.base.name);
+                        let case_checks = match method {
+                            Method::Cd(_) => checks.clone(),
+                            Method::Md(_) => Vec::new(),
+                        };
+                        let key = (scene.to_toml(), format!("{case_checks:?}"));
+                        let mut entry = Entry {
+                            shape: si,
+                            seed,
+                            ladder,
+                            value,
+                            reference,
+                            case: by_text.get(&key).copied(),
+                            refused: None,
+                        };
+                        if entry.case.is_none() {
+                            if let Err(why) = refusal(&scene) {
+                                entry.refused = Some(why);
+                                entries.push(entry);
+                                continue;
+                            }
+                            let id = cases.len();
+                            let role = if reference {
+                                "-ref".to_string()
+                            } else {
+                                String::new()
+                            };
+                            let setting = if method == start {
+                                "default".to_string()
+                            } else {
+                                format!("{}{}{role}", ladder.key(), ladder.show(value))
+                            };
+                            let name = format!(
+                                "{}-{}-{}-s{seed}",
+                                shape_name(shape),
+                                ladder.method().name(),
+                                setting.replace('/', "_")
+                            );
+                            cases.push(StudyCase {
+                                id,
+                                name,
+                                scene,
+                                checks: case_checks,
+                            });
+                            by_text.insert(key, id);
+                            entry.case = Some(id);
+                        }
+                        entries.push(entry);
+                    }
+                }
+            }
+        }
+        Ok(Layout { cases, entries })
+    }
+}
+
+/// Why the solver refuses `scene`'s method for its packing (the packing is prepared
+/// to know its masses), if it does.
+fn refusal(scene: &Scene) -> Result<(), String> {
+    match scene.method {
+        // CD's knobs are checked by the scene's own validation; only MD's step depends
+        // on the packing (its lightest particle).
+        Method::Cd(_) => Ok(()),
+        Method::Md(_) => Simulation::new(scene)
+            .map(|_| ())
+            .map_err(|e| e.to_string()),
+    }
+}
+
+/// The quantities compared with the reference, as summary keys, and how they are
+/// named in the table.
+pub const COMPARED: [(&str, &str); 6] = [
+    ("sin_phi_star", "sin φ*"),
+    ("sin_phi_peak", "peak"),
+    ("rho_iso", "ρ_iso"),
+    ("rho_star", "ρ*"),
+    ("z_star", "Z*"),
+    ("m_star", "M*"),
+];
+
+/// A bias over seeds: the mean of `setting − reference` and its standard error.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Bias {
+    /// Mean difference.
+    pub mean: Real,
+    /// Standard error of the mean (NaN with one seed).
+    pub se: Real,
+    /// Seeds it is over.
+    pub seeds: usize,
+}
+
+impl Bias {
+    /// The bias of paired differences `d` (None when empty).
+    pub fn of(d: &[Real]) -> Option<Bias> {
+        if d.is_empty() {
+            return None;
+        }
+        let k = d.len() as Real;
+        let mean = d.iter().sum::<Real>() / k;
+        let se = if d.len() > 1 {
+            (d.iter().map(|x| (x - mean).powi(2)).sum::<Real>() / (k - 1.0) / k).sqrt()
+        } else {
+            Real::NAN
+        };
+        Some(Bias {
+            mean,
+            se,
+            seeds: d.len(),
+        })
+    }
+}
+
+/// One row of the accuracy table: a setting of one ladder for one shape, over the
+/// seeds.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AccuracyRow {
+    /// The shape.
+    pub shape: ShapeSpec,
+    /// The ladder.
+    pub ladder: Ladder,
+    /// The knob's value.
+    pub value: Real,
+    /// The ladder's reference.
+    pub reference: bool,
+    /// The scene's own setting (the one every ladder of the method shares).
+    pub default: bool,
+    /// Why it was refused (then nothing else is filled in).
+    pub refused: Option<String>,
+    /// Mean over seeds of each [`COMPARED`] quantity.
+    pub values: Vec<Option<Real>>,
+    /// Bias against the reference of each [`COMPARED`] quantity.
+    pub bias: Vec<Option<Bias>>,
+    /// Mean of the largest interpenetration (⟨d⟩).
+    pub max_overlap: Option<Real>,
+    /// Mean of the stress balance over the shear window.
+    pub stress_balance: Option<Real>,
+    /// CD: mean relative impulse error of the checked steps against a converged solve.
+    pub impulse_error: Option<Real>,
+    /// Shear cost: wall seconds per unit vertical strain per 1 000 particles.
+    pub cost: Option<Real>,
+    /// Shear: mean NLGS sweeps per step (MD: 1).
+    pub sweeps_per_step: Option<Real>,
+    /// Share of all steps that ended at the sweep cap.
+    pub cap_share: Option<Real>,
+    /// Largest share at the cap among the seeds' references.
+    pub reference_cap_share: Option<Real>,
+    /// Mean wall seconds of a whole case.
+    pub wall_seconds: Option<Real>,
+}
+
+/// The shear phase's cost entry of a summary.
+fn shear_cost(summary: &Value) -> Option<&Value> {
+    summary
+        .get("phases")?
+        .as_array()?
+        .iter()
+        .find(|p| p.get("phase").and_then(Value::as_str) == Some("shear"))
+}
+
+fn num(v: &Value, key: &str) -> Option<Real> {
+    v.get(key).and_then(Value::as_f64).filter(|x| x.is_finite())
+}
+
+fn mean(v: &[Real]) -> Option<Real> {
+    (!v.is_empty()).then(|| v.iter().sum::<Real>() / v.len() as Real)
+}
+
+/// The shear's wall seconds per unit strain per 1 000 particles of a case.
+fn cost_of(summary: &Value, strain: Real) -> Option<Real> {
+    let n = num(summary, "n")?;
+    let seconds = num(shear_cost(summary)?, "seconds")?;
+    (strain > 0.0 && n > 0.0).then(|| seconds / strain / (n / 1000.0))
+}
+
+/// The mean impulse error of a case's checked steps.
+fn impulse_error(summary: &Value) -> Option<Real> {
+    let checks = summary.get("impulse_checks")?.as_array()?;
+    mean(
+        &checks
+            .iter()
+            .filter_map(|c| num(c, "error"))
+            .collect::<Vec<_>>(),
+    )
+}
+
+/// The table of a finished study: one row per (shape, ladder, value), in the layout's
+/// order. `summaries[id]` is case `id`'s summary.
+pub fn table(plan: &AccuracyPlan, layout: &Layout, summaries: &[Value]) -> Vec<AccuracyRow> {
+    let strain = plan.final_strain();
+    let mut rows: Vec<AccuracyRow> = Vec::new();
+    for (si, &shape) in plan.shapes.iter().enumerate() {
+        for &ladder in &plan.ladders {
+            let start = plan.start(ladder);
+            let tightest = plan.tightest(ladder);
+            let mut settings: Vec<(Real, bool)> = plan
+                .ladder_values(ladder)
+                .iter()
+                .map(|&v| (v, false))
+                .collect();
+            settings.push((tightest, true));
+            for (value, reference) in settings {
+                let of = |seed: u64, value: Real, reference: bool| {
+                    layout.entries.iter().find(|e| {
+                        e.shape == si
+                            && e.seed == seed
+                            && e.ladder == ladder
+                            && e.value == value
+                            && e.reference == reference
+                    })
+                };
+                let mut row = AccuracyRow {
+                    shape,
+                    ladder,
+                    value,
+                    reference,
+                    default: !reference && ladder.value_in(&start) == Some(value),
+                    refused: None,
+                    values: Vec::new(),
+                    bias: Vec::new(),
+                    max_overlap: None,
+                    stress_balance: None,
+                    impulse_error: None,
+                    cost: None,
+                    sweeps_per_step: None,
+                    cap_share: None,
+                    reference_cap_share: None,
+                    wall_seconds: None,
+                };
+                let mut pairs: Vec<(&Value, Option<&Value>)> = Vec::new();
+                for &seed in &plan.seeds {
+                    let Some(e) = of(seed, value, reference) else {
+                        continue;
+                    };
+                    if let Some(why) = &e.refused {
+                        row.refused = Some(why.clone());
+                        continue;
+                    }
+                    let Some(s) = e.case.and_then(|id| summaries.get(id)) else {
+                        continue;
+                    };
+                    let r = of(seed, tightest, true)
+                        .and_then(|e| e.case)
+                        .and_then(|id| summaries.get(id));
+                    pairs.push((s, r));
+                }
+                if pairs.is_empty() {
+                    rows.push(row);
+                    continue;
+                }
+                let over = |f: &dyn Fn(&Value) -> Option<Real>| {
+                    mean(&pairs.iter().filter_map(|(s, _)| f(s)).collect::<Vec<_>>())
+                };
+                for (key, _) in COMPARED {
+                    row.values.push(over(&|s| num(s, key)));
+                    let d: Vec<Real> = pairs
+                        .iter()
+                        .filter_map(|(s, r)| Some(num(s, key)? - num((*r)?, key)?))
+                        .collect();
+                    row.bias.push(Bias::of(&d));
+                }
+                row.max_overlap = over(&|s| num(s, "max_overlap"));
+                row.stress_balance = over(&|s| num(s, "stress_balance_star"));
+                row.impulse_error = over(&impulse_error);
+                row.cost = over(&|s| cost_of(s, strain));
+                row.sweeps_per_step = over(&|s| num(shear_cost(s)?, "mean_iterations"));
+                row.cap_share = over(&|s| num(s, "unconverged_fraction"));
+                row.wall_seconds = over(&|s| num(s, "wall_seconds"));
+                row.reference_cap_share = pairs
+                    .iter()
+                    .filter_map(|(_, r)| num((*r)?, "unconverged_fraction"))
+                    .fold(None, |m: Option<Real>, x| Some(m.map_or(x, |m| m.max(x))));
+                rows.push(row);
+            }
+        }
+    }
+    rows
+}
+
+/// Largest share of a reference's steps at the sweep cap for it to count as converged.
+pub const REFERENCE_CAP_SHARE: Real = 0.05;
+
+/// The error on sin φ* the recommendation asks a setting to stay within.
+pub const GOAL: Real = 0.01;
+
+/// `accuracy.csv`: one line per row, every figure in round-trip form, absent ones
+/// empty.
+pub fn csv(rows: &[AccuracyRow]) -> String {
+    let mut head: Vec<String> = [
+        "family", "eta", "method", "knob", "value", "role", "seeds", "refused",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    for (key, _) in COMPARED {
+        head.push(key.to_string());
+        head.push(format!("{key}_bias"));
+        head.push(format!("{key}_se"));
+    }
+    head.extend(
+        [
+            "max_overlap",
+            "stress_balance_star",
+            "impulse_error",
+            "shear_seconds_per_strain_per_1000",
+            "sweeps_per_step",
+            "unconverged_fraction",
+            "reference_unconverged_fraction",
+            "wall_seconds",
+        ]
+        .map(String::from),
+    );
+    let mut out = head.join(",");
+    out.push('\n');
+    let f = |x: Option<Real>| x.map_or(String::new(), |v| v.to_string());
+    for r in rows {
+        let role = if r.reference {
+            "reference"
+        } else if r.default {
+            "default"
+        } else {
+            "ladder"
+        };
+        let seeds = r.bias.iter().flatten().map(|b| b.seeds).max().unwrap_or(0);
+        let mut line = vec![
+            r.shape.0.letter().to_string(),
+            r.shape.1.to_string(),
+            r.ladder.method().name().to_string(),
+            r.ladder.key().to_string(),
+            r.value.to_string(),
+            role.to_string(),
+            seeds.to_string(),
+            r.refused
+                .as_deref()
+                .map_or(String::new(), |w| format!("\"{}\"", w.replace('"', "'"))),
+        ];
+        for (i, _) in COMPARED.iter().enumerate() {
+            line.push(f(r.values.get(i).copied().flatten()));
+            let b = r.bias.get(i).copied().flatten();
+            line.push(f(b.map(|b| b.mean)));
+            line.push(f(b.map(|b| b.se).filter(|s| s.is_finite())));
+        }
+        for x in [
+            r.max_overlap,
+            r.stress_balance,
+            r.impulse_error,
+            r.cost,
+            r.sweeps_per_step,
+            r.cap_share,
+            r.reference_cap_share,
+            r.wall_seconds,
+        ] {
+            line.push(f(x));
+        }
+        out.push_str(&line.join(","));
+        out.push('\n');
+    }
+    out
+}
+
+/// The table as text, one block per shape, for the terminal.
+pub fn text_table(rows: &[AccuracyRow]) -> String {
+    let mut out = String::new();
+    let mut shape: Option<ShapeSpec> = None;
+    let pm = |b: Option<Bias>, digits: usize| match b {
+        Some(b) if b.se.is_finite() => format!("{:+.digits$}±{:.digits$}", b.mean, b.se),
+        Some(b) => format!("{:+.digits$}", b.mean),
+        None => "—".into(),
+    };
+    let g = |x: Option<Real>, spec: &dyn Fn(Real) -> String| x.map_or("—".into(), spec);
+    for r in rows {
+        if shape != Some(r.shape) {
+            shape = Some(r.shape);
+            out.push_str(&format!(
+                "\n{}: setting − reference of its ladder (mean ± standard error over seeds)\n",
+                shape_name(r.shape)
+            ));
+            out.push_str(&format!(
+                "{:<20} {:>10} {:>16} {:>16} {:>17} {:>17} {:>9} {:>9} {:>9} {:>9} {:>8} {:>6} {:>9}\n",
+                "knob",
+                "value",
+                "Δ sin φ*",
+                "Δ peak",
+                "Δ ρ_iso",
+                "Δ ρ*",
+                "Δ Z*",
+                "overlap",
+                "balance",
+                "impulses",
+                "s/ε/1k",
+                "sweeps",
+                "at cap"
+            ));
+        }
+        let tag = if r.reference {
+            " ref"
+        } else if r.default {
+            " *"
+        } else {
+            ""
+        };
+        let value = format!("{}{tag}", r.ladder.show(r.value));
+        if let Some(why) = &r.refused {
+            out.push_str(&format!(
+                "{:<20} {:>10} refused: {why}\n",
+                r.ladder.label(),
+                value
+            ));
+            continue;
+        }
+        let b = |i: usize| r.bias.get(i).copied().flatten();
+        out.push_str(&format!(
+            "{:<20} {:>10} {:>16} {:>16} {:>17} {:>17} {:>9} {:>9} {:>9} {:>9} {:>8} {:>6} {:>9}\n",
+            r.ladder.label(),
+            value,
+            pm(b(0), 3),
+            pm(b(1), 3),
+            pm(b(2), 4),
+            pm(b(3), 4),
+            pm(b(4), 2).split('±').next().unwrap_or("—"),
+            g(r.max_overlap, &|x| format!("{x:.1e}")),
+            g(r.stress_balance, &|x| format!("{x:.1e}")),
+            g(r.impulse_error, &|x| format!("{:.1} %", 100.0 * x)),
+            g(r.cost, &|x| format!("{x:.0}")),
+            g(r.sweeps_per_step, &|x| format!("{x:.0}")),
+            g(r.cap_share, &|x| format!("{:.1} %", 100.0 * x)),
+        ));
+    }
+    out
+}
+
+/// What the table supports, in sentences: per shape and ladder, which values keep
+/// sin φ* within [`GOAL`] of the reference and at what cost against the default;
+/// whether the default itself does; and any reference that did not converge.
+pub fn recommendation(rows: &[AccuracyRow]) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut seen: Vec<(ShapeSpec, Ladder)> = Vec::new();
+    for r in rows {
+        if seen.contains(&(r.shape, r.ladder)) {
+            continue;
+        }
+        seen.push((r.shape, r.ladder));
+        let ladder: Vec<&AccuracyRow> = rows
+            .iter()
+            .filter(|q| q.shape == r.shape && q.ladder == r.ladder && q.refused.is_none())
+            .collect();
+        let default = ladder.iter().find(|q| q.default);
+        let within = |q: &&&AccuracyRow| {
+            q.bias
+                .first()
+                .copied()
+                .flatten()
+                .is_some_and(|b| b.mean.abs() + b.se.max(0.0) <= GOAL)
+        };
+        let cheapest = ladder
+            .iter()
+            .filter(|q| !q.reference)
+            .filter(within)
+            .min_by(|a, b| {
+                a.cost
+                    .unwrap_or(Real::INFINITY)
+                    .total_cmp(&b.cost.unwrap_or(Real::INFINITY))
+            });
+        let name = format!("{} {}", shape_name(r.shape), r.ladder.label());
+        let ratio = |q: &AccuracyRow| match (q.cost, default.and_then(|d| d.cost)) {
+            (Some(c), Some(d)) if d > 0.0 => format!("{:.2}× the default's time", c / d),
+            _ => "cost unknown".into(),
+        };
+        match cheapest {
+            Some(q) => out.push(format!(
+                "{name}: {} is the cheapest value with |Δ sin φ*| + its standard error ≤ {GOAL} ({})",
+                r.ladder.show(q.value),
+                ratio(q)
+            )),
+            None => out.push(format!(
+                "{name}: no value keeps |Δ sin φ*| + its standard error within {GOAL} of the reference"
+            )),
+        }
+        if let Some(d) = default {
+            let b = d.bias.first().copied().flatten();
+            out.push(format!(
+                "{name}: the default {} {} (Δ sin φ* = {})",
+                r.ladder.show(d.value),
+                if within(&d) {
+                    "holds up"
+                } else {
+                    "does not hold up"
+                },
+                b.map_or("—".into(), |b| format!("{:+.4} ± {:.4}", b.mean, b.se))
+            ));
+        }
+        if let Some((value, share)) = ladder
+            .iter()
+            .find(|q| q.reference)
+            .and_then(|q| Some((q.value, q.reference_cap_share?)))
+            .filter(|&(_, s)| s >= REFERENCE_CAP_SHARE)
+        {
+            out.push(format!(
+                "{name}: warning: the reference ({}) still stopped {:.1} % of its steps at the sweep cap: raise --reference-cap",
+                r.ladder.show(value),
+                100.0 * share
+            ));
+        }
+    }
+    out
+}
+
+/// The Pareto figure: per shape, the bias of sin φ* (top row) and of ρ_iso (bottom
+/// row) against the shear's cost, one marker series per ladder, the defaults circled
+/// and the goal shaded.
+pub fn pareto_figure(rows: &[AccuracyRow], head: &str) -> Figure {
+    let mut shapes: Vec<ShapeSpec> = Vec::new();
+    for r in rows {
+        if !shapes.contains(&r.shape) {
+            shapes.push(r.shape);
+        }
+    }
+    let markers = [
+        Marker::Circle,
+        Marker::Square,
+        Marker::Triangle,
+        Marker::Diamond,
+        Marker::Cross,
+    ];
+    let panel = |shape: ShapeSpec, k: usize, y_label: String, goal: Option<Real>| {
+        let mut curves = Vec::new();
+        for (i, ladder) in ALL_LADDERS.iter().enumerate() {
+            let of: Vec<&AccuracyRow> = rows
+                .iter()
+                .filter(|r| r.shape == shape && r.ladder == *ladder && r.refused.is_none())
+                .collect();
+            let point = |r: &AccuracyRow| -> Option<((Real, Real), (Real, Real))> {
+                let b = r.bias.get(k).copied().flatten()?;
+                let se = if b.se.is_finite() { b.se } else { 0.0 };
+                Some(((r.cost?, b.mean), (b.mean - se, b.mean + se)))
+            };
+            let pts: Vec<_> = of.iter().filter_map(|r| point(r)).collect();
+            if pts.is_empty() {
+                continue;
+            }
+            curves.push(Curve {
+                label: ladder.label().to_string(),
+                points: pts.iter().map(|p| p.0).collect(),
+                errors: pts.iter().map(|p| p.1).collect(),
+                marker: markers[i % markers.len()],
+                colour: Some(i),
+            });
+        }
+        let defaults: Vec<_> = rows
+            .iter()
+            .filter(|r| r.shape == shape && r.default)
+            .filter_map(|r| Some((r.cost?, r.bias.get(k).copied().flatten()?.mean)))
+            .collect();
+        if !defaults.is_empty() {
+            curves.push(Curve {
+                label: "default settings".into(),
+                points: defaults,
+                marker: Marker::Ring,
+                colour: Some(5),
+                ..Curve::default()
+            });
+        }
+        Panel {
+            y_label,
+            curves,
+            reference: Some((0.0, "reference".into())),
+            band: goal.map(|g| (-g, g, format!("±{g}"))),
+            ..Panel::default()
+        }
+    };
+    let mut panels: Vec<Panel> = shapes
+        .iter()
+        .map(|&s| {
+            panel(
+                s,
+                0,
+                format!("{}: sin φ* − reference", shape_name(s)),
+                Some(GOAL),
+            )
+        })
+        .collect();
+    panels.extend(
+        shapes
+            .iter()
+            .map(|&s| panel(s, 2, format!("{}: ρ_iso − reference", shape_name(s)), None)),
+    );
+    Figure {
+        title: format!("{head}: error against time, one knob varied at a time"),
+        x_label: "shear wall seconds per unit strain per 1 000 particles".into(),
+        panels,
+        columns: shapes.len().max(1),
+        x_log: true,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn plan() -> AccuracyPlan {
+        let mut base = Scene::builtin("biaxial").expect("biaxial");
+        base.n = 20;
+        AccuracyPlan {
+            base,
+            shapes: vec![(Family::Disk, 0.0), (Family::Trimer, 0.3)],
+            seeds: vec![1, 2],
+            ladders: ALL_LADDERS.to_vec(),
+            reference_cap: 20_000,
+            check_fractions: vec![0.5],
+        }
+    }
+
+    #[test]
+    fn the_time_step_ladder_halves_from_the_alert_distance_to_2_5e_3() {
+        let v = Ladder::CdTimeStep.values(&CdParams::default());
+        assert_eq!(v, vec![0.02, 0.01, 0.005, 0.0025]);
+    }
+
+    #[test]
+    fn each_setting_runs_once_and_references_have_the_raised_cap() {
+        let p = plan();
+        let l = p.layout().expect("layout");
+        let texts: std::collections::HashSet<_> = l.cases.iter().map(|c| c.canonical()).collect();
+        assert_eq!(texts.len(), l.cases.len(), "a scene runs in two cases");
+        // The scene's own CD setting is one case per shape and seed, shared by the
+        // three CD ladders.
+        let default: Vec<_> = l
+            .entries
+            .iter()
+            .filter(|e| e.shape == 0 && e.seed == 1 && !e.reference)
+            .filter(|e| e.ladder.method() == MethodKind::Cd)
+            .filter(|e| e.ladder.value_in(&p.base.method) == Some(e.value))
+            .filter_map(|e| e.case)
+            .collect();
+        assert_eq!(default.len(), 3);
+        assert!(default.iter().all(|&c| c == default[0]));
+        for e in l.entries.iter().filter(|e| e.reference) {
+            let Some(id) = e.case else { continue };
+            match l.cases[id].scene.method {
+                Method::Cd(c) if e.ladder == Ladder::CdSweepCap => {
+                    assert_eq!(c.max_iterations, 10_000)
+                }
+                Method::Cd(c) => assert!(c.max_iterations >= 20_000, "{}", l.cases[id].name),
+                Method::Md(_) => assert!(l.cases[id].checks.is_empty()),
+            }
+        }
+        // The sweep-cap ladder's reference is its own tightest value: no extra case.
+        let cap_ref = l
+            .entries
+            .iter()
+            .find(|e| e.ladder == Ladder::CdSweepCap && e.reference && e.shape == 0)
+            .and_then(|e| e.case);
+        let cap_top = l
+            .entries
+            .iter()
+            .find(|e| {
+                e.ladder == Ladder::CdSweepCap
+                    && !e.reference
+                    && e.value == 10_000.0
+                    && e.shape == 0
+            })
+            .and_then(|e| e.case);
+        assert_eq!(cap_ref, cap_top);
+    }
+
+    #[test]
+    fn a_bias_over_seeds_has_its_standard_error() {
+        let b = Bias::of(&[0.01, 0.03]).expect("bias");
+        assert!((b.mean - 0.02).abs() < 1e-15);
+        // sd = √2 · 0.01, se = sd / √2 = 0.01.
+        assert!((b.se - 0.01).abs() < 1e-12);
+        assert!(Bias::of(&[0.5]).expect("one").se.is_nan());
+        assert!(Bias::of(&[]).is_none());
+    }
+}
