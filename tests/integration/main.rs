@@ -2,6 +2,7 @@ mod app;
 mod cd;
 mod cli;
 mod contact;
+mod hard_cases;
 mod layering;
 mod md;
 mod methods;
