@@ -662,7 +662,9 @@ fn only_declared_effects_run() {
         assert!(normal_work, "{method}: no contact carried force");
         sim.start_shear();
         let mut tangent = 0usize;
-        for _ in 0..200 {
+        // 2 000 steps: MD's step for trimers is shorter than for disks (a normal force at
+        // a lobe also turns the grain), and its first contacts of the shear come later.
+        for _ in 0..2000 {
             let r = sim.step();
             assert!(r.effects.contains(EffectMask::FRICTION));
             assert!(!r.effects.contains(EffectMask::GRAVITY));
