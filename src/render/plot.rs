@@ -355,27 +355,44 @@ fn draw_panel(
     Ok(())
 }
 
-/// The right-hand corner for a panel's legend: the one the curves' last quarter leaves
-/// emptier.
+/// The corner for a panel's legend: of the four, the one whose box (a third of the
+/// width, a height growing with the number of entries) covers the fewest points and
+/// error bars, the upper right on a tie.
 fn legend_corner(panel: &Panel, x_range: (f64, f64), y_range: (f64, f64)) -> SeriesLabelPosition {
-    let x_tail = x_range.1 - 0.25 * (x_range.1 - x_range.0);
-    let y_mid = 0.5 * (y_range.0 + y_range.1);
-    let (above, below) = panel
-        .curves
-        .iter()
-        .flat_map(|c| c.points.iter())
-        .filter(|(x, y)| *x >= x_tail && y.is_finite())
-        .fold(
-            (0, 0),
-            |(a, b), (_, y)| {
-                if *y > y_mid { (a + 1, b) } else { (a, b + 1) }
-            },
-        );
-    if above > below {
-        SeriesLabelPosition::LowerRight
-    } else {
-        SeriesLabelPosition::UpperRight
-    }
+    let entries = panel.curves.iter().filter(|c| !c.label.is_empty()).count()
+        + usize::from(panel.reference.is_some())
+        + usize::from(panel.band.is_some())
+        + usize::from(panel.diagonal);
+    let (w, h) = (1.0 / 3.0, (0.08 + 0.055 * entries as f64).min(0.9));
+    let frac = |v: f64, (lo, hi): (f64, f64)| (v - lo) / (hi - lo);
+    let covered = |right: bool, upper: bool| {
+        let in_box = |x: f64, y: f64| {
+            let (fx, fy) = (frac(x, x_range), frac(y, y_range));
+            let fx_ok = if right { fx >= 1.0 - w } else { fx <= w };
+            let fy_ok = if upper { fy >= 1.0 - h } else { fy <= h };
+            fx_ok && fy_ok
+        };
+        panel
+            .curves
+            .iter()
+            .flat_map(|c| {
+                c.points.iter().enumerate().map(move |(k, &(x, y))| {
+                    let (lo, hi) = c.errors.get(k).copied().unwrap_or((y, y));
+                    [y, lo, hi].iter().any(|&v| v.is_finite() && in_box(x, v))
+                })
+            })
+            .filter(|&hit| hit)
+            .count()
+    };
+    [
+        (true, true, SeriesLabelPosition::UpperRight),
+        (false, true, SeriesLabelPosition::UpperLeft),
+        (true, false, SeriesLabelPosition::LowerRight),
+        (false, false, SeriesLabelPosition::LowerLeft),
+    ]
+    .into_iter()
+    .min_by_key(|&(right, upper, _)| covered(right, upper))
+    .map_or(SeriesLabelPosition::UpperRight, |(_, _, p)| p)
 }
 
 /// Draws `figure` and writes it as a PNG at `path`.

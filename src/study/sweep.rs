@@ -329,8 +329,11 @@ pub fn points(rows: &[Row], key: &str) -> Vec<Point> {
 /// The packing-fraction law of the benchmark for one family,
 /// `ρ(η) = ν̂(η) ρ₀ / (1 − h(η) ρ₀)` with `h = α x + β x²`, `x = η − η_min`,
 /// `ρ₀ = ρ(η_min)` and `ν̂ = ν(η) / ν(η_min)` (so that the law gives ρ₀ at η_min for a
-/// family that starts at η0 too), fitted by least squares on `h`, which the law makes
-/// linear in α and β: `h_i = (1 − ν̂_i ρ₀ / ρ_i) / ρ₀`.
+/// family that starts at η0 too), fitted by least squares on ρ, linearised: the law is
+/// linear in α and β through `h_i = (1 − ν̂_i ρ₀ / ρ_i) / ρ₀`, and a residual on `h`
+/// moves ρ by `dρ/dh = ρ² / ν̂`, so each point's `h` residual is weighted by
+/// `(ρ_i² / ν̂_i)²` (unweighted, the flat-sided families, whose ν̂ falls to 1/2, would
+/// be fitted in the wrong quantity).
 #[derive(Clone, Debug, PartialEq)]
 pub struct PackingFit {
     /// The family.
@@ -358,17 +361,19 @@ impl PackingFit {
         };
         let (eta_min, rho0) = (first.eta, first.mean);
         let nu0 = nu(eta_min)?;
-        // Normal equations of h ≈ α x + β x².
+        // Weighted normal equations of h ≈ α x + β x².
         let (mut sxx, mut sx3, mut sx4, mut sxh, mut sx2h) = (0.0, 0.0, 0.0, 0.0, 0.0);
         let mut used = 0;
         for p in points.iter().filter(|p| p.eta > eta_min) {
             let x = p.eta - eta_min;
-            let h = (1.0 - nu(p.eta)? / nu0 * rho0 / p.mean) / rho0;
-            sxx += x * x;
-            sx3 += x * x * x;
-            sx4 += x * x * x * x;
-            sxh += x * h;
-            sx2h += x * x * h;
+            let nu_hat = nu(p.eta)? / nu0;
+            let h = (1.0 - nu_hat * rho0 / p.mean) / rho0;
+            let w = (p.mean * p.mean / nu_hat).powi(2);
+            sxx += w * x * x;
+            sx3 += w * x * x * x;
+            sx4 += w * x * x * x * x;
+            sxh += w * x * h;
+            sx2h += w * x * x * h;
             used += 1;
         }
         if used < 2 {
@@ -469,5 +474,51 @@ mod tests {
             })
             .collect();
         assert!(PackingFit::of(&two.iter().collect::<Vec<_>>()).is_none());
+    }
+
+    /// On points the law cannot follow exactly (truncated triangles, whose ρ drops at
+    /// the triangle), the fit is the least-squares fit in ρ, not in `h`: no (α, β) on a
+    /// fine grid around it leaves a sum of squared ρ residuals more than 1 % smaller.
+    #[test]
+    fn the_packing_law_fit_is_least_squares_in_rho() {
+        let family = Family::TruncatedTriangle;
+        let etas = [ETA0, 0.2, 0.3, 0.4, 0.5];
+        let rho = [0.8414, 0.8491, 0.8723, 0.8782, 0.8309];
+        let pts: Vec<Point> = etas
+            .iter()
+            .zip(rho)
+            .map(|(&eta, mean)| Point {
+                family,
+                method: MethodKind::Cd,
+                eta,
+                mean,
+                spread: (mean, mean),
+                seeds: 1,
+            })
+            .collect();
+        let fit = PackingFit::of(&pts.iter().collect::<Vec<_>>()).unwrap();
+        let sse = |alpha: f64, beta: f64| {
+            let f = PackingFit {
+                alpha,
+                beta,
+                ..fit.clone()
+            };
+            etas.iter()
+                .zip(rho)
+                .map(|(&e, r)| (f.ratio(e).unwrap() * f.rho0 - r).powi(2))
+                .sum::<f64>()
+        };
+        let ours = sse(fit.alpha, fit.beta);
+        let mut best = f64::INFINITY;
+        for i in -100..=100 {
+            for j in -100..=100 {
+                let (a, b) = (fit.alpha + 0.01 * i as f64, fit.beta + 0.02 * j as f64);
+                best = best.min(sse(a, b));
+            }
+        }
+        assert!(
+            ours <= 1.01 * best,
+            "fit {fit:?}: {ours:e} against {best:e}"
+        );
     }
 }
