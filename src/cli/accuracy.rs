@@ -46,6 +46,11 @@ pub struct AccuracyArgs {
     /// Final vertical strain of the shear, instead of the scene's
     #[arg(long, value_parser = positive_arg)]
     pub strain: Option<f64>,
+    /// Longest simulated time of each phase of a case (t0): a phase that has not ended
+    /// by then (a compaction that never settles under a loose setting) is cut, and the
+    /// case is flagged as cut short
+    #[arg(long, default_value_t = 1000.0, value_parser = positive_arg)]
+    pub max_time: f64,
     /// Cases run at once, each on one thread (default: one per core)
     #[arg(long, value_parser = jobs_arg)]
     pub jobs: Option<usize>,
@@ -152,6 +157,7 @@ fn plan(a: &AccuracyArgs) -> Result<AccuracyPlan, CliError> {
         ladders,
         reference_cap: a.reference_cap,
         check_fractions: vec![0.1, 0.5, 0.9],
+        max_time: a.max_time,
     })
 }
 
@@ -164,6 +170,7 @@ fn args_json(a: &AccuracyArgs, p: &AccuracyPlan) -> serde_json::Value {
         "ladders": p.ladders.iter().map(|l| l.key()).collect::<Vec<_>>(),
         "reference_cap": p.reference_cap,
         "check_fractions": p.check_fractions,
+        "max_time": p.max_time,
         "sample_every": a.sample_every,
     })
 }
@@ -219,6 +226,8 @@ fn plan_of(manifest: &Manifest, path: &Path) -> Result<AccuracyPlan, CliError> {
             .as_u64()
             .ok_or_else(|| bad("no reference cap"))? as u32,
         check_fractions,
+        // A study recorded before phases were cut in time has no cut.
+        max_time: a["max_time"].as_f64().unwrap_or(f64::INFINITY),
     })
 }
 

@@ -181,6 +181,13 @@ pub struct AccuracyPlan {
     /// The shear strains, as fractions of the final strain, after which a CD case's
     /// step is checked against a converged solve of the same step.
     pub check_fractions: Vec<Real>,
+    /// Longest simulated time of a phase (t0): each case's phases are cut after
+    /// `max_time / dt` steps (dt its own step), which replaces the scene's cap in
+    /// steps (that would cut MD's finest steps before the end of the shear), so that a
+    /// setting under which a compaction never settles (a loose tolerance, a small sweep
+    /// cap) is reported as cut short instead of running to the scene's cap. Cut cases
+    /// are done and flagged.
+    pub max_time: Real,
 }
 
 /// One setting of the study for one shape and seed, and the case that runs it.
@@ -319,10 +326,13 @@ impl AccuracyPlan {
                             refused: None,
                         };
                         if entry.case.is_none() {
-                            if let Err(why) = refusal(&scene) {
-                                entry.refused = Some(why);
-                                entries.push(entry);
-                                continue;
+                            match time_step(&scene) {
+                                Err(why) => {
+                                    entry.refused = Some(why);
+                                    entries.push(entry);
+                                    continue;
+                                }
+                                Ok(dt) => cap_in_time(&mut scene, self.max_time, dt),
                             }
                             let id = cases.len();
                             let role = if reference {
@@ -359,16 +369,26 @@ impl AccuracyPlan {
     }
 }
 
-/// Why the solver refuses `scene`'s method for its packing (the packing is prepared
-/// to know its masses), if it does.
-fn refusal(scene: &Scene) -> Result<(), String> {
+/// The time step of `scene`'s method, or why the solver refuses it for its packing
+/// (MD's step depends on the packing, whose masses are known once it is prepared).
+fn time_step(scene: &Scene) -> Result<Real, String> {
     match scene.method {
-        // CD's knobs are checked by the scene's own validation; only MD's step depends
-        // on the packing (its lightest particle).
-        Method::Cd(_) => Ok(()),
+        // CD's knobs are checked by the scene's own validation.
+        Method::Cd(p) => Ok(p.dt),
         Method::Md(_) => Simulation::new(scene)
-            .map(|_| ())
+            .map(|s| s.integrator().time_step())
             .map_err(|e| e.to_string()),
+    }
+}
+
+/// Cuts every phase of `scene` after `max_time` of simulated time at step `dt`, in
+/// place of its cap in steps (an infinite `max_time` leaves the caps as they are).
+fn cap_in_time(scene: &mut Scene, max_time: Real, dt: Real) {
+    let steps = (max_time / dt).ceil();
+    if steps.is_finite() && steps >= 1.0 {
+        for p in &mut scene.phases {
+            p.end.max_steps = steps as u64;
+        }
     }
 }
 
@@ -451,6 +471,18 @@ pub struct AccuracyRow {
     pub reference_cap_share: Option<Real>,
     /// Mean wall seconds of a whole case.
     pub wall_seconds: Option<Real>,
+    /// Seeds whose case was cut short: a phase stopped at its cap
+    /// ([`AccuracyPlan::max_time`]) before its end criterion. Such a row is listed with
+    /// its figures but neither plotted nor recommended.
+    pub cut: usize,
+}
+
+/// True if a phase of the case stopped at its step cap.
+fn was_cut(summary: &Value) -> bool {
+    summary
+        .get("capped_phases")
+        .and_then(Value::as_array)
+        .is_some_and(|a| !a.is_empty())
 }
 
 /// The shear phase's cost entry of a summary.
@@ -524,6 +556,7 @@ pub fn table(plan: &AccuracyPlan, layout: &Layout, summaries: &[Value]) -> Vec<A
                     cap_share: None,
                     reference_cap_share: None,
                     wall_seconds: None,
+                    cut: 0,
                 };
                 let mut pairs: Vec<(&Value, Option<&Value>)> = Vec::new();
                 for &seed in &plan.seeds {
@@ -564,6 +597,7 @@ pub fn table(plan: &AccuracyPlan, layout: &Layout, summaries: &[Value]) -> Vec<A
                 row.sweeps_per_step = over(&|s| num(shear_cost(s)?, "mean_iterations"));
                 row.cap_share = over(&|s| num(s, "unconverged_fraction"));
                 row.wall_seconds = over(&|s| num(s, "wall_seconds"));
+                row.cut = pairs.iter().filter(|(s, _)| was_cut(s)).count();
                 row.reference_cap_share = pairs
                     .iter()
                     .filter_map(|(_, r)| num((*r)?, "unconverged_fraction"))
@@ -589,7 +623,40 @@ mod tests {
             ladders: ALL_LADDERS.to_vec(),
             reference_cap: 20_000,
             check_fractions: vec![0.5],
+            max_time: 1000.0,
         }
+    }
+
+    /// Every case's phases are cut after the plan's simulated time at its own step: CD
+    /// at its time step, MD at the step its contact time gives.
+    #[test]
+    fn phases_are_cut_after_the_same_simulated_time_at_every_step() {
+        let p = plan();
+        let l = p.layout().unwrap();
+        for c in &l.cases {
+            let dt = time_step(&c.scene).unwrap();
+            for ph in &c.scene.phases {
+                let simulated = ph.end.max_steps as Real * dt;
+                assert!(
+                    simulated >= p.max_time && simulated < p.max_time + dt,
+                    "{}: {} steps of {dt:e} = {simulated} t0",
+                    c.name,
+                    ph.end.max_steps
+                );
+            }
+        }
+        // MD's finest steps are orders of magnitude below CD's: so are their cuts, and
+        // they go beyond the scene's cap of 1e7 steps.
+        let steps = |m: MethodKind| {
+            l.cases
+                .iter()
+                .filter(|c| matches!(c.scene.method, Method::Md(_)) == (m == MethodKind::Md))
+                .map(|c| c.scene.phases[0].end.max_steps)
+                .max()
+                .unwrap()
+        };
+        assert!(steps(MethodKind::Md) > 10 * steps(MethodKind::Cd));
+        assert!(steps(MethodKind::Md) > 10_000_000);
     }
 
     #[test]

@@ -36,6 +36,7 @@ pub fn csv(rows: &[AccuracyRow]) -> String {
             "unconverged_fraction",
             "reference_unconverged_fraction",
             "wall_seconds",
+            "cut_seeds",
         ]
         .map(String::from),
     );
@@ -81,6 +82,7 @@ pub fn csv(rows: &[AccuracyRow]) -> String {
         ] {
             line.push(f(x));
         }
+        line.push(r.cut.to_string());
         out.push_str(&line.join(","));
         out.push('\n');
     }
@@ -154,6 +156,12 @@ pub fn text_table(rows: &[AccuracyRow]) -> String {
             g(r.sweeps_per_step, &|x| format!("{x:.0}")),
             g(r.cap_share, &|x| format!("{:.1} %", 100.0 * x)),
         ));
+        if r.cut > 0 {
+            out.push_str(&format!(
+                "{:<20} {:>10} cut short in {} seed(s): a phase did not end within the study's --max-time (not plotted, not recommended)\n",
+                "", "", r.cut
+            ));
+        }
     }
     out
 }
@@ -183,7 +191,7 @@ pub fn recommendation(rows: &[AccuracyRow]) -> Vec<String> {
         };
         let cheapest = ladder
             .iter()
-            .filter(|q| !q.reference)
+            .filter(|q| !q.reference && q.cut == 0)
             .filter(within)
             .min_by(|a, b| {
                 a.cost
@@ -216,6 +224,14 @@ pub fn recommendation(rows: &[AccuracyRow]) -> Vec<String> {
                     "does not hold up"
                 },
                 b.map_or("—".into(), |b| format!("{:+.4} ± {:.4}", b.mean, b.se))
+            ));
+        }
+        for q in ladder.iter().filter(|q| q.cut > 0) {
+            out.push(format!(
+                "{name}: {}{} was cut short in {} seed(s): a phase did not end within the study's --max-time",
+                r.ladder.show(q.value),
+                if q.reference { " (reference)" } else { "" },
+                q.cut
             ));
         }
         if let Some((value, share)) = ladder
@@ -257,6 +273,7 @@ pub fn pareto_figure(rows: &[AccuracyRow], head: &str) -> Figure {
             let of: Vec<&AccuracyRow> = rows
                 .iter()
                 .filter(|r| r.shape == shape && r.ladder == *ladder && r.refused.is_none())
+                .filter(|r| r.cut == 0)
                 .collect();
             let point = |r: &AccuracyRow| -> Option<((Real, Real), (Real, Real))> {
                 let b = r.bias.get(k).copied().flatten()?;
@@ -277,7 +294,7 @@ pub fn pareto_figure(rows: &[AccuracyRow], head: &str) -> Figure {
         }
         let defaults: Vec<_> = rows
             .iter()
-            .filter(|r| r.shape == shape && r.default)
+            .filter(|r| r.shape == shape && r.default && r.cut == 0)
             .filter_map(|r| Some((r.cost?, r.bias.get(k).copied().flatten()?.mean)))
             .collect();
         if !defaults.is_empty() {
