@@ -1,3 +1,4 @@
+mod accuracy;
 mod app;
 mod cd;
 mod cli;

@@ -1,0 +1,155 @@
+//! `grains accuracy` as a user runs it: a tiny study that writes its table, CSV and
+//! figure, resumes without rerunning what is done, flags the cases whose phases were
+//! cut at `--max-time`, and refuses bad input before any case starts.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn grains(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_grains"))
+        .args(args)
+        .output()
+        .expect("the grains binary runs")
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+fn fresh(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("grains-accuracy-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// A tiny study of 20 disks on the CD tolerance ladder, on `seeds`, a short shear.
+fn tiny<'a>(out: &'a Path, seeds: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
+    let mut a = vec![
+        "accuracy",
+        "biaxial",
+        "-n",
+        "20",
+        "--shapes",
+        "disk",
+        "--seeds",
+        seeds,
+        "--ladders",
+        "cd-tolerance",
+        "--strain",
+        "0.004",
+        "--jobs",
+        "2",
+        "--out",
+        out.to_str().expect("a UTF-8 temporary path"),
+    ];
+    a.extend_from_slice(extra);
+    a
+}
+
+/// The CSV's rows as maps from column name to text.
+fn csv_rows(path: &Path) -> Vec<std::collections::HashMap<String, String>> {
+    let t = std::fs::read_to_string(path).expect("accuracy.csv is written");
+    let mut lines = t.lines();
+    let head: Vec<String> = lines
+        .next()
+        .expect("a header")
+        .split(',')
+        .map(String::from)
+        .collect();
+    lines
+        .map(|l| {
+            head.iter()
+                .cloned()
+                .zip(l.split(',').map(String::from))
+                .collect()
+        })
+        .collect()
+}
+
+#[test]
+fn a_tiny_study_writes_its_table_and_figure_and_resumes_without_rerunning() {
+    let out = fresh("tiny");
+    let o = grains(&tiny(&out, "1,2", &[]));
+    let (so, se) = (text(&o.stdout), text(&o.stderr));
+    assert_eq!(o.status.code(), Some(0), "{so}\n{se}");
+    // Six tolerances and the reference with the raised cap, for each of two seeds.
+    assert!(se.contains("14 cases"), "{se}");
+    assert!(
+        so.contains("CD tolerance") && so.contains("1e-6 ref"),
+        "{so}"
+    );
+    let rows = csv_rows(&out.join("accuracy.csv"));
+    assert_eq!(rows.len(), 7, "one row per setting");
+    let reference = rows
+        .iter()
+        .find(|r| r["role"] == "reference")
+        .expect("a reference row");
+    // The reference against itself: no bias, on every seed.
+    assert_eq!(reference["sin_phi_star_bias"].parse::<f64>().unwrap(), 0.0);
+    assert_eq!(reference["seeds"], "2");
+    for r in &rows {
+        assert_eq!(
+            r["cut_seeds"], "0",
+            "nothing is cut at the default --max-time"
+        );
+        let cost: f64 = r["shear_seconds_per_strain_per_1000"].parse().unwrap();
+        assert!(cost > 0.0 && cost.is_finite(), "{r:?}");
+    }
+    let png = std::fs::read(out.join("pareto.png")).expect("pareto.png is written");
+    assert_eq!(&png[1..4], b"PNG");
+    assert!(std::fs::read_to_string(out.join("accuracy.txt")).is_ok());
+    // Run again: everything is done, nothing reruns, the same table comes out.
+    let again = grains(&tiny(&out, "1,2", &[]));
+    let se2 = text(&again.stderr);
+    assert_eq!(again.status.code(), Some(0), "{se2}");
+    assert!(se2.contains("ran 0, 14 already done"), "{se2}");
+    assert_eq!(csv_rows(&out.join("accuracy.csv")).len(), 7);
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn cases_cut_at_max_time_are_flagged_with_exit_code_3() {
+    let out = fresh("cut");
+    // A compaction of 20 disks takes far more than 2 t0 to settle.
+    let o = grains(&tiny(&out, "1", &["--max-time", "2"]));
+    let (so, se) = (text(&o.stdout), text(&o.stderr));
+    assert_eq!(o.status.code(), Some(3), "{so}\n{se}");
+    assert!(se.contains("stopped a phase at its step cap"), "{se}");
+    assert!(so.contains("cut short"), "{so}");
+    for r in csv_rows(&out.join("accuracy.csv")) {
+        assert_eq!(r["cut_seeds"], "1", "{r:?}");
+    }
+    // Nothing cut is recommended.
+    assert!(!so.contains("is the cheapest value"), "{so}");
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn bad_accuracy_input_exits_2_with_one_line_before_any_case() {
+    let out = fresh("bad");
+    for (args, says) in [
+        (vec!["--ladders", "cd-speed"], "not a ladder"),
+        (vec!["--max-time", "0"], "max-time"),
+        (vec!["--jobs", "0"], "jobs"),
+        (vec!["--shapes", "Q:0.3"], "Q"),
+    ] {
+        let o = grains(&tiny(&out, "1,2", &args));
+        let se = text(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {se}");
+        assert!(se.contains(says), "{args:?}: {se}");
+        assert!(
+            !out.join("cases").exists(),
+            "{args:?}: no case may start on bad input"
+        );
+    }
+    // A scene without a shear has no sin φ* to compare.
+    let o = grains(&[
+        "accuracy",
+        "compaction",
+        "--out",
+        out.to_str().unwrap_or("x"),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
+    assert!(text(&o.stderr).contains("no shear phase"));
+    let _ = std::fs::remove_dir_all(&out);
+}
