@@ -31,6 +31,11 @@ pub trait Engine: Send + 'static {
     fn gauges(&mut self) -> Gauges;
     /// True once the current phase has met its end criterion (nothing left to step).
     fn phase_done(&self) -> bool;
+    /// What went physically wrong in the last step (`Simulation::trouble`); none for
+    /// an engine that does not simulate.
+    fn trouble(&self) -> Option<crate::sim::run::StepError> {
+        None
+    }
     /// Brings the session being recorded up to date on disk (a frame of the current
     /// state, everything synced) and returns its folder; `Err` says why not (e.g. this
     /// engine does not record).
@@ -97,6 +102,9 @@ impl Engine for Box<dyn Engine> {
     fn phase_done(&self) -> bool {
         (**self).phase_done()
     }
+    fn trouble(&self) -> Option<crate::sim::run::StepError> {
+        (**self).trouble()
+    }
     fn save(&mut self) -> Result<PathBuf, String> {
         (**self).save()
     }
@@ -125,6 +133,9 @@ pub enum EngineError {
 impl Engine for Simulation {
     fn step(&mut self) -> StepReport {
         Simulation::step(self)
+    }
+    fn trouble(&self) -> Option<crate::sim::run::StepError> {
+        Simulation::trouble(self)
     }
     fn apply(&mut self, a: Action) -> Result<(), String> {
         Simulation::apply(self, a).map_err(|e| e.to_string())
@@ -206,6 +217,9 @@ impl Drop for RecordedSimulation {
 }
 
 impl Engine for RecordedSimulation {
+    fn trouble(&self) -> Option<crate::sim::run::StepError> {
+        self.sim.trouble()
+    }
     fn step(&mut self) -> StepReport {
         let report = Simulation::step(&mut self.sim);
         if let Some(r) = self.recording.as_mut() {

@@ -450,12 +450,23 @@ impl<E: Engine> Loop<E> {
             if waiting.disconnected {
                 return;
             }
-            if let Err(DriveError::Step(StepError::NonFinite { step })) = ran {
-                self.stopped = true;
-                self.notes.push(Note::Trouble(format!(
-                    "non-finite values at step {step}: stepping stopped (change η, the \
-                     method or a knob to go on)"
-                )));
+            match ran {
+                Err(DriveError::Step(StepError::NonFinite { step })) => {
+                    self.stopped = true;
+                    self.notes.push(Note::Trouble(format!(
+                        "non-finite values at step {step}: stepping stopped (change η, the \
+                         method or a knob to go on)"
+                    )));
+                }
+                Err(DriveError::Step(
+                    e @ (StepError::Overlap { .. } | StepError::PackingFraction { .. }),
+                )) => {
+                    self.stopped = true;
+                    self.notes.push(Note::Trouble(format!(
+                        "{e}: stepping stopped (change η, the method or a knob to go on)"
+                    )));
+                }
+                _ => {}
             }
             let elapsed = start.elapsed();
             let ms = elapsed.as_secs_f64() * 1e3 / steps.max(1) as f64;
@@ -498,6 +509,10 @@ impl<E: Engine> Stepper for Batch<'_, E> {
 
     fn phase_ended(&self) -> bool {
         self.engine.phase_done()
+    }
+
+    fn trouble(&self) -> Option<StepError> {
+        self.engine.trouble()
     }
 }
 

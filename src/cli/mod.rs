@@ -171,6 +171,10 @@ pub enum CliError {
     /// results are kept and flagged in the tables.
     #[error("{} case(s) stopped a phase at its step cap (kept, flagged in the tables): {}", .0.len(), .0.join(", "))]
     Capped(Vec<String>),
+    /// A run finished, but some phase stopped at its step cap before its end criterion
+    /// (exit 3): its summary is printed and says so.
+    #[error("phase(s) {} stopped at the step cap before the end criterion: the results are those of an unfinished phase (raise max_steps in [phase.end], or --max-steps)", .0.join(", "))]
+    RunCapped(Vec<String>),
 }
 
 /// Whose fault an error is, which decides the exit code.
@@ -211,7 +215,7 @@ impl CliError {
             CliError::Replay(_) => ErrorKind::Input,
             CliError::Case(e) => input(e.is_bad_input()),
             CliError::Study(e) => input(e.is_bad_input()),
-            CliError::Capped(_) => ErrorKind::Capped,
+            CliError::Capped(_) | CliError::RunCapped(_) => ErrorKind::Capped,
             CliError::Figure(_) => ErrorKind::Failed,
             CliError::Render(e) => input(matches!(e, RenderError::BadSize(..))),
             CliError::Stopped { .. }

@@ -79,6 +79,15 @@ pub fn run(a: RunArgs) -> Result<(), CliError> {
     } else {
         print_summary(&summary);
     }
+    if !summary.capped_phases.is_empty() {
+        return Err(CliError::RunCapped(
+            summary
+                .capped_phases
+                .iter()
+                .map(|p| p.name().to_string())
+                .collect(),
+        ));
+    }
     Ok(())
 }
 

@@ -106,16 +106,20 @@ impl SceneArgs {
         match &mut scene.method {
             Method::Cd(s) => {
                 if let Some(t) = self.tolerance {
-                    if t >= 1.0 {
-                        return Err(CliError::Usage(format!(
-                            "--tolerance {t} is not allowed: a number in (0, 1)"
-                        )));
-                    }
                     s.tolerance = t;
                 }
                 if let Some(dt) = self.dt {
                     s.dt = dt;
                 }
+                // The solver's own ranges, named by the option that set the value.
+                s.check().map_err(|e| {
+                    let by = match e.key {
+                        "time_step" if self.dt.is_some() => "--dt".to_string(),
+                        "tolerance" if self.tolerance.is_some() => "--tolerance".to_string(),
+                        key => format!("the scene's method.cd.{key}"),
+                    };
+                    CliError::Usage(format!("{by} {} is not allowed: {}", e.value, e.allowed))
+                })?;
             }
             Method::Md(s) => {
                 if self.tolerance.is_some() {

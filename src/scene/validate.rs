@@ -116,40 +116,31 @@ impl MethodSpec {
                 let d = CdParams::default();
                 let s = self.cd.clone().unwrap_or_default();
                 let max_iterations = s.max_iterations.unwrap_or(d.max_iterations as i64);
-                if !(1..=1_000_000).contains(&max_iterations) {
+                let most = crate::solver::cd::MAX_ITERATIONS;
+                if !(1..=most as i64).contains(&max_iterations) {
                     return Err(bad(
                         "method.cd.max_iterations",
                         max_iterations.to_string(),
-                        "1 to 1000000",
+                        &format!("a whole number from 1 to {most}"),
                     ));
                 }
-                let tolerance =
-                    positive("method.cd.tolerance", s.tolerance.unwrap_or(d.tolerance))?;
-                if tolerance >= 1.0 {
-                    return Err(bad(
-                        "method.cd.tolerance",
-                        tolerance.to_string(),
-                        "a number in (0, 1)",
-                    ));
-                }
-                let overlap_budget = match s.overlap_budget {
-                    Some(b) if !(b > 0.0 && b <= 1e-2) => {
-                        return Err(bad(
-                            "method.cd.overlap_budget",
-                            b.to_string(),
-                            "a length in (0, 1e-2] ⟨d⟩ (the tests hold overlaps below 1e-3)",
-                        ));
-                    }
-                    b => b,
-                };
-                Method::Cd(CdParams {
-                    dt: positive("method.cd.time_step", s.time_step.unwrap_or(d.dt))?,
-                    tolerance,
+                let p = CdParams {
+                    dt: s.time_step.unwrap_or(d.dt),
+                    tolerance: s.tolerance.unwrap_or(d.tolerance),
                     max_iterations: max_iterations as u32,
                     warm_start: s.warm_start.unwrap_or(d.warm_start),
-                    overlap_budget,
+                    overlap_budget: s.overlap_budget,
                     ..d
-                })
+                };
+                // The ranges are the solver's own (`CdParams::check`).
+                p.check().map_err(|e| {
+                    bad(
+                        &format!("method.cd.{}", e.key),
+                        e.value.to_string(),
+                        &e.allowed,
+                    )
+                })?;
+                Method::Cd(p)
             }
             "md" => {
                 let d = MdParams::default();

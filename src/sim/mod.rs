@@ -414,6 +414,26 @@ impl Simulation {
         self.start_phase(p);
     }
 
+    /// What went physically wrong in the last step: an interpenetration beyond
+    /// [`run::MAX_OVERLAP`] ⟨d⟩ or a packing fraction outside (0, 1) — states no
+    /// setting that suits the scene reaches, reported instead of measured.
+    pub fn trouble(&self) -> Option<run::StepError> {
+        let r = &self.report;
+        let d = self.world.mean_diameter();
+        if r.max_overlap > run::MAX_OVERLAP * d {
+            return Some(run::StepError::Overlap {
+                step: r.step,
+                overlap: r.max_overlap / d,
+                bound: run::MAX_OVERLAP,
+            });
+        }
+        let rho = crate::measure::packing_fraction(&self.world);
+        if !(rho > 0.0 && rho < 1.0) {
+            return Some(run::StepError::PackingFraction { step: r.step, rho });
+        }
+        None
+    }
+
     /// Advances one step of the current phase (without a phase: walls fixed, no
     /// effects) and updates the phase's end criterion.
     pub fn step(&mut self) -> StepReport {

@@ -12,7 +12,9 @@
 //! The order is fixed and is what makes runs repeatable: before each step the stop
 //! condition is checked (so a condition already met steps nothing); the step; the
 //! non-finite check (a step that went non-finite stops the loop with
-//! [`StepError::NonFinite`] before any observer sees it); then every observer in list
+//! [`StepError::NonFinite`] before any observer sees it); the physics check (an overlap
+//! beyond [`MAX_OVERLAP`] or a packing fraction outside (0, 1) stops it with
+//! [`StepError::Overlap`] or [`StepError::PackingFraction`]); then every observer in list
 //! order, each of which may ask to stop after this step. Observers only read the
 //! simulation or write files: measuring never changes a trajectory, so the steps done
 //! are the same whatever is observed.
@@ -33,6 +35,11 @@ pub trait Stepper {
     fn current_step(&self) -> u64;
     /// True once the current phase has ended (or there is no phase to run).
     fn phase_ended(&self) -> bool;
+    /// What went physically wrong in the last step, if anything (see
+    /// [`Simulation::trouble`]); checked by [`drive`] after the non-finite check.
+    fn trouble(&self) -> Option<StepError> {
+        None
+    }
 }
 
 impl Stepper for Simulation {
@@ -47,7 +54,17 @@ impl Stepper for Simulation {
     fn phase_ended(&self) -> bool {
         self.phase().is_none_or(|p| p.done)
     }
+
+    fn trouble(&self) -> Option<StepError> {
+        Simulation::trouble(self)
+    }
 }
+
+/// Largest interpenetration a run may reach (in ⟨d⟩) before it is stopped as gone
+/// wrong: a tenth of a diameter is far beyond what either method leaves when its step
+/// suits the scene (CD's step control holds 5e-4, MD's soft contacts ~1e-3 at
+/// kn/p0 = 1e4), and reached only when a step is far too coarse.
+pub const MAX_OVERLAP: crate::math::Real = 0.1;
 
 /// When [`drive`] stops: as soon as any condition set holds, checked before each step.
 /// With none set it runs until an observer asks to stop.
@@ -123,7 +140,7 @@ pub trait Observer<S: ?Sized, E> {
 }
 
 /// What went wrong with a step.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
 pub enum StepError {
     /// A position, velocity or force became non-finite.
     #[error(
@@ -132,6 +149,28 @@ pub enum StepError {
     NonFinite {
         /// The step that went non-finite.
         step: u64,
+    },
+    /// The largest interpenetration passed [`MAX_OVERLAP`].
+    #[error(
+        "the run went wrong at step {step}: grains overlap by {overlap:.2e} ⟨d⟩, beyond {bound} ⟨d⟩; the time step is too large for this scene (lower --dt, or with MD raise the stiffness)"
+    )]
+    Overlap {
+        /// The step.
+        step: u64,
+        /// The largest overlap (⟨d⟩).
+        overlap: crate::math::Real,
+        /// The bound (⟨d⟩).
+        bound: crate::math::Real,
+    },
+    /// The packing fraction left (0, 1).
+    #[error(
+        "the run went wrong at step {step}: the packing fraction is {rho:.4}, outside (0, 1); the time step is too large for this scene (lower --dt)"
+    )]
+    PackingFraction {
+        /// The step.
+        step: u64,
+        /// The packing fraction.
+        rho: crate::math::Real,
     },
     /// Driving to a target step, a step did not advance the step count.
     #[error("the simulation did not advance past step {step} when stepped")]
@@ -193,6 +232,9 @@ pub fn drive<S: Stepper + ?Sized, E>(
         if report.non_finite {
             return Err(DriveError::Step(StepError::NonFinite { step: report.step }));
         }
+        if let Some(e) = sim.trouble() {
+            return Err(DriveError::Step(e));
+        }
         if let Some(step) = before
             && sim.current_step() <= step
         {
@@ -216,12 +258,14 @@ pub fn drive<S: Stepper + ?Sized, E>(
 mod tests {
     use super::*;
 
-    /// Counts steps; goes non-finite at `bad`, stops counting at `stall`.
+    /// Counts steps; goes non-finite at `bad`, stops counting at `stall`, overlaps
+    /// beyond the bound from `overlap` on.
     struct Counter {
         step: u64,
         bad: Option<u64>,
         stall: Option<u64>,
         done_at: u64,
+        overlap: Option<u64>,
     }
 
     impl Stepper for Counter {
@@ -241,6 +285,15 @@ mod tests {
         fn phase_ended(&self) -> bool {
             self.step >= self.done_at
         }
+        fn trouble(&self) -> Option<StepError> {
+            self.overlap
+                .filter(|&k| self.step >= k)
+                .map(|_| StepError::Overlap {
+                    step: self.step,
+                    overlap: 0.5,
+                    bound: MAX_OVERLAP,
+                })
+        }
     }
 
     fn counter() -> Counter {
@@ -249,6 +302,7 @@ mod tests {
             bad: None,
             stall: None,
             done_at: 10,
+            overlap: None,
         }
     }
 
@@ -315,5 +369,24 @@ mod tests {
             e,
             DriveError::Step(StepError::Stalled { step: 2 })
         ));
+    }
+
+    #[test]
+    fn a_step_gone_wrong_stops_the_run_before_the_observers_and_says_what_broke() {
+        let mut c = Counter {
+            overlap: Some(4),
+            ..counter()
+        };
+        let mut a = Seen(Vec::new(), None);
+        let e = drive(&mut c, Until::phase_end(), &mut [&mut a]).unwrap_err();
+        assert_eq!(a.0, vec![1, 2, 3], "no observer sees the step gone wrong");
+        let DriveError::Step(e) = e else {
+            panic!("a step error")
+        };
+        let why = e.to_string();
+        assert!(
+            why.contains("step 4") && why.contains("overlap") && why.contains("--dt"),
+            "names the step, what broke and the knob: {why}"
+        );
     }
 }

@@ -180,6 +180,10 @@ impl Stepper for Case {
     fn phase_ended(&self) -> bool {
         Stepper::phase_ended(&self.sim)
     }
+
+    fn trouble(&self) -> Option<crate::sim::run::StepError> {
+        self.sim.trouble()
+    }
 }
 
 /// The metrics writer: one CSV row per sample, flushed at each so that a run that is

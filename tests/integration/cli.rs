@@ -45,6 +45,20 @@ fn assert_input_error(args: &[&str], names: &[&str]) {
 
 #[test]
 fn bad_input_exits_2_with_one_clear_message() {
+    // A CD step beyond the alert distance per t0, refused before the run (it used to
+    // run and report ρ_iso = 1.49 with exit 0), whichever way it is given.
+    assert_input_error(
+        &["run", "demo", "-n", "50", "--dt", "1", "--max-steps", "5"],
+        &["--dt 1", "(0, 2e-2] t0"],
+    );
+    assert_input_error(
+        &["snapshot", "demo", "--dt", "0.05", "--png", "x.png"],
+        &["--dt 0.05"],
+    );
+    assert_input_error(
+        &["run", "demo", "--tolerance", "1.5"],
+        &["--tolerance 1.5", "(0, 1)"],
+    );
     // η below C's range: the family and its range.
     assert_input_error(
         &["shape", "C", "--eta", "0.05"],
@@ -239,7 +253,8 @@ fn run_compaction_reports_the_isostatic_count() {
         "--json",
     ]);
     let _ = std::fs::remove_file(&scene);
-    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    // Cut at 50 steps: finished, but capped (exit 3), the summary printed all the same.
+    assert_eq!(out.status.code(), Some(3), "{}", text(&out.stderr));
     let s: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!(s["isostatic"].is_null(), "no count with friction: {s}");
 }
@@ -295,7 +310,8 @@ fn a_run_with_steps_at_the_sweep_cap_says_so_in_its_summary_and_json() {
     );
 }
 
-/// `grains run --max-steps K` cuts each phase at K steps and says so in the summary;
+/// `grains run --max-steps K` cuts each phase at K steps and says so in the summary,
+/// its JSON and its exit code (3: finished, but a phase stopped at its step cap);
 /// `--family` alone on a disk scene takes the family's usual η, not the disk's 0.
 #[test]
 fn run_max_steps_cuts_phases_and_family_alone_takes_its_usual_eta() {
@@ -310,7 +326,12 @@ fn run_max_steps_cuts_phases_and_family_alone_takes_its_usual_eta() {
         "120",
         "--json",
     ]);
-    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let why = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{why}");
+    assert!(
+        why.contains("compaction") && why.contains("step cap") && why.lines().count() == 1,
+        "one line naming the phase: {why}"
+    );
     let s: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(s["steps"], 120, "{s}");
     assert_eq!(s["capped_phases"], serde_json::json!(["compaction"]), "{s}");

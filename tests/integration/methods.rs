@@ -117,3 +117,44 @@ friction = { particle = 0.5, wall = 0.0 }
     let shear = cd_masks[3];
     assert_eq!(shear.names(), vec!["friction", "wall-drives"]);
 }
+
+/// A state no setting that suits the scene reaches — two grains overlapping by half a
+/// diameter — is reported by the simulation as gone wrong with both methods, and the
+/// run loop stops on it with a message naming the overlap and the knob.
+#[test]
+fn an_impossible_overlap_is_reported_as_a_run_gone_wrong() {
+    use grains::sim::run::{StepError, Until, drive};
+    for method in [
+        Scene::builtin("biaxial").unwrap().method,
+        Method::Md(MdParams::default()),
+    ] {
+        let mut scene = Scene::builtin("biaxial").unwrap();
+        scene.n = 30;
+        scene.method = method;
+        let mut sim = Simulation::new(&scene).unwrap();
+        sim.start_compaction();
+        sim.step();
+        assert_eq!(sim.trouble(), None, "a prepared packing is fine");
+        let mut world = sim.world().clone();
+        let (a, b) = (world.bodies.position[0], world.bodies.position[1]);
+        let d = world.mean_diameter();
+        // Body 1 moved onto body 0, half a diameter deep.
+        let ra = world.bodies.shape[0].circumradius();
+        let rb = world.bodies.shape[1].circumradius();
+        let dir = (b - a).normalize();
+        world.bodies.position[1] = a + dir * (ra + rb - 0.5 * d);
+        let contacts = sim.contacts().clone();
+        let phase = sim.phase().copied();
+        sim.restore(world, contacts, phase);
+        let e = drive::<_, String>(&mut sim, Until::steps(5), &mut []).unwrap_err();
+        let grains::sim::run::DriveError::Step(e) = e else {
+            panic!("a step error with {}", scene.method.name())
+        };
+        assert!(
+            matches!(e, StepError::Overlap { overlap, .. } if overlap > 0.1),
+            "{}: {e}",
+            scene.method.name()
+        );
+        assert!(e.to_string().contains("--dt"), "{e}");
+    }
+}

@@ -327,6 +327,11 @@ fn every_validation_branch_names_the_file_and_the_key() {
             "method.cd.time_step",
         ),
         (
+            // Beyond the alert distance per t0 (it used to run: ρ_iso = −0.0006).
+            s(PACKING, &cd("time_step = 5.0"), "", COMPACTION),
+            "method.cd.time_step",
+        ),
+        (
             s(PACKING, &cd("overlap_budget = 0.0"), "", COMPACTION),
             "method.cd.overlap_budget",
         ),

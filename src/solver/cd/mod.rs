@@ -42,7 +42,7 @@ mod update;
 pub use kernels::Kernel;
 #[doc(hidden)]
 pub use parallel::PARALLEL_MIN_ROWS;
-pub use params::CdParams;
+pub use params::{CdParams, Invalid, MAX_ITERATIONS};
 
 use crate::contact::{ContactForce, ContactSet, Detector};
 use crate::effect::{Effects, FreeMotion};
@@ -427,24 +427,27 @@ impl Integrator for CdSolver {
 
     fn set_knob(&mut self, knob: Knob, value: Real) -> Result<(), String> {
         match knob {
-            Knob::Tolerance if value.is_finite() && value > 0.0 && value < 1.0 => {
-                self.params.tolerance = value;
+            // The ranges are `CdParams::check`'s, as for scene files and the command line.
+            Knob::Tolerance => {
+                let p = CdParams {
+                    tolerance: value,
+                    ..self.params
+                };
+                p.check()
+                    .map_err(|e| format!("CD tolerance {value:e} is not allowed: {}", e.allowed))?;
+                self.params = p;
                 Ok(())
             }
-            Knob::Tolerance => Err(format!(
-                "CD tolerance {value:e} is not allowed: a number in (0, 1)"
-            )),
-            // (choice) CD is unconditionally stable, but a step that moves grains by more
-            // than the alert distance misses contacts: cap dt so that a grain at the
-            // quasi-static speed scale (≈ 1 ⟨d⟩ per t0) moves less than the alert.
-            Knob::TimeStep if value.is_finite() && value > 0.0 && value <= self.params.alert => {
+            Knob::TimeStep => {
+                let p = CdParams {
+                    dt: value,
+                    ..self.params
+                };
+                p.check()
+                    .map_err(|e| format!("CD time step {value:e} is not allowed: {}", e.allowed))?;
                 self.set_time_step(value);
                 Ok(())
             }
-            Knob::TimeStep => Err(format!(
-                "CD time step {value:e} is not allowed: a number in (0, {:e}] (t0); beyond the alert distance per step contacts would be missed",
-                self.params.alert
-            )),
             Knob::Stiffness => {
                 Err("CD particles are rigid: stiffness is an MD knob (switch method with m)".into())
             }
