@@ -140,6 +140,22 @@ pub enum CliError {
         /// What a re-simulation must share with the recording to be bit-identical.
         note: String,
     },
+    /// A verification found nothing to check, or could check only the frames before a
+    /// damaged record: what was recorded after it is not verified (exit 1).
+    #[error(
+        "session log '{}': only {checked} frame(s) could be verified (to step {last_step}); {why}: the rest of the recording cannot be checked",
+        .log.display()
+    )]
+    Unverified {
+        /// The log.
+        log: std::path::PathBuf,
+        /// Frames checked (all matched).
+        checked: usize,
+        /// The last checked frame's step.
+        last_step: u64,
+        /// Why the rest could not be checked.
+        why: String,
+    },
     /// A picture or an export could not be made or written.
     #[error(transparent)]
     Render(#[from] crate::render::RenderError),
@@ -221,6 +237,7 @@ impl CliError {
             CliError::Stopped { .. }
             | CliError::BranchStopped { .. }
             | CliError::Diverged { .. }
+            | CliError::Unverified { .. }
             | CliError::Gif { .. }
             | CliError::Json(_)
             | CliError::Terminal(_)

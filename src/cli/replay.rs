@@ -421,7 +421,7 @@ fn verify(reader: &SessionReader, json: bool) -> Result<(), CliError> {
     if json {
         let v = serde_json::json!({
             "session": reader.dir().display().to_string(),
-            "ok": bad.is_none(),
+            "ok": bad.is_none() && reader.warning().is_none() && !rows.is_empty(),
             "frames_checked": rows.len(),
             "start_step": played.start_step,
             "steps_simulated": played.steps_simulated,
@@ -434,7 +434,7 @@ fn verify(reader: &SessionReader, json: bool) -> Result<(), CliError> {
     }
     match bad {
         None => {
-            if !json {
+            if !json && !rows.is_empty() {
                 println!(
                     "verified: {} frames of '{log}' match bit for bit ({} steps re-simulated from step {})",
                     rows.len(),
@@ -442,7 +442,24 @@ fn verify(reader: &SessionReader, json: bool) -> Result<(), CliError> {
                     played.start_step
                 );
             }
-            Ok(())
+            // Success only if the whole recording was there to check.
+            let why = match (reader.warning(), rows.len()) {
+                (Some(w), _) => Some(format!(
+                    "the log is damaged at byte {} after {} records ({})",
+                    w.offset, w.records_read, w.problem
+                )),
+                (None, 0) => Some("the log holds no frame".to_string()),
+                (None, _) => None,
+            };
+            match why {
+                Some(why) => Err(CliError::Unverified {
+                    log: reader.log_path().to_path_buf(),
+                    checked: rows.len(),
+                    last_step: reader.frames().last().map_or(0, |f| f.step),
+                    why,
+                }),
+                None => Ok(()),
+            }
         }
         Some(f) => Err(CliError::Diverged {
             log: reader.log_path().to_path_buf(),

@@ -290,9 +290,22 @@ fn a_log_torn_by_a_crash_is_a_warning_and_what_is_before_it_verifies() {
     let bytes = std::fs::read(&log).unwrap();
     std::fs::write(&log, &bytes[..bytes.len() - 100]).unwrap();
     let out = grains(&["replay", torn.to_str().unwrap(), "--verify"]);
-    assert!(out.status.success(), "{}", text(&out.stderr));
     let err = text(&out.stderr);
+    // What is before the tear is checked and matches; the rest cannot be, so the
+    // verification does not call itself a success (it used to exit 0).
+    assert!(text(&out.stdout).contains("match bit for bit"), "{err}");
+    assert_eq!(out.status.code(), Some(1), "{err}");
     assert!(err.contains("WARNING") && err.contains("log.bin") && err.contains("byte"));
+    assert!(
+        err.contains("could be verified") && err.contains("cannot be checked"),
+        "{err}"
+    );
+    // An empty log has nothing to verify (it used to print \"verified: 0 frames\").
+    std::fs::write(&log, b"").unwrap();
+    let out = grains(&["replay", torn.to_str().unwrap(), "--verify"]);
+    let err = text(&out.stderr);
+    assert_ne!(out.status.code(), Some(0), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
     std::fs::remove_dir_all(&torn).unwrap();
 }
 
