@@ -2,19 +2,8 @@
 //! figure, resumes without rerunning what is done, flags the cases whose phases were
 //! cut at `--max-time`, and refuses bad input before any case starts.
 
+use super::common::{grains, text};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn grains(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_grains"))
-        .args(args)
-        .output()
-        .expect("the grains binary runs")
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
-}
 
 fn fresh(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("grains-accuracy-{name}-{}", std::process::id()));

@@ -1,18 +1,7 @@
 //! The `grains` binary as a user runs it: exit codes, error messages, JSON, PNG.
 
+use super::common::{grains, text};
 use std::path::PathBuf;
-use std::process::{Command, Output};
-
-fn grains(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_grains"))
-        .args(args)
-        .output()
-        .expect("the grains binary runs")
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
-}
 
 /// A bad-input run: exit code 2, nothing on stdout, one non-empty error line on stderr
 /// containing every word of `names`, and no panic.

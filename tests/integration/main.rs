@@ -2,6 +2,7 @@ mod accuracy;
 mod app;
 mod cd;
 mod cli;
+mod common;
 mod contact;
 mod hard_cases;
 mod layering;

@@ -2,6 +2,7 @@
 //! resuming from a frame, branching, and the `grains replay` command (summary,
 //! verify, branch, GIF, bad input).
 
+use super::common::{grains, text};
 use grains::scene::Scene;
 use grains::session::{
     RecordPolicy, Recording, Replayable, SessionReader, branch, resume_from, verify,
@@ -9,7 +10,6 @@ use grains::session::{
 use grains::sim::{Action, MethodKind, Simulation};
 use grains::solver::Knob;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
 /// The demo scene cut down: 60 trimers, phases capped at 300 steps each.
 fn small_scene() -> Scene {
@@ -131,17 +131,6 @@ fn a_recorded_run_verifies_resumes_and_branches_bit_for_bit() {
 }
 
 // ------------------------------------------------------------------ grains replay
-
-fn grains(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_grains"))
-        .args(args)
-        .output()
-        .expect("run grains")
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
-}
 
 /// The demo session committed in the repository.
 fn demo() -> PathBuf {
@@ -422,7 +411,7 @@ fn replay_without_a_terminal_says_so_and_names_the_headless_actions() {
     for extra in [&[][..], &["--view"][..], &["--view", "--frame", "3"][..]] {
         let mut args = vec!["replay", d.to_str().unwrap()];
         args.extend_from_slice(extra);
-        let out = Command::new(env!("CARGO_BIN_EXE_grains"))
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_grains"))
             .args(&args)
             .stdin(std::process::Stdio::null())
             .output()

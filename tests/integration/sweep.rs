@@ -2,8 +2,9 @@
 //! merge into the unsharded table, foreign case folders reported by name, bad input
 //! refused before any case starts.
 
+use super::common::{grains, text};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 /// A tiny sweep: disks (η = 0 only: 0.4 is skipped with a note) and trimers at η = 0
@@ -35,17 +36,6 @@ fn tiny_of(n: usize, out: &Path, extra: &[&str]) -> Vec<String> {
     a.push(out.display().to_string());
     a.extend(extra.iter().map(|s| s.to_string()));
     a
-}
-
-fn grains(args: &[String]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_grains"))
-        .args(args)
-        .output()
-        .expect("the grains binary runs")
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
 }
 
 fn fresh(name: &str) -> PathBuf {
