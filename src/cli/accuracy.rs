@@ -6,7 +6,7 @@
 //! claimed, before the first case starts.
 
 use super::scene_args::cap_phases;
-use super::sweep::{jobs_arg, shard_arg, show_progress};
+use super::sweep::RunnerArgs;
 use super::{CliError, count_arg, positive_arg};
 use crate::render::plot;
 use crate::scene::Scene;
@@ -51,15 +51,9 @@ pub struct AccuracyArgs {
     /// case is flagged as cut short
     #[arg(long, default_value_t = 1000.0, value_parser = positive_arg)]
     pub max_time: f64,
-    /// Cases run at once, each on one thread (default: one per core)
-    #[arg(long, value_parser = jobs_arg)]
-    pub jobs: Option<usize>,
-    /// Run only the cases whose id ≡ k − 1 (mod n), for a job array: k/n
-    #[arg(long, value_parser = shard_arg, conflicts_with = "merge")]
-    pub shard: Option<(usize, usize)>,
-    /// Run only the case with this id (see the ids in manifest.json)
-    #[arg(long = "case", value_name = "I", conflicts_with = "merge")]
-    pub case: Option<usize>,
+    /// How the cases run: jobs, shard or case, sampling
+    #[command(flatten)]
+    pub runner: RunnerArgs,
     /// Join the shards of the study in DIR and write its table and figure (no other
     /// argument needed)
     #[arg(long, value_name = "DIR")]
@@ -67,9 +61,6 @@ pub struct AccuracyArgs {
     /// Output folder (created; must be empty or hold this same study)
     #[arg(long, default_value = "accuracy")]
     pub out: PathBuf,
-    /// Sample the gauges every K steps in each case's metrics.csv
-    #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u64).range(1..))]
-    pub sample_every: u64,
 }
 
 /// clap value parser for a shape: `disk`, or `A:0.3` (family letter or name, η).
@@ -171,7 +162,7 @@ fn args_json(a: &AccuracyArgs, p: &AccuracyPlan) -> serde_json::Value {
         "reference_cap": p.reference_cap,
         "check_fractions": p.check_fractions,
         "max_time": p.max_time,
-        "sample_every": a.sample_every,
+        "sample_every": a.runner.sample_every,
     })
 }
 
@@ -260,14 +251,7 @@ pub fn run(a: AccuracyArgs) -> Result<(), CliError> {
     }
     let plan = plan(&a)?;
     let layout = plan.layout().map_err(CliError::Usage)?;
-    if let Some(i) = a.case
-        && i >= layout.cases.len()
-    {
-        return Err(CliError::Usage(format!(
-            "--case {i}: this study has cases 0 to {}",
-            layout.cases.len() - 1
-        )));
-    }
+    a.runner.check_case(layout.cases.len(), "study")?;
     let manifest = Manifest::new("accuracy", args_json(&a, &plan), &layout.cases);
     runner::claim(&a.out, &manifest)?;
     for e in layout.entries.iter().filter(|e| e.refused.is_some()) {
@@ -281,32 +265,14 @@ pub fn run(a: AccuracyArgs) -> Result<(), CliError> {
             e.refused.as_deref().unwrap_or("")
         );
     }
-    let mine = runner::select(&layout.cases, a.shard, a.case);
-    let jobs = a
-        .jobs
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    eprintln!(
-        "accuracy: {} cases ({} in this run), {jobs} at a time, into '{}'",
-        layout.cases.len(),
-        mine.len(),
-        a.out.display()
-    );
-    let report = runner::run(&a.out, &mine, jobs, a.sample_every, &show_progress)?;
+    let report = a.runner.run("accuracy", &a.out, &layout.cases)?;
     eprintln!(
         "accuracy: ran {}, {} already done",
         report.ran.len(),
         report.skipped
     );
-    if a.shard.is_some() || a.case.is_some() {
-        eprintln!(
-            "accuracy: this run's cases are done; when every shard is, join them with `grains accuracy --merge {}`",
-            a.out.display()
-        );
-        return if report.capped.is_empty() {
-            Ok(())
-        } else {
-            Err(CliError::Capped(report.capped))
-        };
+    if let Some(done) = a.runner.shard_done("accuracy", &a.out, &report) {
+        return done;
     }
     finish(&a.out, &plan, &layout, runner::VERSION)
 }

@@ -48,6 +48,23 @@ pub struct SweepArgs {
     /// CD: NLGS tolerance instead of the scene's, a number in (0, 1)
     #[arg(long, value_parser = positive_arg)]
     pub tolerance: Option<f64>,
+    /// How the cases run: jobs, shard or case, sampling
+    #[command(flatten)]
+    pub runner: RunnerArgs,
+    /// Join the shards of the sweep in DIR: check every case, name the missing ones,
+    /// write sweep.csv and the figures (no other argument needed)
+    #[arg(long, value_name = "DIR")]
+    pub merge: Option<PathBuf>,
+    /// Output folder (created; must be empty or hold this same sweep)
+    #[arg(long, default_value = "sweep")]
+    pub out: PathBuf,
+}
+
+/// The study runner's arguments, the same for `grains sweep` and `grains accuracy`:
+/// how many cases at once, which of them (a shard, one case), how often to sample.
+/// The command that flattens them has a `--merge`, which excludes a shard or a case.
+#[derive(Debug, Args)]
+pub struct RunnerArgs {
     /// Cases run at once, each on one thread (default: one per core)
     #[arg(long, value_parser = jobs_arg)]
     pub jobs: Option<usize>,
@@ -57,16 +74,72 @@ pub struct SweepArgs {
     /// Run only the case with this id (see the ids in manifest.json)
     #[arg(long = "case", value_name = "I", conflicts_with = "merge")]
     pub case: Option<usize>,
-    /// Join the shards of the sweep in DIR: check every case, name the missing ones,
-    /// write sweep.csv and the figures (no other argument needed)
-    #[arg(long, value_name = "DIR")]
-    pub merge: Option<PathBuf>,
-    /// Output folder (created; must be empty or hold this same sweep)
-    #[arg(long, default_value = "sweep")]
-    pub out: PathBuf,
     /// Sample the gauges every K steps in each case's metrics.csv
     #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u64).range(1..))]
     pub sample_every: u64,
+}
+
+impl RunnerArgs {
+    /// Refuses a `--case` beyond the `count` cases of this `study` (named for people).
+    pub(super) fn check_case(&self, count: usize, study: &str) -> Result<(), CliError> {
+        match self.case {
+            Some(i) if i >= count => Err(CliError::Usage(format!(
+                "--case {i}: this {study} has cases 0 to {}",
+                count.saturating_sub(1)
+            ))),
+            _ => Ok(()),
+        }
+    }
+
+    /// Runs this run's share of `cases` (all, its shard or its case) into `out`, with the
+    /// progress display, after a line saying what it runs; `kind` names the command.
+    pub(super) fn run(
+        &self,
+        kind: &str,
+        out: &Path,
+        cases: &[StudyCase],
+    ) -> Result<runner::RunReport, CliError> {
+        let mine = runner::select(cases, self.shard, self.case);
+        let jobs = self
+            .jobs
+            .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+        eprintln!(
+            "{kind}: {} cases ({} in this run), {jobs} at a time, into '{}'",
+            cases.len(),
+            mine.len(),
+            out.display()
+        );
+        Ok(runner::run(
+            out,
+            &mine,
+            jobs,
+            self.sample_every,
+            &show_progress,
+        )?)
+    }
+
+    /// For a shard or a single case, the end of the run: how to join the shards, and
+    /// exit 3 if a case was capped. `None` when every case ran here (then the study is
+    /// finished by its command).
+    pub(super) fn shard_done(
+        &self,
+        kind: &str,
+        out: &Path,
+        report: &runner::RunReport,
+    ) -> Option<Result<(), CliError>> {
+        if self.shard.is_none() && self.case.is_none() {
+            return None;
+        }
+        eprintln!(
+            "{kind}: this run's cases are done; when every shard is, join them with `grains {kind} --merge {}`",
+            out.display()
+        );
+        Some(if report.capped.is_empty() {
+            Ok(())
+        } else {
+            Err(CliError::Capped(report.capped.clone()))
+        })
+    }
 }
 
 pub(super) fn jobs_arg(s: &str) -> Result<usize, String> {
@@ -189,7 +262,7 @@ fn args_json(a: &SweepArgs, p: &SweepPlan) -> serde_json::Value {
         "scene": p.base.name,
         "strain": a.strain,
         "tolerance": a.tolerance,
-        "sample_every": a.sample_every,
+        "sample_every": a.runner.sample_every,
     })
 }
 
@@ -209,30 +282,13 @@ pub fn run(a: SweepArgs) -> Result<(), CliError> {
     }
     let plan = plan(&a)?;
     let (cases, notes) = plan.cases().map_err(CliError::Usage)?;
-    if let Some(i) = a.case
-        && i >= cases.len()
-    {
-        return Err(CliError::Usage(format!(
-            "--case {i}: this sweep has cases 0 to {}",
-            cases.len() - 1
-        )));
-    }
+    a.runner.check_case(cases.len(), "sweep")?;
     let manifest = Manifest::new("sweep", args_json(&a, &plan), &cases);
     runner::claim(&a.out, &manifest)?;
     for n in &notes {
         eprintln!("note: {n}");
     }
-    let mine = runner::select(&cases, a.shard, a.case);
-    let jobs = a
-        .jobs
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    eprintln!(
-        "sweep: {} cases ({} in this run), {jobs} at a time, into '{}'",
-        cases.len(),
-        mine.len(),
-        a.out.display()
-    );
-    let report = runner::run(&a.out, &mine, jobs, a.sample_every, &show_progress)?;
+    let report = a.runner.run("sweep", &a.out, &cases)?;
     eprintln!(
         "sweep: ran {}, {} already done{}",
         report.ran.len(),
@@ -246,16 +302,8 @@ pub fn run(a: SweepArgs) -> Result<(), CliError> {
             )
         }
     );
-    if a.shard.is_some() || a.case.is_some() {
-        eprintln!(
-            "sweep: this run's cases are done; when every shard is, join them with `grains sweep --merge {}`",
-            a.out.display()
-        );
-        return if report.capped.is_empty() {
-            Ok(())
-        } else {
-            Err(CliError::Capped(report.capped))
-        };
+    if let Some(done) = a.runner.shard_done("sweep", &a.out, &report) {
+        return done;
     }
     finish(&a.out, &cases, runner::VERSION)
 }
