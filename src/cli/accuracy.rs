@@ -177,36 +177,20 @@ fn plan_of(manifest: &Manifest, path: &Path) -> Result<AccuracyPlan, CliError> {
     let a = &manifest.args;
     let base = a["base"].as_str().ok_or_else(|| bad("no base scene"))?;
     let base = Scene::from_toml(base, "manifest base scene")?;
-    let shapes = a["shapes"]
-        .as_array()
-        .ok_or_else(|| bad("no shapes"))?
-        .iter()
-        .map(|s| {
-            let f: Family = s[0].as_str().unwrap_or("").parse().ok()?;
-            Some((f, s[1].as_f64()?))
-        })
-        .collect::<Option<Vec<_>>>()
-        .ok_or_else(|| bad("a shape is not (family, η)"))?;
-    let seeds = a["seeds"]
-        .as_array()
+    let shapes = list(&a["shapes"], |s| {
+        let f: Family = s[0].as_str().unwrap_or("").parse().ok()?;
+        Some((f, s[1].as_f64()?))
+    })
+    .ok_or_else(|| bad("no shapes"))?
+    .ok_or_else(|| bad("a shape is not (family, η)"))?;
+    let seeds = list(&a["seeds"], serde_json::Value::as_u64)
         .ok_or_else(|| bad("no seeds"))?
-        .iter()
-        .map(|s| s.as_u64())
-        .collect::<Option<Vec<_>>>()
         .ok_or_else(|| bad("a seed is not a whole number"))?;
-    let ladders = a["ladders"]
-        .as_array()
+    let ladders = list(&a["ladders"], |s| Ladder::parse(s.as_str()?))
         .ok_or_else(|| bad("no ladders"))?
-        .iter()
-        .map(|s| Ladder::parse(s.as_str()?))
-        .collect::<Option<Vec<_>>>()
         .ok_or_else(|| bad("an unknown ladder"))?;
-    let check_fractions = a["check_fractions"]
-        .as_array()
+    let check_fractions = list(&a["check_fractions"], serde_json::Value::as_f64)
         .ok_or_else(|| bad("no check strains"))?
-        .iter()
-        .map(|s| s.as_f64())
-        .collect::<Option<Vec<_>>>()
         .ok_or_else(|| bad("a check strain is not a number"))?;
     Ok(AccuracyPlan {
         base,
@@ -220,6 +204,15 @@ fn plan_of(manifest: &Manifest, path: &Path) -> Result<AccuracyPlan, CliError> {
         // A study recorded before phases were cut in time has no cut.
         max_time: a["max_time"].as_f64().unwrap_or(f64::INFINITY),
     })
+}
+
+/// A manifest's array read item by item: `None` if `v` is not an array, `Some(None)`
+/// if an item does not read.
+fn list<T>(
+    v: &serde_json::Value,
+    item: impl Fn(&serde_json::Value) -> Option<T>,
+) -> Option<Option<Vec<T>>> {
+    Some(v.as_array()?.iter().map(item).collect())
 }
 
 /// Runs `grains accuracy`.
