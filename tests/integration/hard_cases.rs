@@ -13,7 +13,7 @@ use grains::contact::{ContactForce, ContactKind, ContactSet, Detector};
 use grains::effect::{Damping, Effects, FreeMotion, Friction, Gravity};
 use grains::math::{PI, Real, Vec2, rotate};
 use grains::measure::kinetic_energy;
-use grains::packing::{Packing, deposit, inscribe, sample_radii};
+use grains::packing::{deposit, inscribe, sample_radii};
 use grains::shape::{Family, Geometry, Shape};
 use grains::solver::cd::CdParams;
 use grains::solver::md::{MdParams, MdSolver};
@@ -30,6 +30,13 @@ struct Bounds {
     /// Largest kinetic energy (energy).
     energy: Real,
 }
+
+/// The bounds of a few grains settling at rest under their weight: overlaps within the
+/// 1e-3 ⟨d⟩ budget, kinetic energy far below the fall's.
+const NEAR_REST: Bounds = Bounds {
+    overlap: 1e-3,
+    energy: 1e-2,
+};
 
 /// A world, its contacts and a method, stepped through the library's one step.
 struct Rig {
@@ -204,20 +211,8 @@ fn guard(name: &str, w: &World, r: &StepReport, method: &Method, bounds: Bounds)
 
 /// A world of the given bodies in walls `[left, right] × [bottom, top]`, density 1,
 /// at rest, walls fixed.
-fn world_of(bodies: &[(Shape, Vec2, Real)], [left, right, bottom, top]: [Real; 4]) -> World {
-    let p = Packing {
-        shapes: bodies.iter().map(|b| b.0).collect(),
-        centres: bodies.iter().map(|b| b.1).collect(),
-        angles: bodies.iter().map(|b| b.2).collect(),
-        width: right - left,
-        height: top - bottom,
-    };
-    let mut w = grains::sim::world_of(&p, 1.0, 1);
-    w.walls[Side::Left as usize].coordinate = left;
-    w.walls[Side::Right as usize].coordinate = right;
-    w.walls[Side::Bottom as usize].coordinate = bottom;
-    w.walls[Side::Top as usize].coordinate = top;
-    w
+fn world_of(bodies: &[(Shape, Vec2, Real)], frame: [Real; 4]) -> World {
+    super::common::world_in(bodies, frame, 1)
 }
 
 fn cd(dt: Real) -> Method {
@@ -316,10 +311,7 @@ fn interlocked_trimers_keep_every_lobe_contact() {
     let weight_b = w.bodies.mass[1];
     for method in [cd(2e-3), md()] {
         let name = format!("trimer in a notch ({})", method.name());
-        let bounds = Bounds {
-            overlap: 1e-3,
-            energy: 1e-2,
-        };
+        let bounds = NEAR_REST;
         let mut rig = Rig::new(
             &name,
             w.clone(),
@@ -417,10 +409,7 @@ fn a_column_and_a_pile_of_trimers_stay_at_rest_for_1000_steps() {
         .collect();
     let column = world_of(&bodies, [-side - 1e-9, side + 1e-9, 0.0, 20.0]);
     let weight = total_weight(&column, 1.0);
-    let bounds = Bounds {
-        overlap: 1e-3,
-        energy: 1e-2,
-    };
+    let bounds = NEAR_REST;
     let mut rigs = vec![
         Rig::new(
             "column of trimers (cd)",
@@ -491,10 +480,7 @@ fn a_trimer_wedged_in_a_wall_corner_holds_with_two_constraints() {
     let g = Vec2::new(-1.0, -1.0) / 2f64.sqrt();
     for method in [cd(2e-3), md()] {
         let name = format!("trimer in a corner ({})", method.name());
-        let bounds = Bounds {
-            overlap: 1e-3,
-            energy: 1e-2,
-        };
+        let bounds = NEAR_REST;
         let mut rig = Rig::new(&name, w.clone(), method, gravity(g, 0.5, 0.5), bounds);
         rig.run_for(3.0);
         let sunk = rig.run(1).max_overlap;
@@ -683,10 +669,7 @@ fn near_parallel_edges_keep_one_two_point_contact_and_its_normal() {
         );
         for method in [cd(2e-3), md()] {
             let name = format!("parallel to {tilt:e} rad ({})", method.name());
-            let bounds = Bounds {
-                overlap: 1e-3,
-                energy: 1e-2,
-            };
+            let bounds = NEAR_REST;
             let mut rig = Rig::new(
                 &name,
                 w.clone(),

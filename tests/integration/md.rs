@@ -8,7 +8,7 @@ use grains::effect::{Effects, Friction, Gravity};
 use grains::law::md::restitution;
 use grains::math::{PI, Real, Vec2};
 use grains::measure::kinetic_energy;
-use grains::packing::{DEFAULT_RMIN, Packing, default_width, deposit, inscribe, sample_radii};
+use grains::packing::{DEFAULT_RMIN, default_width, deposit, inscribe, sample_radii};
 use grains::shape::{Family, Geometry, Shape};
 use grains::solver::StepReport;
 use grains::solver::md::{MdParams, MdSolver};
@@ -17,20 +17,13 @@ use grains::world::{Drive, Side, World};
 /// A world of the given particles inside walls `[left, right] × [bottom, top]`,
 /// density 1, everything at rest and fixed.
 fn world_of(shapes: Vec<Shape>, centres: Vec<Vec2>, angles: Vec<Real>, frame: [Real; 4]) -> World {
-    let [left, right, bottom, top] = frame;
-    let p = Packing {
-        shapes,
-        centres,
-        angles,
-        width: right - left,
-        height: top - bottom,
-    };
-    let mut w = grains::sim::world_of(&p, 1.0, 0);
-    w.walls[Side::Left as usize].coordinate = left;
-    w.walls[Side::Right as usize].coordinate = right;
-    w.walls[Side::Bottom as usize].coordinate = bottom;
-    w.walls[Side::Top as usize].coordinate = top;
-    w
+    let bodies: Vec<_> = shapes
+        .into_iter()
+        .zip(centres)
+        .zip(angles)
+        .map(|((s, c), a)| (s, c, a))
+        .collect();
+    super::common::world_in(&bodies, frame, 0)
 }
 
 fn disk(r: Real) -> Shape {
