@@ -219,8 +219,28 @@ pub struct Simulation {
     report: StepReport,
     motion: FreeMotion,
     forces: Vec<ContactForce>,
+    /// The particles' mean diameter and total area, which only a new packing changes:
+    /// kept so that the per-step check ([`Simulation::trouble`]) costs O(1).
+    extent: Extent,
     /// Options of the force network used by the gauges.
     pub network: NetworkOptions,
+}
+
+/// What [`Simulation::trouble`] needs of the particles: their mean diameter (length)
+/// and total area (length²), fixed while the packing is.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct Extent {
+    mean_diameter: Real,
+    area: Real,
+}
+
+impl Extent {
+    fn of(world: &World) -> Extent {
+        Extent {
+            mean_diameter: world.mean_diameter(),
+            area: world.bodies.shape.iter().map(|s| s.area()).sum(),
+        }
+    }
 }
 
 impl Simulation {
@@ -232,6 +252,7 @@ impl Simulation {
         let packing = inscribe(&reference, config.family, config.eta, config.seed)?;
         let world = world_of(&packing, config.density, config.seed);
         let integrator = build_integrator(&config.method, &world, config.pressure)?;
+        let extent = Extent::of(&world);
         Ok(Simulation {
             config: config.clone(),
             reference,
@@ -246,6 +267,7 @@ impl Simulation {
             report: StepReport::default(),
             motion: FreeMotion::default(),
             forces: Vec::new(),
+            extent,
             network: NetworkOptions::default(),
         })
     }
@@ -298,6 +320,7 @@ impl Simulation {
             .first()
             .map(|s| s.eta())
             .unwrap_or(self.eta);
+        self.extent = Extent::of(&world);
         self.world = world;
         self.contacts = contacts;
         self.phase = phase;
@@ -322,6 +345,7 @@ impl Simulation {
             report: self.report,
             motion: FreeMotion::default(),
             forces: Vec::new(),
+            extent: self.extent,
             network: self.network,
         })
     }
@@ -419,7 +443,7 @@ impl Simulation {
     /// setting that suits the scene reaches, reported instead of measured.
     pub fn trouble(&self) -> Option<run::StepError> {
         let r = &self.report;
-        let d = self.world.mean_diameter();
+        let d = self.extent.mean_diameter;
         if r.max_overlap > run::MAX_OVERLAP * d {
             return Some(run::StepError::Overlap {
                 step: r.step,
@@ -427,7 +451,7 @@ impl Simulation {
                 bound: run::MAX_OVERLAP,
             });
         }
-        let rho = crate::measure::packing_fraction(&self.world);
+        let rho = self.extent.area / self.world.frame_area();
         if !(rho > 0.0 && rho < 1.0) {
             return Some(run::StepError::PackingFraction { step: r.step, rho });
         }
@@ -577,6 +601,7 @@ impl Simulation {
         let packing = inscribe(&self.reference, family, eta, self.config.seed)?;
         let (step, time) = (self.world.step, self.world.time);
         self.world = world_of(&packing, self.config.density, self.config.seed);
+        self.extent = Extent::of(&self.world);
         // Step and time keep counting, so a session's log stays in step order.
         self.world.step = step;
         self.world.time = time;
