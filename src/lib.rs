@@ -13,6 +13,7 @@ pub mod contact;
 pub mod draw;
 pub mod effect;
 pub mod law;
+pub mod limits;
 pub mod math;
 pub mod measure;
 pub mod packing;

@@ -283,14 +283,25 @@ pub fn eta_arg(s: &str) -> Result<f64, String> {
     parse_eta(s).map_err(|e| e.to_string())
 }
 
-/// clap value parser for a particle count: a whole number from 1 to 10 000 000.
+/// clap value parser for a particle count: a whole number in `limits::PARTICLES`.
 pub fn count_arg(s: &str) -> Result<usize, String> {
     match s.trim().parse::<usize>() {
-        Ok(n) if (1..=10_000_000).contains(&n) => Ok(n),
+        Ok(n) if crate::limits::PARTICLES.check(n as f64).is_ok() => Ok(n),
         _ => Err(format!(
-            "'{s}' is not a particle count: give a whole number from 1 to 10000000"
+            "'{s}' is not allowed: a whole number of particles from 1 to {} ({})",
+            crate::limits::MAX_PARTICLES,
+            crate::limits::PARTICLES.why
         )),
     }
+}
+
+/// A range error of an option, as bad input naming the option.
+pub fn out_of_range(option: &str, e: crate::limits::OutOfRange) -> CliError {
+    CliError::Usage(format!(
+        "{option} {} is not allowed: {}",
+        crate::limits::number(e.value),
+        e.allowed
+    ))
 }
 
 /// clap value parser for a positive finite length.

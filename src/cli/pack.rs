@@ -108,6 +108,9 @@ pub fn run(a: PackArgs) -> Result<(), CliError> {
     // Validate the shape before the (possibly long) deposit.
     crate::shape::Shape::new(a.family, eta, 1.0)?;
     let rmin = a.rmin.unwrap_or(DEFAULT_RMIN);
+    crate::limits::RMIN
+        .check(rmin)
+        .map_err(|e| super::out_of_range("--rmin", e))?;
     let t0 = Instant::now();
     let radii = sample_radii(a.n, rmin, a.seed)?;
     let reference = deposit(&radii, default_width(&radii))?;

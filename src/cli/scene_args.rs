@@ -1,6 +1,8 @@
 //! The scene arguments every simulating subcommand shares (`explore`, `run`,
-//! `snapshot`): which scene, the overrides of its family, η, N, seed and method, and
-//! the accuracy knobs (CD tolerance, time step) and phase caps (final strain, step cap).
+//! `snapshot`): which scene, the overrides of its family, η, N, seed and method, the
+//! physics a scientist varies (friction, pressure, inertial number, MD stiffness and
+//! damping), the accuracy knobs (CD tolerance, time step) and phase caps (final
+//! strain, step cap).
 //!
 //! One declaration (flattened into each subcommand with `#[command(flatten)]`) and one
 //! [`SceneArgs::scene`] that applies and re-validates the overrides, so the commands
@@ -8,8 +10,9 @@
 //! run anything.
 
 use super::{CliError, count_arg, eta_arg, family_arg, positive_arg};
-use crate::scene::{Method, Scene};
-use crate::shape::{Family, Shape};
+use crate::effect::Friction;
+use crate::scene::{Method, PhaseKind, Scene};
+use crate::shape::Family;
 use crate::sim::MethodKind;
 use crate::solver::cd::CdParams;
 use crate::solver::md::MdParams;
@@ -52,6 +55,31 @@ pub struct SceneArgs {
     /// of the contact time π √(m_c / kn) of the most mobile contact (refused beyond the stability limit).
     #[arg(long, value_parser = positive_arg)]
     pub dt: Option<f64>,
+    /// Friction coefficient μ between particles, instead of the scene's, in every phase
+    /// that declares friction and every shear phase (the benchmark compacts without
+    /// friction and shears at μ = 0.5).
+    #[arg(long, value_parser = number_arg, allow_hyphen_values = true)]
+    pub friction: Option<f64>,
+    /// Confining pressure p0 instead of the scene's (force / length; sets t0).
+    #[arg(long, value_parser = number_arg, allow_hyphen_values = true)]
+    pub pressure: Option<f64>,
+    /// Inertial number of the shear instead of the scene's (quasi-static: ≤ 1e-3).
+    #[arg(long, value_parser = number_arg, allow_hyphen_values = true)]
+    pub inertial_number: Option<f64>,
+    /// MD: normal stiffness kn / p0 instead of the scene's.
+    #[arg(long, value_parser = number_arg, allow_hyphen_values = true)]
+    pub stiffness: Option<f64>,
+    /// MD: contact damping as a fraction of critical damping, instead of the scene's.
+    #[arg(long, value_parser = number_arg, allow_hyphen_values = true)]
+    pub damping: Option<f64>,
+}
+
+/// clap value parser for a number (its range is checked with the scene's, by
+/// `Config::check`, so that the message names the range and its reason).
+pub fn number_arg(s: &str) -> Result<f64, String> {
+    s.trim()
+        .parse::<f64>()
+        .map_err(|_| format!("'{s}' is not a number"))
 }
 
 /// clap value parser for a method.
@@ -82,16 +110,6 @@ impl SceneArgs {
         if let Some(eta) = self.eta {
             scene.eta = eta;
         }
-        if !scene.family.accepts(scene.eta) {
-            return Err(CliError::Usage(format!(
-                "η = {} is not valid for family {} ({}): {}",
-                scene.eta,
-                scene.family.name(),
-                scene.family.letter(),
-                scene.family.eta_range_text()
-            )));
-        }
-        Shape::new(scene.family, scene.eta, 1.0)?;
         if let Some(n) = self.n {
             scene.n = n;
         }
@@ -103,36 +121,103 @@ impl SceneArgs {
             (Some(MethodKind::Md), Method::Cd(_)) => scene.method = Method::Md(MdParams::default()),
             _ => {}
         }
+        if let Some(p) = self.pressure {
+            scene.pressure = p;
+        }
+        for ph in &mut scene.phases {
+            if let (PhaseKind::Shear { inertial_number }, Some(i)) =
+                (&mut ph.kind, self.inertial_number)
+            {
+                *inertial_number = i;
+            }
+            if let Some(mu) = self.friction {
+                let shear = matches!(ph.kind, PhaseKind::Shear { .. });
+                match &mut ph.effects.friction {
+                    Some(f) => f.particle = mu,
+                    None if shear => {
+                        ph.effects.friction = Some(Friction {
+                            particle: mu,
+                            wall: 0.0,
+                        })
+                    }
+                    None => {}
+                }
+            }
+        }
+        let cd_only = |name: &str| {
+            CliError::Usage(format!(
+                "{name} applies to CD only (MD has no iterative solve): use --method cd"
+            ))
+        };
+        let md_only = |name: &str| {
+            CliError::Usage(format!(
+                "{name} applies to MD only (CD grains are rigid and collide without rebound): use --method md"
+            ))
+        };
         match &mut scene.method {
             Method::Cd(s) => {
+                if self.stiffness.is_some() {
+                    return Err(md_only("--stiffness"));
+                }
+                if self.damping.is_some() {
+                    return Err(md_only("--damping"));
+                }
                 if let Some(t) = self.tolerance {
                     s.tolerance = t;
                 }
                 if let Some(dt) = self.dt {
                     s.dt = dt;
                 }
-                // The solver's own ranges, named by the option that set the value.
-                s.check().map_err(|e| {
-                    let by = match e.key {
-                        "time_step" if self.dt.is_some() => "--dt".to_string(),
-                        "tolerance" if self.tolerance.is_some() => "--tolerance".to_string(),
-                        key => format!("the scene's method.cd.{key}"),
-                    };
-                    CliError::Usage(format!("{by} {} is not allowed: {}", e.value, e.allowed))
-                })?;
             }
             Method::Md(s) => {
                 if self.tolerance.is_some() {
-                    return Err(CliError::Usage(
-                        "--tolerance applies to CD only (MD has no iterative solve): use --method cd"
-                            .into(),
-                    ));
+                    return Err(cd_only("--tolerance"));
                 }
                 if let Some(dt) = self.dt {
                     s.time_step_fraction = dt;
                 }
+                if let Some(k) = self.stiffness {
+                    s.stiffness_ratio = k;
+                }
+                if let Some(z) = self.damping {
+                    s.damping_ratio = z;
+                }
             }
         }
+        // One check of the whole configuration, each error named by the option that
+        // set the value, or else by the scene's key.
+        scene.config.check().map_err(|e| {
+            let phase_key = |k: &str| e.key.starts_with("phase[") && e.key.ends_with(k);
+            let by = match e.key.as_str() {
+                "packing.eta" if self.eta.is_some() => Some("--eta"),
+                "packing.eta" if self.family.is_some() => Some("--family"),
+                "packing.n" if self.n.is_some() => Some("-n"),
+                "method.cd.time_step" | "method.md.time_step_fraction" if self.dt.is_some() => {
+                    Some("--dt")
+                }
+                "method.cd.tolerance" if self.tolerance.is_some() => Some("--tolerance"),
+                "method.md.stiffness" if self.stiffness.is_some() => Some("--stiffness"),
+                "method.md.damping" if self.damping.is_some() => Some("--damping"),
+                "material.pressure" if self.pressure.is_some() => Some("--pressure"),
+                _ if phase_key(".inertial_number") && self.inertial_number.is_some() => {
+                    Some("--inertial-number")
+                }
+                _ if phase_key(".friction.particle") && self.friction.is_some() => {
+                    Some("--friction")
+                }
+                _ => None,
+            };
+            let value = crate::limits::number(e.value);
+            match by {
+                Some(opt) => {
+                    CliError::Usage(format!("{opt} {value} is not allowed: {}", e.allowed))
+                }
+                None => CliError::Usage(format!(
+                    "the scene's {} = {value} is not allowed: {}",
+                    e.key, e.allowed
+                )),
+            }
+        })?;
         Ok(scene)
     }
 }

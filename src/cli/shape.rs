@@ -27,6 +27,9 @@ pub struct ShapeArgs {
 /// Runs `grains shape`.
 pub fn run(a: ShapeArgs) -> Result<(), CliError> {
     let eta = a.eta.unwrap_or(a.family.default_eta());
+    crate::limits::RADIUS
+        .check(a.radius)
+        .map_err(|e| super::out_of_range("--radius", e))?;
     let s = Shape::new(a.family, eta, a.radius)?;
     if a.json {
         let v = serde_json::json!({

@@ -35,6 +35,8 @@ impl Friction {
 
     /// True if it can exert a force at all (some coefficient above zero).
     pub fn acts(&self) -> bool {
-        self.particle > 0.0 || self.wall > 0.0
+        // (choice) `!= 0` rather than `> 0`: a negative or NaN coefficient is kept, so
+        // that the range check (`limits`) sees it instead of friction silently vanishing.
+        self.particle != 0.0 || self.wall != 0.0
     }
 }

@@ -14,7 +14,7 @@
 
 use crate::effect::{Damping, Effects, Friction, Gravity};
 use crate::math::{Real, Vec2};
-use crate::shape::{Family, Shape, parse_eta};
+use crate::shape::{Family, parse_eta};
 use crate::solver::cd::CdParams;
 use crate::solver::md::MdParams;
 

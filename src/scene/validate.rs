@@ -1,5 +1,7 @@
-//! A [`SceneSpec`] validated into a [`Scene`]: every value checked against its range,
-//! each error naming the key, the value and what is allowed; the method's table
+//! A [`SceneSpec`] validated into a [`Scene`]: names and kinds parsed here, every
+//! physical value then checked against its range by [`Config::check`] (the ranges of
+//! `limits`, the same check command-line overrides and branches go through), each
+//! error naming the file, the key, the value and what is allowed; the method's table
 //! validated straight into the solver's own parameters, defaults taken from them.
 
 use super::*;
@@ -28,27 +30,9 @@ impl SceneSpec {
                 .map_err(|_| bad("packing.eta", format!("\"{s}\""), "a number, or \"eta0\""))?,
             Some(v) => return Err(bad("packing.eta", v.to_string(), "a number, or \"eta0\"")),
         };
-        if !family.accepts(eta) {
-            return Err(bad(
-                "packing.eta",
-                format!("{eta}"),
-                &format!(
-                    "for family {} ({}): {}",
-                    family.name(),
-                    family.letter(),
-                    family.eta_range_text()
-                ),
-            ));
-        }
-        Shape::new(family, eta, 1.0)
-            .map_err(|e| bad("packing.eta", format!("{eta}"), &e.to_string()))?;
-        if !(1..=10_000_000).contains(&self.packing.n) {
-            return Err(bad(
-                "packing.n",
-                self.packing.n.to_string(),
-                "a whole number from 1 to 10000000",
-            ));
-        }
+        crate::limits::PARTICLES
+            .check_as("packing.n", self.packing.n as Real)
+            .map_err(|e| out_of_range(file, e))?;
         if self.packing.seed < 0 {
             return Err(bad(
                 "packing.seed",
@@ -57,12 +41,8 @@ impl SceneSpec {
             ));
         }
         let rmin = self.packing.rmin.unwrap_or(crate::packing::DEFAULT_RMIN);
-        if !(rmin.is_finite() && rmin > 0.0) {
-            return Err(bad("packing.rmin", rmin.to_string(), "a positive length"));
-        }
-        let positive = |key: &str, v: Real| positive(&bad, key, v);
-        let pressure = positive("material.pressure", self.material.pressure)?;
-        let density = positive("material.density", self.material.density)?;
+        let pressure = self.material.pressure;
+        let density = self.material.density;
         let method = self.method.validate(&bad)?;
         if self.phases.is_empty() {
             return Err(bad(
@@ -77,7 +57,7 @@ impl SceneSpec {
             .enumerate()
             .map(|(i, p)| p.validate(i, &bad))
             .collect::<Result<Vec<_>, _>>()?;
-        Ok(Scene {
+        let scene = Scene {
             name: self.name.clone(),
             description: self.description.clone(),
             config: Config {
@@ -91,39 +71,36 @@ impl SceneSpec {
                 density,
                 phases,
             },
-        })
+        };
+        scene.config.check().map_err(|e| out_of_range(file, e))?;
+        Ok(scene)
+    }
+}
+
+/// A range error of [`Config::check`] as the scene file's error.
+fn out_of_range(file: &str, e: crate::limits::OutOfRange) -> SceneError {
+    SceneError::Value {
+        file: file.to_string(),
+        key: e.key,
+        value: crate::limits::number(e.value),
+        allowed: e.allowed,
     }
 }
 
 /// Builds the error of a value out of range: key, value, what is allowed.
 type Bad<'a> = dyn Fn(&str, String, &str) -> SceneError + 'a;
 
-/// The value if it is finite and positive, else the error naming `key`.
-fn positive(bad: &Bad, key: &str, v: Real) -> Result<Real, SceneError> {
-    if v.is_finite() && v > 0.0 {
-        Ok(v)
-    } else {
-        Err(bad(key, v.to_string(), "a positive number"))
-    }
-}
-
 impl MethodSpec {
     /// `[method]` validated into the solver's own parameters.
     fn validate(&self, bad: &Bad) -> Result<Method, SceneError> {
-        let positive = |key: &str, v: Real| positive(bad, key, v);
         Ok(match self.kind.as_str() {
             "cd" => {
                 let d = CdParams::default();
                 let s = self.cd.clone().unwrap_or_default();
                 let max_iterations = s.max_iterations.unwrap_or(d.max_iterations as i64);
-                let most = crate::solver::cd::MAX_ITERATIONS;
-                if !(1..=most as i64).contains(&max_iterations) {
-                    return Err(bad(
-                        "method.cd.max_iterations",
-                        max_iterations.to_string(),
-                        &format!("a whole number from 1 to {most}"),
-                    ));
-                }
+                crate::limits::CD_MAX_ITERATIONS
+                    .check_as("method.cd.max_iterations", max_iterations as Real)
+                    .map_err(|e| bad(&e.key, e.value.to_string(), &e.allowed))?;
                 let p = CdParams {
                     dt: s.time_step.unwrap_or(d.dt),
                     tolerance: s.tolerance.unwrap_or(d.tolerance),
@@ -132,46 +109,15 @@ impl MethodSpec {
                     overlap_budget: s.overlap_budget,
                     ..d
                 };
-                // The ranges are the solver's own (`CdParams::check`).
-                p.check().map_err(|e| {
-                    bad(
-                        &format!("method.cd.{}", e.key),
-                        e.value.to_string(),
-                        &e.allowed,
-                    )
-                })?;
                 Method::Cd(p)
             }
             "md" => {
                 let d = MdParams::default();
                 let s = self.md.clone().unwrap_or_default();
-                let stiffness = positive(
-                    "method.md.stiffness",
-                    s.stiffness.unwrap_or(d.stiffness_ratio),
-                )?;
-                if stiffness < 1e2 {
-                    return Err(bad(
-                        "method.md.stiffness",
-                        stiffness.to_string(),
-                        "kn/p0 ≥ 100 (the benchmark asks ≥ 1000)",
-                    ));
-                }
+                let stiffness = s.stiffness.unwrap_or(d.stiffness_ratio);
                 let damping = s.damping.unwrap_or(d.damping_ratio);
-                if !(0.0..1.0).contains(&damping) {
-                    return Err(bad(
-                        "method.md.damping",
-                        damping.to_string(),
-                        "a fraction of critical damping in [0, 1)",
-                    ));
-                }
-                let ratio = positive(
-                    "method.md.tangential_ratio",
-                    s.tangential_ratio.unwrap_or(d.tangential_ratio),
-                )?;
-                let frac = positive(
-                    "method.md.time_step_fraction",
-                    s.time_step_fraction.unwrap_or(d.time_step_fraction),
-                )?;
+                let ratio = s.tangential_ratio.unwrap_or(d.tangential_ratio);
+                let frac = s.time_step_fraction.unwrap_or(d.time_step_fraction);
                 Method::Md(MdParams {
                     stiffness_ratio: stiffness,
                     damping_ratio: damping,
@@ -195,7 +141,6 @@ impl PhaseSpec {
     /// `[[phase]]` number `i` validated; its effects validated too.
     fn validate(&self, i: usize, bad: &Bad) -> Result<Phase, SceneError> {
         let p = self;
-        let positive = |key: &str, v: Real| positive(bad, key, v);
         let key = |k: &str| format!("phase[{i}].{k}");
         let kind = match p.kind.as_str() {
             "compaction" => {
@@ -210,14 +155,6 @@ impl PhaseSpec {
             }
             "shear" => {
                 let inertial_number = p.inertial_number.unwrap_or(1e-3);
-                if !(inertial_number.is_finite() && inertial_number > 0.0 && inertial_number <= 1.0)
-                {
-                    return Err(bad(
-                        &key("inertial_number"),
-                        inertial_number.to_string(),
-                        "a number in (0, 1] (quasi-static: ≤ 1e-3)",
-                    ));
-                }
                 PhaseKind::Shear { inertial_number }
             }
             other => {
@@ -228,74 +165,27 @@ impl PhaseSpec {
                 ));
             }
         };
-        let friction = match &p.effects.friction {
-            None => None,
-            Some(f) => {
-                for (k, v) in [("particle", f.particle), ("wall", f.wall)] {
-                    if !(v.is_finite() && (0.0..=10.0).contains(&v)) {
-                        return Err(bad(
-                            &key(&format!("effects.friction.{k}")),
-                            v.to_string(),
-                            "a friction coefficient in [0, 10]",
-                        ));
-                    }
-                }
-                Some(Friction {
-                    particle: f.particle,
-                    wall: f.wall,
-                })
-            }
-        };
-        let gravity = match &p.effects.gravity {
-            None => None,
-            Some(g) => {
-                if !(g.x.is_finite() && g.y.is_finite()) {
-                    return Err(bad(
-                        &key("effects.gravity"),
-                        format!("({}, {})", g.x, g.y),
-                        "finite components",
-                    ));
-                }
-                Some(Gravity {
-                    acceleration: Vec2::new(g.x, g.y),
-                })
-            }
-        };
-        let damping = match &p.effects.damping {
-            None => None,
-            Some(d) => Some(Damping {
-                rate: positive(&key("effects.damping.rate"), d.rate)?,
-            }),
-        };
+        let friction = p.effects.friction.as_ref().map(|f| Friction {
+            particle: f.particle,
+            wall: f.wall,
+        });
+        let gravity = p.effects.gravity.as_ref().map(|g| Gravity {
+            acceleration: Vec2::new(g.x, g.y),
+        });
+        let damping = p.effects.damping.as_ref().map(|d| Damping { rate: d.rate });
         let e = &p.end;
         let de = EndCriteria::default();
         let max_steps = e.max_steps.unwrap_or(de.max_steps as i64);
-        if max_steps < 1 {
-            return Err(bad(
-                &key("end.max_steps"),
-                max_steps.to_string(),
-                "a whole number ≥ 1",
-            ));
-        }
+        crate::limits::END_MAX_STEPS
+            .check_as(&key("end.max_steps"), max_steps as Real)
+            .map_err(|e| bad(&e.key, e.value.to_string(), &e.allowed))?;
         let vertical_strain = e.vertical_strain.unwrap_or(de.vertical_strain);
-        if !(vertical_strain > 0.0 && vertical_strain < 0.9) {
-            return Err(bad(
-                &key("end.vertical_strain"),
-                vertical_strain.to_string(),
-                "a strain in (0, 0.9)",
-            ));
-        }
         let end = EndCriteria {
-            kinetic_energy: positive(
-                &key("end.kinetic_energy"),
-                e.kinetic_energy.unwrap_or(de.kinetic_energy),
-            )?,
-            packing_fraction_change: positive(
-                &key("end.packing_fraction_change"),
-                e.packing_fraction_change
-                    .unwrap_or(de.packing_fraction_change),
-            )?,
-            window: positive(&key("end.window"), e.window.unwrap_or(de.window))?,
+            kinetic_energy: e.kinetic_energy.unwrap_or(de.kinetic_energy),
+            packing_fraction_change: e
+                .packing_fraction_change
+                .unwrap_or(de.packing_fraction_change),
+            window: e.window.unwrap_or(de.window),
             vertical_strain,
             max_steps: max_steps as u64,
         };

@@ -1,9 +1,11 @@
 //! What a simulation is given: the packing to prepare, the method with its validated
 //! parameters, the material and the phases with their effects and end criteria. Plain
-//! values, checked by whoever builds them (`scene` validates a file into them); this
-//! module reads no file.
+//! values; [`Config::check`] holds every physical setting in them against its range
+//! in `limits`, whoever built them (a scene file, command-line overrides, a branch).
+//! This module reads no file.
 
 use crate::effect::Effects;
+use crate::limits::{self as l, OutOfRange};
 use crate::math::Real;
 use crate::shape::Family;
 use crate::solver::Method;
@@ -97,4 +99,68 @@ pub struct Phase {
     pub effects: Effects,
     /// When it ends.
     pub end: EndCriteria,
+}
+
+impl Config {
+    /// Every physical setting against its range in `limits`: the one check of a
+    /// configuration, whatever built it. The error's key is the scene file's
+    /// (`packing.n`, `method.cd.time_step`, `phase[1].effects.friction.particle`), so
+    /// that callers can name the option or key that set the value.
+    pub fn check(&self) -> Result<(), OutOfRange> {
+        if !self.family.accepts(self.eta)
+            || crate::shape::Shape::new(self.family, self.eta, 1.0).is_err()
+        {
+            return Err(OutOfRange {
+                key: "packing.eta".into(),
+                value: self.eta,
+                allowed: format!(
+                    "for family {} ({}): {}",
+                    self.family.name(),
+                    self.family.letter(),
+                    self.family.eta_range_text()
+                ),
+            });
+        }
+        l::PARTICLES.check_as("packing.n", self.n as Real)?;
+        l::RMIN.check_as("packing.rmin", self.rmin)?;
+        l::PRESSURE.check_as("material.pressure", self.pressure)?;
+        l::DENSITY.check_as("material.density", self.density)?;
+        match &self.method {
+            Method::Cd(p) => p.check().map_err(|e| e.within("method.cd"))?,
+            Method::Md(p) => p.check().map_err(|e| e.within("method.md"))?,
+        }
+        for (i, p) in self.phases.iter().enumerate() {
+            p.check().map_err(|e| e.within(&format!("phase[{i}]")))?;
+        }
+        Ok(())
+    }
+}
+
+impl Phase {
+    /// The phase's settings against their ranges; keys relative to the phase's table.
+    pub fn check(&self) -> Result<(), OutOfRange> {
+        if let PhaseKind::Shear { inertial_number } = self.kind {
+            l::INERTIAL_NUMBER.check(inertial_number)?;
+        }
+        let e = &self.effects;
+        if let Some(f) = e.friction {
+            l::FRICTION.check_as("effects.friction.particle", f.particle)?;
+            l::FRICTION.check_as("effects.friction.wall", f.wall)?;
+        }
+        if let Some(g) = e.gravity {
+            l::GRAVITY.check_as("effects.gravity", g.acceleration.x)?;
+            l::GRAVITY.check_as("effects.gravity", g.acceleration.y)?;
+        }
+        if let Some(d) = e.damping {
+            l::DAMPING_RATE.check_as("effects.damping.rate", d.rate)?;
+        }
+        let end = &self.end;
+        l::END_KINETIC_ENERGY.check_as("end.kinetic_energy", end.kinetic_energy)?;
+        l::END_PACKING_FRACTION_CHANGE
+            .check_as("end.packing_fraction_change", end.packing_fraction_change)?;
+        l::END_WINDOW.check_as("end.window", end.window)?;
+        l::END_STRAIN.check_as("end.vertical_strain", end.vertical_strain)?;
+        l::END_MAX_STEPS.check_as("end.max_steps", end.max_steps as Real)?;
+        Ok(())
+    }
 }

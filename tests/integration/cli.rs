@@ -38,7 +38,7 @@ fn bad_input_exits_2_with_one_clear_message() {
     // run and report ρ_iso = 1.49 with exit 0), whichever way it is given.
     assert_input_error(
         &["run", "demo", "-n", "50", "--dt", "1", "--max-steps", "5"],
-        &["--dt 1", "(0, 2e-2] t0"],
+        &["--dt 1", "(0, 0.02] t0"],
     );
     assert_input_error(
         &["snapshot", "demo", "--dt", "0.05", "--png", "x.png"],
@@ -59,7 +59,7 @@ fn bad_input_exits_2_with_one_clear_message() {
         &["abc", "--eta", "0.3", "eta0"],
     );
     // No particles: the value and the allowed counts.
-    assert_input_error(&["pack", "-n", "0"], &["'0'", "1 to 10000000"]);
+    assert_input_error(&["pack", "-n", "0"], &["'0'", "1 to 200000"]);
     // Unknown family: the value and the allowed families.
     assert_input_error(
         &["shape", "E"],
@@ -74,7 +74,7 @@ fn bad_input_exits_2_with_one_clear_message() {
     assert_input_error(&["shape", "B", "--eta", "1"], &["rounded-rectangle", "< 1"]);
     assert_input_error(&["shape", "A", "--eta", "NaN"], &["NaN"]);
     assert_input_error(&["pack", "--rmin", "-1"], &["-1", "positive"]);
-    assert_input_error(&["pack", "-n", "ten"], &["ten", "1 to 10000000"]);
+    assert_input_error(&["pack", "-n", "ten"], &["ten", "1 to 200000"]);
     assert_input_error(&["shape", "A", "--radius", "-1"], &["-1", "positive"]);
     assert_input_error(&["pack", "--seed", "-3"], &["-3", "--seed"]);
 }

@@ -503,7 +503,7 @@ fn every_validation_branch_names_the_file_and_the_key() {
     )
     .unwrap_err()
     .to_string();
-    assert!(e.contains("-1") && e.contains("positive"), "{e}");
+    assert!(e.contains("-1") && e.contains("[1e-6, 1e6]"), "{e}");
 }
 
 #[test]
@@ -600,7 +600,7 @@ fn grains_run_with_a_bad_scene_file_exits_2_with_one_message() {
             &damp,
             "phase[0].effects.damping.rate",
             "0",
-            "a positive number",
+            "(0, 1000] 1 / t0",
         ],
     );
     let effect = write(
@@ -1157,4 +1157,17 @@ fn cd_and_md_give_the_same_strength_for_trimers() {
         );
         assert!(z < iso.0 && zc < iso.1, "{name}");
     }
+}
+
+/// The scene reference lists every allowed range exactly as the program checks it
+/// (fails when a range changes and the page does not).
+#[test]
+fn the_scene_reference_lists_every_range_the_program_checks() {
+    let page = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/reference.md"))
+        .expect("docs/reference.md");
+    let table = grains::limits::reference_table();
+    assert!(
+        page.contains(&table),
+        "docs/reference.md lacks the current table of ranges; it should hold:\n{table}"
+    );
 }

@@ -92,18 +92,10 @@ impl Default for CdParams {
 
 /// A CD parameter outside its range: its key (as in a scene's `[method.cd]`), its
 /// value and what is allowed.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Invalid {
-    /// The parameter's key in `[method.cd]`.
-    pub key: &'static str,
-    /// Its value.
-    pub value: Real,
-    /// What is allowed, with the unit and the reason for the bound.
-    pub allowed: String,
-}
+pub type Invalid = crate::limits::OutOfRange;
 
 /// Most sweeps per step allowed (the accuracy study's references use up to 1e5).
-pub const MAX_ITERATIONS: u32 = 10_000_000;
+pub const MAX_ITERATIONS: u32 = crate::limits::CD_MAX_ITERATIONS.max as u32;
 
 impl CdParams {
     /// Every parameter against its range, the one place the ranges are written (scene
@@ -112,69 +104,16 @@ impl CdParams {
     /// speed scale (≈ 1 ⟨d⟩ per t0) must not cross the alert distance in one step, or
     /// contacts are missed.
     pub fn check(&self) -> Result<(), Invalid> {
-        let within = |key: &'static str, value: Real, ok: bool, allowed: String| {
-            if ok && value.is_finite() {
-                Ok(())
-            } else {
-                Err(Invalid {
-                    key,
-                    value,
-                    allowed,
-                })
-            }
-        };
-        within(
-            "alert",
-            self.alert,
-            self.alert > 0.0 && self.alert <= 1.0,
-            "a length in (0, 1] ⟨d⟩".into(),
-        )?;
-        within(
-            "time_step",
-            self.dt,
-            self.dt > 0.0 && self.dt <= self.alert,
-            format!(
-                "a time in (0, {:e}] t0 (the alert distance per t0: a longer step lets grains cross it unseen)",
-                self.alert
-            ),
-        )?;
-        within(
-            "tolerance",
-            self.tolerance,
-            self.tolerance > 0.0 && self.tolerance < 1.0,
-            "a number in (0, 1)".into(),
-        )?;
-        within(
-            "max_iterations",
-            self.max_iterations as Real,
-            (1..=MAX_ITERATIONS).contains(&self.max_iterations),
-            format!("a whole number from 1 to {MAX_ITERATIONS}"),
-        )?;
-        within(
-            "theta",
-            self.theta,
-            (0.5..=1.0).contains(&self.theta),
-            "a number in [0.5, 1] (0.5 the benchmark's)".into(),
-        )?;
-        within(
-            "overlap_correction",
-            self.overlap_correction,
-            (0.0..=1.0).contains(&self.overlap_correction),
-            "a fraction in [0, 1]".into(),
-        )?;
-        within(
-            "overlap_slop",
-            self.overlap_slop,
-            (0.0..=1e-2).contains(&self.overlap_slop),
-            "a length in [0, 1e-2] ⟨d⟩".into(),
-        )?;
+        use crate::limits as l;
+        l::CD_ALERT.check(self.alert)?;
+        l::CD_TIME_STEP.up_to(self.alert).check(self.dt)?;
+        l::CD_TOLERANCE.check(self.tolerance)?;
+        l::CD_MAX_ITERATIONS.check(self.max_iterations as Real)?;
+        l::CD_THETA.check(self.theta)?;
+        l::CD_OVERLAP_CORRECTION.check(self.overlap_correction)?;
+        l::CD_OVERLAP_SLOP.check(self.overlap_slop)?;
         if let Some(b) = self.overlap_budget {
-            within(
-                "overlap_budget",
-                b,
-                b > 0.0 && b <= 1e-2,
-                "a length in (0, 1e-2] ⟨d⟩ (the tests hold overlaps below 1e-3)".into(),
-            )?;
+            l::CD_OVERLAP_BUDGET.check(b)?;
         }
         Ok(())
     }

@@ -68,10 +68,14 @@ pub enum MdError {
         /// The allowed range.
         range: &'static str,
     },
+    /// A parameter outside its range (`limits`).
+    #[error(transparent)]
+    Invalid(Box<crate::limits::OutOfRange>),
     /// The requested time step exceeds the explicit scheme's stability limit.
     #[error(
-        "MD time step {dt:e} exceeds the stability limit {limit:e} \
-         (= {fraction:.4} of the contact time T_c = {contact_time:e}); use at most {limit:e}"
+        "MD time step of {:.3} contact times exceeds the explicit scheme's stability limit of {fraction:.3} (contact time T_c = {contact_time:.3e} t0): give a time step fraction of at most {}",
+        .dt / .contact_time,
+        (.fraction * 1e3).floor() / 1e3
     )]
     TimeStepTooLarge {
         /// Requested step (time).
@@ -218,30 +222,7 @@ impl MdSolver {
         let p = params;
         let p0 = self.p0;
         check("p0", p0, p0 > 0.0, "> 0 (force / length)")?;
-        check(
-            "stiffness_ratio",
-            p.stiffness_ratio,
-            p.stiffness_ratio >= 1.0,
-            ">= 1 (kn / p0; the benchmark asks >= 1e3)",
-        )?;
-        check(
-            "damping_ratio",
-            p.damping_ratio,
-            p.damping_ratio >= 0.0,
-            ">= 0 (fraction of critical damping)",
-        )?;
-        check(
-            "tangential_ratio",
-            p.tangential_ratio,
-            p.tangential_ratio > 0.0,
-            "> 0 (kt / kn)",
-        )?;
-        check(
-            "skin_ratio",
-            p.skin_ratio,
-            p.skin_ratio > 0.0,
-            "> 0 (skin / <d>)",
-        )?;
+        p.check().map_err(|e| MdError::Invalid(Box::new(e)))?;
         let kn = p.stiffness_ratio * p0;
         let kt = p.tangential_ratio * kn;
         let contact_time = contact_time(self.m_min, kn);
@@ -249,7 +230,6 @@ impl MdSolver {
         let z = p.damping_ratio;
         let stability_limit = 2.0 * ((1.0 + z * z).sqrt() - z) / omega;
         let f = p.time_step_fraction;
-        check("time_step fraction", f, f > 0.0, "> 0 (dt / T_c)")?;
         let dt = f * contact_time;
         if dt > stability_limit {
             return Err(MdError::TimeStepTooLarge {
@@ -475,12 +455,9 @@ mod tests {
             stiffness_ratio: Real::NAN,
             ..MdParams::default()
         };
-        assert!(matches!(
-            MdSolver::new(bad, &w, 1.0),
-            Err(MdError::OutOfRange {
-                name: "stiffness_ratio",
-                ..
-            })
-        ));
+        match MdSolver::new(bad, &w, 1.0) {
+            Err(MdError::Invalid(e)) => assert_eq!(e.key, "stiffness"),
+            other => panic!("{other:?}"),
+        }
     }
 }

@@ -77,3 +77,17 @@ impl Default for MdParams {
         }
     }
 }
+
+impl MdParams {
+    /// Every parameter against its range in `limits` (the stability limit, which needs
+    /// the masses, is the solver's); the key is the parameter's in `[method.md]`.
+    pub fn check(&self) -> Result<(), crate::limits::OutOfRange> {
+        use crate::limits as l;
+        l::MD_STIFFNESS.check(self.stiffness_ratio)?;
+        l::MD_DAMPING.check(self.damping_ratio)?;
+        l::MD_TANGENTIAL_RATIO.check(self.tangential_ratio)?;
+        l::MD_TIME_STEP_FRACTION.check(self.time_step_fraction)?;
+        l::MD_SKIN.check(self.skin_ratio)?;
+        Ok(())
+    }
+}
