@@ -33,7 +33,7 @@ pub struct AccuracyArgs {
     #[arg(long, value_delimiter = ',', value_parser = shape_arg)]
     pub shapes: Vec<ShapeSpec>,
     /// Seeds, comma-separated: one packing each, shared by every setting
-    #[arg(long, value_delimiter = ',', default_value = "1,2,3")]
+    #[arg(long, value_delimiter = ',', default_value = "1,2,3", value_parser = super::seed_arg)]
     pub seeds: Vec<u64>,
     /// Ladders, comma-separated: cd-tolerance, cd-dt, cd-cap, md-stiffness, md-dt
     /// (default: all)

@@ -11,6 +11,7 @@ use clap::{Parser, Subcommand};
 
 pub mod accuracy;
 pub mod explore;
+pub mod output;
 pub mod pack;
 pub mod progress;
 pub mod replay;
@@ -27,6 +28,22 @@ pub struct Cli {
     /// What to do; with none, the explorer opens on the default scene.
     #[command(subcommand)]
     pub command: Option<Command>,
+    /// Worker threads of the simulation (default: one per core). Results are the same
+    /// bits whatever the count; sessions record it.
+    #[arg(long, global = true, value_name = "K", value_parser = threads_arg)]
+    pub threads: Option<usize>,
+}
+
+/// clap value parser for a thread count (`limits::THREADS`).
+pub fn threads_arg(s: &str) -> Result<usize, String> {
+    let l = crate::limits::THREADS;
+    match s.trim().parse::<usize>() {
+        Ok(k) if l.check(k as f64).is_ok() => Ok(k),
+        _ => Err(format!(
+            "'{s}' is not allowed: a whole number of threads from 1 to {} ({})",
+            l.max, l.why
+        )),
+    }
 }
 
 /// The subcommands.
@@ -258,6 +275,15 @@ impl CliError {
 
 /// Runs a parsed command line.
 pub fn run(cli: Cli) -> Result<(), CliError> {
+    if let Some(k) = cli.threads {
+        // Built before any work, so every later use of the global pool gets it (a
+        // replay that matches its recording's count then keeps this one: the bits do
+        // not depend on it).
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(k)
+            .build_global()
+            .map_err(|e| CliError::Usage(format!("--threads {k}: {e}")))?;
+    }
     match cli
         .command
         .unwrap_or_else(|| Command::Explore(Default::default()))
@@ -293,6 +319,16 @@ pub fn count_arg(s: &str) -> Result<usize, String> {
             crate::limits::PARTICLES.why
         )),
     }
+}
+
+/// clap value parser for a seed: a whole number ≥ 0.
+pub fn seed_arg(s: &str) -> Result<u64, String> {
+    s.trim().parse::<u64>().map_err(|_| {
+        format!(
+            "'{s}' is not a seed: give a whole number from 0 to {}",
+            u64::MAX
+        )
+    })
 }
 
 /// A range error of an option, as bad input naming the option.

@@ -28,7 +28,7 @@ pub struct PackArgs {
     #[arg(short = 'n', long = "particles", value_parser = count_arg, default_value = "1000")]
     pub n: usize,
     /// Seed of the radii and the orientations.
-    #[arg(long, default_value_t = 1, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 1, allow_hyphen_values = true, value_parser = super::seed_arg)]
     pub seed: u64,
     /// Smallest radius Rmin (length; Rmax = 3 Rmin). Default: 1/(3 ln 3), so that the
     /// mean diameter is 1.
@@ -55,6 +55,10 @@ pub struct PackArgs {
     /// Print JSON instead of text.
     #[arg(long)]
     pub json: bool,
+    /// Overwrite output files that already exist (without it they are refused before
+    /// any work starts).
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// The colour modes that mean something for a deposit without forces.
@@ -111,6 +115,9 @@ pub fn run(a: PackArgs) -> Result<(), CliError> {
     crate::limits::RMIN
         .check(rmin)
         .map_err(|e| super::out_of_range("--rmin", e))?;
+    if let Some(p) = &a.png {
+        super::output::file("--png", p, a.force)?;
+    }
     let t0 = Instant::now();
     let radii = sample_radii(a.n, rmin, a.seed)?;
     let reference = deposit(&radii, default_width(&radii))?;

@@ -115,6 +115,10 @@ pub struct ReplayArgs {
     /// Write the recorded frame's particles and contacts as legacy VTK for ParaView.
     #[arg(long, value_name = "FILE")]
     pub vtk: Option<PathBuf>,
+    /// Overwrite output files that already exist (without it they are refused before
+    /// any work starts).
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// True when the arguments ask for the player: `--view`, or no other action.
@@ -158,6 +162,11 @@ pub fn run(a: ReplayArgs) -> Result<(), CliError> {
     }
     if a.verify {
         return verify(&reader, a.json);
+    }
+    for (option, path) in [("--gif", &a.gif), ("--png", &a.png), ("--vtk", &a.vtk)] {
+        if let Some(p) = path {
+            super::output::file(option, p, a.force)?;
+        }
     }
     if let (Some(k), Some(new_dir)) = (a.resume_frame, &a.branch) {
         branch(&reader, k, new_dir, &a)?;
@@ -247,15 +256,7 @@ fn fresh(reader: &SessionReader) -> Result<Simulation, CliError> {
 }
 
 fn action_text(a: &Action) -> String {
-    match a {
-        Action::SetEta(e) => format!("η → {e}"),
-        Action::SetFamily(f) => format!("family → {}", f.name()),
-        Action::Compact => "compaction".into(),
-        Action::Shear => "shear".into(),
-        Action::StartPhase(p) => format!("phase {}", p.kind.name()),
-        Action::SetMethod(k) => format!("method → {}", k.name()),
-        Action::SetKnob(k, v) => format!("{} → {v:e}", k.name()),
-    }
+    a.to_string()
 }
 
 fn summary(reader: &SessionReader, json: bool) {

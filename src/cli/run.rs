@@ -51,6 +51,10 @@ pub struct RunArgs {
     /// With --record: a frame (the full state) every K steps.
     #[arg(long, value_name = "K", default_value_t = 500, requires = "record", value_parser = clap::value_parser!(u64).range(1..))]
     pub frame_every: u64,
+    /// Overwrite output files that already exist (without it they are refused before
+    /// any work starts).
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// The built-in scene `grains run` and `grains snapshot` use when none is named.
@@ -66,6 +70,9 @@ pub fn scene_with_overrides(a: &RunArgs) -> Result<Scene, CliError> {
 /// Runs `grains run`.
 pub fn run(a: RunArgs) -> Result<(), CliError> {
     let scene = scene_with_overrides(&a)?;
+    if let Some(dir) = &a.out {
+        super::output::folder("--out", dir, &["metrics.csv", "curves.png"], a.force)?;
+    }
     let opts = CaseOptions {
         out: a.out.as_deref(),
         sample_every: a.sample_every,

@@ -41,7 +41,7 @@ pub struct SceneArgs {
     #[arg(short = 'n', long = "particles", value_parser = count_arg)]
     pub n: Option<usize>,
     /// Seed instead of the scene's.
-    #[arg(long)]
+    #[arg(long, value_parser = super::seed_arg, allow_hyphen_values = true)]
     pub seed: Option<u64>,
     /// Method instead of the scene's: cd or md (with that method's default settings
     /// unless the scene already uses it).

@@ -60,6 +60,10 @@ pub struct SnapshotArgs {
     /// Also write the particle outlines as VTK polygons to this file.
     #[arg(long)]
     pub vtk_outlines: Option<PathBuf>,
+    /// Overwrite output files that already exist (without it they are refused before
+    /// any work starts).
+    #[arg(long)]
+    pub force: bool,
 }
 
 fn mode_arg(s: &str) -> Result<ColourMode, String> {
@@ -180,6 +184,13 @@ pub fn run(a: SnapshotArgs) -> Result<(), CliError> {
     };
     let mut scene = a.scene.scene(DEFAULT_SCENE)?;
     cap_phases(&mut scene, a.strain, a.max_steps)?;
+    super::output::file("--png", &a.png, a.force)?;
+    if let Some(p) = &a.vtk {
+        super::output::file("--vtk", p, a.force)?;
+    }
+    if let Some(p) = &a.vtk_outlines {
+        super::output::file("--vtk-outlines", p, a.force)?;
+    }
     let options = RenderOptions {
         width_px: a.width_px,
         mode: a.mode,

@@ -31,7 +31,7 @@ pub struct SweepArgs {
     pub n: Option<usize>,
     /// Seeds, comma-separated: each seed is one reference disk packing shared by every
     /// family and η
-    #[arg(long, value_delimiter = ',', default_value = "1")]
+    #[arg(long, value_delimiter = ',', default_value = "1", value_parser = super::seed_arg)]
     pub seeds: Vec<u64>,
     /// Method of every case: cd or md (default: the scene's)
     #[arg(long, value_parser = method_arg)]

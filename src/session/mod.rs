@@ -166,6 +166,14 @@ pub enum SessionError {
         /// The simulation's step.
         current: u64,
     },
+    /// A branch's change was refused (nothing was written).
+    #[error("the branch's change {change} was refused: {reason} (no branch folder was made)")]
+    BadChange {
+        /// The change, as logged.
+        change: String,
+        /// The simulation's message.
+        reason: String,
+    },
     /// The simulation refused a logged action during a replay.
     #[error(
         "session log '{file}': action at step {step} (byte {offset}) failed on replay: {reason}"

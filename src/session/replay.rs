@@ -2,7 +2,7 @@
 //! implements [`Replayable`]; each is a [`walk`] over the log's entries.
 
 use super::reader::FrameInfo;
-use super::walk::{Visit, apply, walk};
+use super::walk::{Visit, walk};
 use super::{
     LogWarning, Manifest, Parent, Platform, Recorder, SessionError, SessionReader, state_hash,
 };
@@ -205,15 +205,28 @@ pub fn branch<S: Replayable>(
         state_hash: frame.state_hash,
         changes: changes.to_vec(),
     });
-    let mut rec = Recorder::create(new_dir, &manifest)?;
-    // The parent's actions before the frame: applied to `sim` and copied to the log.
+    // The parent's actions before the frame: applied to `sim`, kept for the log.
+    let mut before_actions = Vec::new();
     let before = 0..reader.frame_position(frame_index);
     walk(reader, sim, before, false, |_, v| {
         if let Visit::Action { step, action } = v {
-            rec.record_action(step, action)?;
+            before_actions.push((step, *action));
         }
         Ok::<_, SessionError>(ControlFlow::Continue(()))
     })?;
+    // The changes are tried before the folder exists: a refused one leaves nothing
+    // behind, and its error names the change, not the parent's log.
+    sim.restore(frame.world.clone(), frame.contacts.clone(), frame.phase);
+    for c in changes {
+        sim.apply(c).map_err(|reason| SessionError::BadChange {
+            change: c.to_string(),
+            reason,
+        })?;
+    }
+    let mut rec = Recorder::create(new_dir, &manifest)?;
+    for (step, action) in &before_actions {
+        rec.record_action(*step, action)?;
+    }
     rec.record_frame(
         frame.step,
         &frame.world,
@@ -222,10 +235,6 @@ pub fn branch<S: Replayable>(
     )?;
     for c in changes {
         rec.record_action(frame.step, c)?;
-    }
-    sim.restore(frame.world, frame.contacts, frame.phase);
-    for c in changes {
-        apply(reader, sim, frame.step, c, 0)?;
     }
     Ok(rec)
 }

@@ -61,6 +61,21 @@ pub enum Action {
     StartPhase(Phase),
 }
 
+impl std::fmt::Display for Action {
+    /// The action as people read it: `η → 0.4`, `method → md`, `time step → 5e-3`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Action::SetEta(e) => write!(f, "η → {e}"),
+            Action::SetFamily(fam) => write!(f, "family → {}", fam.name()),
+            Action::Compact => write!(f, "compaction"),
+            Action::Shear => write!(f, "shear"),
+            Action::StartPhase(p) => write!(f, "phase {}", p.kind.name()),
+            Action::SetMethod(k) => write!(f, "method → {}", k.name()),
+            Action::SetKnob(k, v) => write!(f, "{} → {}", k.name(), crate::limits::number(*v)),
+        }
+    }
+}
+
 /// CD or MD.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum MethodKind {

@@ -1,5 +1,6 @@
 mod accuracy;
 mod app;
+mod bad_input;
 mod cd;
 mod cli;
 mod common;

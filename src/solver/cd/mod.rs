@@ -433,8 +433,13 @@ impl Integrator for CdSolver {
                     tolerance: value,
                     ..self.params
                 };
-                p.check()
-                    .map_err(|e| format!("CD tolerance {value:e} is not allowed: {}", e.allowed))?;
+                p.check().map_err(|e| {
+                    format!(
+                        "CD tolerance {} is not allowed: {}",
+                        crate::limits::number(value),
+                        e.allowed
+                    )
+                })?;
                 self.params = p;
                 Ok(())
             }
@@ -443,8 +448,13 @@ impl Integrator for CdSolver {
                     dt: value,
                     ..self.params
                 };
-                p.check()
-                    .map_err(|e| format!("CD time step {value:e} is not allowed: {}", e.allowed))?;
+                p.check().map_err(|e| {
+                    format!(
+                        "CD time step {} is not allowed: {}",
+                        crate::limits::number(value),
+                        e.allowed
+                    )
+                })?;
                 self.set_time_step(value);
                 Ok(())
             }
