@@ -2,7 +2,7 @@
 //!
 //! The library behind the `grains` program. Layers, each importing only those before
 //! it: [`math`] ← [`shape`] ← [`packing`]; [`shape`] ← [`world`] ← [`contact`] ← [`law`] ←
-//! [`effect`] ← [`solver`]; [`shape`] ← [`draw`] ← [`render`]; [`sim`], [`render`] ←
+//! [`effect`] ← [`solver`]; [`math`] ← [`limits`] ← [`solver`] (the ranges of every setting); [`shape`] ← [`draw`] ← [`render`]; [`sim`], [`render`] ←
 //! [`app`] (the explorer's model, no terminal types) ← [`ui`] (ratatui); [`cli`] on top.
 
 #![warn(missing_docs)]

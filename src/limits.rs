@@ -276,6 +276,15 @@ pub const END_STRAIN: Limit = Limit {
     )
 };
 
+/// A phase's cap on its duration.
+pub const END_MAX_TIME: Limit = above(
+    "max_time",
+    0.0,
+    1e8,
+    "t0",
+    "a biaxial test to ε = 0.3 at I = 1e-3 lasts 300 t0; the bound is far beyond any run",
+);
+
 /// A phase's cap on its steps.
 pub const END_MAX_STEPS: Limit = closed(
     "max_steps",
@@ -411,7 +420,7 @@ pub const MD_SKIN: Limit = above(
 );
 
 /// Every limit, in the order of the scene reference.
-pub const ALL: [&Limit; 28] = [
+pub const ALL: [&Limit; 29] = [
     &PARTICLES,
     &RMIN,
     &RADIUS,
@@ -425,6 +434,7 @@ pub const ALL: [&Limit; 28] = [
     &END_PACKING_FRACTION_CHANGE,
     &END_WINDOW,
     &END_STRAIN,
+    &END_MAX_TIME,
     &END_MAX_STEPS,
     &CD_ALERT,
     &CD_TIME_STEP,
@@ -452,7 +462,7 @@ pub const THREADS: Limit = closed(
 );
 
 /// Where each limit's setting is given: scene key(s) and command-line option(s).
-const SET_BY: [(&str, &str); 28] = [
+const SET_BY: [(&str, &str); 29] = [
     ("n", "`packing.n`, `-n`"),
     ("rmin", "`packing.rmin`, `pack --rmin`"),
     ("radius", "`shape --radius`"),
@@ -475,6 +485,7 @@ const SET_BY: [(&str, &str); 28] = [
     ),
     ("window", "`phase.end.window`"),
     ("vertical_strain", "`phase.end.vertical_strain`, `--strain`"),
+    ("max_time", "`phase.end.max_time`, `--max-time`"),
     ("max_steps", "`phase.end.max_steps`, `--max-steps`"),
     (
         "alert",

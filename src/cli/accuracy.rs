@@ -119,7 +119,7 @@ fn plan(a: &AccuracyArgs) -> Result<AccuracyPlan, CliError> {
             base.name
         )));
     }
-    cap_phases(&mut base, a.strain, None)?;
+    cap_phases(&mut base, a.strain, None, None)?;
     if let Some(n) = a.n {
         base.n = n;
     }

@@ -22,7 +22,7 @@ use std::path::PathBuf;
 pub const DEFAULT_SCENE: &str = "demo";
 
 /// Arguments of `grains explore`.
-#[derive(Debug, Default, Args)]
+#[derive(Debug, Args)]
 pub struct ExploreArgs {
     /// The scene and its overrides.
     #[command(flatten)]
@@ -131,6 +131,7 @@ pub fn run_in_terminal(
     start: &[Command],
 ) -> Result<(), CliError> {
     require_terminal()?;
+    ui::signals::catch_quit_signals();
     let mut terminal = ratatui::try_init().map_err(CliError::Terminal)?;
     // After ratatui's hook: a panic in the simulation is reported by the UI, which
     // then restores the terminal itself.

@@ -23,11 +23,16 @@ pub mod sweep;
 
 /// grains: particle shape and the packing and strength of 2D granular media.
 #[derive(Debug, Parser)]
-#[command(name = "grains", version, about, long_about = None)]
+#[command(name = "grains", version, about, long_about = None, args_conflicts_with_subcommands = true)]
 pub struct Cli {
-    /// What to do; with none, the explorer opens on the default scene.
+    /// What to do; with none, the explorer opens on the default scene, with the
+    /// explorer's options (`grains --family C --eta 0.3` is `grains explore --family C
+    /// --eta 0.3`).
     #[command(subcommand)]
     pub command: Option<Command>,
+    /// The explorer's options, for `grains` without a subcommand.
+    #[command(flatten)]
+    pub explore: explore::ExploreArgs,
     /// Worker threads of the simulation (default: one per core). Results are the same
     /// bits whatever the count; sessions record it.
     #[arg(long, global = true, value_name = "K", value_parser = threads_arg)]
@@ -206,7 +211,7 @@ pub enum CliError {
     Capped(Vec<String>),
     /// A run finished, but some phase stopped at its step cap before its end criterion
     /// (exit 3): its summary is printed and says so.
-    #[error("phase(s) {} stopped at the step cap before the end criterion: the results are those of an unfinished phase (raise max_steps in [phase.end], or --max-steps)", .0.join(", "))]
+    #[error("phase(s) {} stopped at the step cap before the end criterion: the results are those of an unfinished phase (raise max_time or max_steps in [phase.end], or --max-time, --max-steps)", .0.join(", "))]
     RunCapped(Vec<String>),
 }
 
@@ -284,10 +289,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             .build_global()
             .map_err(|e| CliError::Usage(format!("--threads {k}: {e}")))?;
     }
-    match cli
-        .command
-        .unwrap_or_else(|| Command::Explore(Default::default()))
-    {
+    match cli.command.unwrap_or(Command::Explore(cli.explore)) {
         Command::Shape(a) => shape::run(a),
         Command::Pack(a) => pack::run(a),
         Command::Explore(a) => explore::run(a),

@@ -153,14 +153,40 @@ pub fn run(a: ReplayArgs) -> Result<(), CliError> {
             w.problem,
             LogProblem::TornHeader { .. } | LogProblem::TornPayload { .. }
         ) {
-            if !a.verify && a.branch.is_none() && a.gif.is_none() {
-                summary(&reader, a.json);
+            // A picture or a GIF uses the frames before the damage, as the player
+            // does, and says so; a summary shows what is readable and then refuses; a
+            // verification or a branch refuses.
+            let pictures = a.gif.is_some() || a.png.is_some() || a.vtk.is_some();
+            if pictures && !a.verify && a.branch.is_none() {
+                eprintln!("warning: {}", CliError::Corrupt(w.clone()));
+            } else {
+                if !a.verify && a.branch.is_none() && a.gif.is_none() {
+                    summary(&reader, a.json);
+                }
+                return Err(CliError::Corrupt(w.clone()));
             }
-            return Err(CliError::Corrupt(w.clone()));
+        } else {
+            eprintln!("{w}");
         }
-        eprintln!("{w}");
+    }
+    // --frame names a frame of this session, whatever else is asked.
+    if let Some(k) = a.frame {
+        let frames = reader.frames().len();
+        if k >= frames {
+            return Err(CliError::Usage(format!(
+                "--frame {k} is not in the session: it has {}",
+                if frames == 0 {
+                    "no frame".to_string()
+                } else {
+                    format!("frames 0 to {}", frames - 1)
+                }
+            )));
+        }
     }
     if a.verify {
+        if let Some(w) = gauges_warning(&reader) {
+            eprintln!("warning: {w}");
+        }
         return verify(&reader, a.json);
     }
     for (option, path) in [("--gif", &a.gif), ("--png", &a.png), ("--vtk", &a.vtk)] {
@@ -255,11 +281,26 @@ fn fresh(reader: &SessionReader) -> Result<Simulation, CliError> {
     })
 }
 
+/// What is wrong with the session's `gauges.csv`, if anything: missing, another
+/// format, or a damaged row (the rows before it are read). The frames do not depend on
+/// it, so this is a warning, not a refusal.
+fn gauges_warning(reader: &SessionReader) -> Option<String> {
+    match session::read_gauges(reader.dir()) {
+        Ok(t) => t.warning,
+        Err(e) => Some(format!(
+            "{e}: the gauge history (the curves of the summary, the player and the GIF) is missing; the frames are not affected"
+        )),
+    }
+}
+
 fn action_text(a: &Action) -> String {
     a.to_string()
 }
 
 fn summary(reader: &SessionReader, json: bool) {
+    if let Some(w) = gauges_warning(reader) {
+        eprintln!("warning: {w}");
+    }
     let m = reader.manifest();
     let s = &m.scene;
     let frames = reader.frames();

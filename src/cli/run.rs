@@ -33,6 +33,11 @@ pub struct RunArgs {
     /// creep at constant ρ for a long time; the summary lists the phases that were cut.
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     pub max_steps: Option<u64>,
+    /// Stop each phase after this long (t0) even if its end criterion is not met
+    /// (default: the scene's cap); the same duration for CD and MD, whatever the time
+    /// step. The summary lists the phases that were cut (exit code 3).
+    #[arg(long, value_name = "T", value_parser = positive_arg)]
+    pub max_time: Option<f64>,
     /// Directory for `metrics.csv` and `curves.png`, the plot of the gauges against
     /// strain (created if missing).
     #[arg(long)]
@@ -63,7 +68,7 @@ pub const DEFAULT_SCENE: &str = "biaxial";
 /// Applies the command-line overrides to a scene, re-validating what they touch.
 pub fn scene_with_overrides(a: &RunArgs) -> Result<Scene, CliError> {
     let mut scene = a.scene.scene(DEFAULT_SCENE)?;
-    cap_phases(&mut scene, a.strain, a.max_steps)?;
+    cap_phases(&mut scene, a.strain, a.max_steps, a.max_time)?;
     Ok(scene)
 }
 

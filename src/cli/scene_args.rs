@@ -223,11 +223,13 @@ impl SceneArgs {
 }
 
 /// Caps every phase of `scene`: the shear's final vertical strain (`strain`, in
-/// (0, 0.9)) and each phase's step count (`max_steps`, ≥ 1), where given.
+/// (0, 0.9)), each phase's step count (`max_steps`, ≥ 1) and duration (`max_time`, in
+/// t0), where given.
 pub fn cap_phases(
     scene: &mut Scene,
     strain: Option<f64>,
     max_steps: Option<u64>,
+    max_time: Option<f64>,
 ) -> Result<(), CliError> {
     if let Some(e) = strain {
         if e >= 0.9 {
@@ -242,6 +244,14 @@ pub fn cap_phases(
     if let Some(m) = max_steps {
         for p in &mut scene.phases {
             p.end.max_steps = m;
+        }
+    }
+    if let Some(t) = max_time {
+        crate::limits::END_MAX_TIME
+            .check(t)
+            .map_err(|e| super::out_of_range("--max-time", e))?;
+        for p in &mut scene.phases {
+            p.end.max_time = Some(t);
         }
     }
     Ok(())

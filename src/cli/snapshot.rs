@@ -45,6 +45,11 @@ pub struct SnapshotArgs {
     /// their force network needs far fewer steps (the output then says it was capped).
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     pub max_steps: Option<u64>,
+    /// Stop each phase after this long (t0) even if its end criterion is not met
+    /// (default: the scene's cap); the same duration for CD and MD, whatever the time
+    /// step. The summary lists the phases that were cut (exit code 3).
+    #[arg(long, value_name = "T", value_parser = positive_arg)]
+    pub max_time: Option<f64>,
     /// The PNG to write.
     #[arg(long)]
     pub png: PathBuf,
@@ -183,7 +188,7 @@ pub fn run(a: SnapshotArgs) -> Result<(), CliError> {
         _ => false,
     };
     let mut scene = a.scene.scene(DEFAULT_SCENE)?;
-    cap_phases(&mut scene, a.strain, a.max_steps)?;
+    cap_phases(&mut scene, a.strain, a.max_steps, a.max_time)?;
     super::output::file("--png", &a.png, a.force)?;
     if let Some(p) = &a.vtk {
         super::output::file("--vtk", p, a.force)?;

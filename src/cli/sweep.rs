@@ -186,7 +186,7 @@ fn plan(a: &SweepArgs) -> Result<SweepPlan, CliError> {
             base.name
         )));
     }
-    cap_phases(&mut base, a.strain, None)?;
+    cap_phases(&mut base, a.strain, None, None)?;
     let method = a.method.unwrap_or(match base.method {
         Method::Cd(_) => MethodKind::Cd,
         Method::Md(_) => MethodKind::Md,

@@ -195,6 +195,8 @@ pub struct EndSpec {
     pub vertical_strain: Option<Real>,
     /// Any phase: hard cap on its steps (the phase stops there and says so).
     pub max_steps: Option<i64>,
+    /// Any phase: cap on its duration, in t0 (the phase stops there and says so).
+    pub max_time: Option<Real>,
 }
 
 // ---------------------------------------------------------------- the validated scene
@@ -284,6 +286,7 @@ impl PhaseSpec {
                 window: Some(p.end.window),
                 vertical_strain: Some(p.end.vertical_strain),
                 max_steps: Some(p.end.max_steps as i64),
+                max_time: p.end.max_time,
             },
         }
     }

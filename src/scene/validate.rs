@@ -188,6 +188,7 @@ impl PhaseSpec {
             window: e.window.unwrap_or(de.window),
             vertical_strain,
             max_steps: max_steps as u64,
+            max_time: e.max_time,
         };
         Ok(Phase {
             kind,

@@ -178,9 +178,17 @@ pub struct LogWarning {
     pub problem: LogProblem,
 }
 
+/// [`read_record_in`] for a log of the current format.
+pub fn read_record<R: Read>(r: &mut R) -> Result<Option<(Record, u64)>, LogProblem> {
+    read_record_in(r, super::FORMAT_VERSION)
+}
+
 /// Reads one record at the reader's position: the record and its total length in
 /// bytes, or `Ok(None)` at a clean end of file.
-pub fn read_record<R: Read>(r: &mut R) -> Result<Option<(Record, u64)>, LogProblem> {
+pub fn read_record_in<R: Read>(
+    r: &mut R,
+    format: u32,
+) -> Result<Option<(Record, u64)>, LogProblem> {
     let mut header = [0u8; HEADER_LEN];
     let got = read_full(r, &mut header)?;
     if got == 0 {
@@ -217,7 +225,7 @@ pub fn read_record<R: Read>(r: &mut R) -> Result<Option<(Record, u64)>, LogProbl
             found,
         });
     }
-    let record = decode_payload(&payload)?;
+    let record = decode_payload_in(&payload, format)?;
     Ok(Some((record, HEADER_LEN as u64 + len as u64)))
 }
 
@@ -225,6 +233,11 @@ pub fn read_record<R: Read>(r: &mut R) -> Result<Option<(Record, u64)>, LogProbl
 /// (a frame's arrays agree in length, its contacts name existing bodies, its hash is
 /// its state's). Never panics, whatever the bytes.
 pub fn decode_payload(payload: &[u8]) -> Result<Record, LogProblem> {
+    decode_payload_in(payload, super::FORMAT_VERSION)
+}
+
+/// [`decode_payload`] for a log of session format `format` (1 or the current one).
+pub fn decode_payload_in(payload: &[u8], format: u32) -> Result<Record, LogProblem> {
     let mut raw = Vec::new();
     flate2::read::DeflateDecoder::new(payload)
         .take(MAX_DECODED + 1)
@@ -235,13 +248,25 @@ pub fn decode_payload(payload: &[u8]) -> Result<Record, LogProblem> {
             "decompresses to more than {MAX_DECODED} bytes"
         )));
     }
-    decode_raw(&raw)
+    decode_raw_in(&raw, format)
 }
 
 /// Decodes the postcard bytes of a record and checks it (see [`decode_payload`]).
 pub fn decode_raw(raw: &[u8]) -> Result<Record, LogProblem> {
-    let (record, rest): (Record, &[u8]) =
-        postcard::take_from_bytes(raw).map_err(|e| LogProblem::Decode(e.to_string()))?;
+    decode_raw_in(raw, super::FORMAT_VERSION)
+}
+
+/// [`decode_raw`] for a log of session format `format`: format 1 is read with its own
+/// layout (`legacy`) and converted.
+pub fn decode_raw_in(raw: &[u8], format: u32) -> Result<Record, LogProblem> {
+    let decode = |e: postcard::Error| LogProblem::Decode(e.to_string());
+    let (record, rest): (Record, &[u8]) = if format == 1 {
+        let (r, rest): (super::legacy::RecordV1, &[u8]) =
+            postcard::take_from_bytes(raw).map_err(decode)?;
+        (r.into(), rest)
+    } else {
+        postcard::take_from_bytes(raw).map_err(decode)?
+    };
     if !rest.is_empty() {
         return Err(LogProblem::Decode(format!(
             "{} bytes left after the record",
@@ -347,6 +372,16 @@ pub fn scan<R: Read>(mut r: R, file: &Path) -> Scan {
 pub fn scan_with<R: Read, T>(
     r: &mut R,
     file: &Path,
+    keep: impl FnMut(u64, Record) -> Option<T>,
+) -> Scan<T> {
+    scan_with_in(r, file, super::FORMAT_VERSION, keep)
+}
+
+/// [`scan_with`] for a log of session format `format`.
+pub fn scan_with_in<R: Read, T>(
+    r: &mut R,
+    file: &Path,
+    format: u32,
     mut keep: impl FnMut(u64, Record) -> Option<T>,
 ) -> Scan<T> {
     let mut out = Scan {
@@ -358,7 +393,7 @@ pub fn scan_with<R: Read, T>(
     let mut previous = 0u64;
     loop {
         let offset = out.good_len;
-        let problem = match read_record(r) {
+        let problem = match read_record_in(r, format) {
             Ok(None) => break,
             Ok(Some((rec, len))) => {
                 let step = rec.step();

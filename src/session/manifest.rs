@@ -10,7 +10,7 @@ use std::path::Path;
 
 /// The session format version this program writes and reads.
 ///
-/// # Session format (version 1)
+/// # Session format (version 2; version 1 is read too)
 ///
 /// A session is a folder, e.g. `sessions/<name>/`, holding three files.
 ///
@@ -22,7 +22,7 @@ use std::path::Path;
 ///
 /// | key | meaning |
 /// |---|---|
-/// | `format_version` | integer, the session format version: `1`. Readers refuse others. |
+/// | `format_version` | integer, the session format version: `2` (`1` before phases carried `max_time`, still read). Readers refuse others. |
 /// | `program_version` | the version of the program that recorded it, e.g. `"0.1.0"` |
 /// | `scene` | the full validated scene (family, η, N, seed, method, pressure, phases…) |
 /// | `seed` | the scene's seed (must equal `scene.seed`) |
@@ -104,7 +104,11 @@ use std::path::Path;
 /// Verification is bit-identical only for the same build, platform and worker thread
 /// count as the recording (`platform` in the manifest); `grains replay --verify` sets
 /// the thread count from the manifest and says what differs when a frame diverges.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
+
+/// The session formats this program reads: 1 (before phases carried a cap on their
+/// duration, read through `legacy`) and the current one.
+pub const READABLE_VERSIONS: [u32; 2] = [1, FORMAT_VERSION];
 
 /// Where a session was recorded: determinism is promised for the same build and the
 /// same thread count.
@@ -216,12 +220,18 @@ impl Manifest {
         };
         match object.get("format_version") {
             None => return Err(syntax("missing key `format_version`".into())),
-            Some(v) if v.as_u64() == Some(FORMAT_VERSION as u64) => {}
+            Some(v)
+                if v.as_u64()
+                    .is_some_and(|v| READABLE_VERSIONS.contains(&(v as u32))) => {}
             Some(v) if v.is_u64() || v.is_i64() => {
                 return Err(SessionError::UnsupportedVersion {
                     file: file.to_path_buf(),
                     found: v.to_string(),
-                    supported: FORMAT_VERSION,
+                    supported: READABLE_VERSIONS
+                        .iter()
+                        .map(|v| v.to_string())
+                        .collect::<Vec<_>>()
+                        .join(" or "),
                 });
             }
             Some(v) => {

@@ -15,6 +15,7 @@
 
 mod gauges;
 mod hash;
+mod legacy;
 mod live;
 pub mod log;
 mod manifest;
@@ -99,8 +100,8 @@ pub enum SessionError {
         file: PathBuf,
         /// The version found (as written).
         found: String,
-        /// The version this program reads.
-        supported: u32,
+        /// The versions this program reads (e.g. "1 or 2").
+        supported: String,
     },
     /// A manifest value outside what is allowed.
     #[error("session manifest '{file}': {key} = {value} is not allowed: {allowed}")]

@@ -4,7 +4,7 @@
 //! index — actions in full, frames by offset and hash — so a long session does not
 //! sit in memory; [`SessionReader::frame`] decodes one frame when asked.
 
-use super::log::{Record, read_record, scan_with};
+use super::log::{Record, read_record_in, scan_with_in};
 use super::{FileAction, LOG_FILE, LogWarning, Manifest, SessionError, io_err};
 use crate::contact::ContactSet;
 use crate::sim::{Action, ActivePhase};
@@ -107,7 +107,8 @@ impl SessionReader {
         };
         let mut r = BufReader::with_capacity(1 << 16, file);
         let mut frame_count = 0;
-        let scan = scan_with(&mut r, &log_path, |offset, rec| {
+        let format = manifest.format_version;
+        let scan = scan_with_in(&mut r, &log_path, format, |offset, rec| {
             Some(match rec {
                 Record::Action { step, action } => Entry::Action {
                     step,
@@ -222,7 +223,7 @@ impl SessionReader {
         f.seek(SeekFrom::Start(info.offset))
             .map_err(io_err(&self.log_path, FileAction::SeekIn))?;
         let mut r = BufReader::with_capacity(1 << 16, f);
-        match read_record(&mut r).map_err(changed)? {
+        match read_record_in(&mut r, self.manifest.format_version).map_err(changed)? {
             Some((
                 Record::Frame {
                     step,

@@ -73,9 +73,14 @@ pub struct EndCriteria {
     /// Shear: final vertical strain (default 0.3).
     pub vertical_strain: Real,
     /// Hard cap on the phase's steps (default 10 000 000, well above the ≈ 1e6 steps MD
-    /// at the default stiffness needs for the benchmark's shear; a compaction that
-    /// creeps instead of coming to rest is better cut by `grains run --max-steps`).
+    /// at the default stiffness needs for the benchmark's shear). Caps meant for the
+    /// physics are durations ([`EndCriteria::max_time`]): a step count means a different
+    /// time for each method and time step.
     pub max_steps: u64,
+    /// Cap on the phase's duration (t0), whatever the method and time step; `None`: no
+    /// cap but `max_steps`. A phase that stops at either cap says so.
+    #[serde(default)]
+    pub max_time: Option<Real>,
 }
 
 impl Default for EndCriteria {
@@ -86,6 +91,7 @@ impl Default for EndCriteria {
             window: 2.0,
             vertical_strain: 0.3,
             max_steps: 10_000_000,
+            max_time: None,
         }
     }
 }
@@ -161,6 +167,9 @@ impl Phase {
         l::END_WINDOW.check_as("end.window", end.window)?;
         l::END_STRAIN.check_as("end.vertical_strain", end.vertical_strain)?;
         l::END_MAX_STEPS.check_as("end.max_steps", end.max_steps as Real)?;
+        if let Some(t) = end.max_time {
+            l::END_MAX_TIME.check_as("end.max_time", t)?;
+        }
         Ok(())
     }
 }

@@ -61,6 +61,17 @@ pub enum Action {
     StartPhase(Phase),
 }
 
+/// A compaction whose ρ changed by less than this share of its criterion over a
+/// window, and whose stresses balance, has settled even with a kinetic-energy floor up
+/// to [`KINETIC_FLOOR_FACTOR`] times its criterion (a small chatter must not keep a run
+/// spinning at constant ρ for hours).
+pub const SETTLED_RHO_SHARE: Real = 0.1;
+/// See [`SETTLED_RHO_SHARE`].
+pub const KINETIC_FLOOR_FACTOR: Real = 10.0;
+/// Relative difference of the contacts' and the walls' mean stress below which a
+/// packing holds its load statically.
+pub const STRESS_BALANCE: Real = 1e-2;
+
 impl std::fmt::Display for Action {
     /// The action as people read it: `η → 0.4`, `method → md`, `time step → 5e-3`.
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -155,6 +166,9 @@ pub struct ActivePhase {
     pub done: bool,
     /// True if it ended by hitting the step cap rather than its criterion.
     pub capped: bool,
+    /// Time at which it started (for [`EndCriteria::max_time`]).
+    #[serde(default)]
+    pub start_time: Real,
 }
 
 /// What a viewer needs of the state at a step (a copy: the viewer never holds a
@@ -438,6 +452,7 @@ impl Simulation {
             last_check: self.world.time,
             done: false,
             capped: false,
+            start_time: self.world.time,
         });
     }
 
@@ -490,40 +505,62 @@ impl Simulation {
     }
 
     fn check_end(&mut self) {
-        let Some(ph) = self.phase.as_mut() else {
+        let Some(mut ph) = self.phase else {
             return;
         };
         if ph.done {
             return;
         }
-        if self.world.step - ph.start_step >= ph.end.max_steps {
+        let over_time = ph
+            .end
+            .max_time
+            .is_some_and(|t| self.world.time - ph.start_time >= t);
+        if over_time || self.world.step - ph.start_step >= ph.end.max_steps {
             ph.done = true;
             ph.capped = true;
-            return;
-        }
-        match ph.kind {
-            PhaseKind::Compaction => {
-                if self.world.time - ph.last_check >= ph.end.window {
-                    let rho = packing_fraction(&self.world);
-                    let n = self.world.bodies.len().max(1) as Real;
-                    let d = self.world.mean_diameter();
-                    let ek = crate::measure::kinetic_energy(&self.world)
-                        / (n * self.config.pressure * d * d);
-                    let drho = ((rho - ph.last_rho) / rho).abs();
-                    if ek < ph.end.kinetic_energy && drho < ph.end.packing_fraction_change {
+        } else {
+            match ph.kind {
+                PhaseKind::Compaction => {
+                    if self.world.time - ph.last_check >= ph.end.window {
+                        let rho = packing_fraction(&self.world);
+                        let n = self.world.bodies.len().max(1) as Real;
+                        let d = self.world.mean_diameter();
+                        let ek = crate::measure::kinetic_energy(&self.world)
+                            / (n * self.config.pressure * d * d);
+                        let drho = ((rho - ph.last_rho) / rho).abs();
+                        let e = ph.end;
+                        if ek < e.kinetic_energy && drho < e.packing_fraction_change {
+                            ph.done = true;
+                        } else if drho < SETTLED_RHO_SHARE * e.packing_fraction_change
+                            && ek < KINETIC_FLOOR_FACTOR * e.kinetic_energy
+                            && self.stresses_balanced()
+                        {
+                            // Settled with a small kinetic-energy floor left: ρ stands
+                            // still and the grains carry the walls' load.
+                            ph.done = true;
+                        }
+                        ph.last_rho = rho;
+                        ph.last_check = self.world.time;
+                    }
+                }
+                PhaseKind::Shear { .. } => {
+                    let s = strains(&self.world, ph.reference);
+                    if s.yy >= ph.end.vertical_strain {
                         ph.done = true;
                     }
-                    ph.last_rho = rho;
-                    ph.last_check = self.world.time;
-                }
-            }
-            PhaseKind::Shear { .. } => {
-                let s = strains(&self.world, ph.reference);
-                if s.yy >= ph.end.vertical_strain {
-                    ph.done = true;
                 }
             }
         }
+        self.phase = Some(ph);
+    }
+
+    /// True if the mean stress the contacts carry equals the walls' to within
+    /// [`STRESS_BALANCE`]: the packing holds its load statically.
+    fn stresses_balanced(&mut self) -> bool {
+        let g = self.gauges();
+        let walls = 0.5 * (g.wall_stress.0 + g.wall_stress.1);
+        let contacts = 0.5 * (g.principal.0 + g.principal.1);
+        walls > 0.0 && ((contacts - walls) / walls).abs() < STRESS_BALANCE
     }
 
     /// The contact forces after the last step (read-only), into a reused buffer.

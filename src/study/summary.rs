@@ -151,6 +151,8 @@ pub struct PhaseCost {
     pub phase: PhaseName,
     /// Steps of the phase.
     pub steps: u64,
+    /// Simulated duration of the phase (t0): what its `max_time` caps.
+    pub simulated_time: f64,
     /// Wall-clock seconds of its steps (with the gauges' samples and any recording).
     pub seconds: f64,
     /// `seconds / steps` in milliseconds.
@@ -182,6 +184,7 @@ pub struct PhaseTally {
     shortened: u64,
     max_overlap: f64,
     max_residual: f64,
+    simulated_time: f64,
 }
 
 impl PhaseTally {
@@ -195,6 +198,7 @@ impl PhaseTally {
             shortened: 0,
             max_overlap: 0.0,
             max_residual: 0.0,
+            simulated_time: 0.0,
         }
     }
 
@@ -205,6 +209,7 @@ impl PhaseTally {
         self.shortened += u64::from(r.dt < self.nominal_dt);
         self.max_overlap = self.max_overlap.max(r.max_overlap);
         self.max_residual = self.max_residual.max(r.residual);
+        self.simulated_time += r.dt;
     }
 
     /// The phase's cost, its time measured until now.
@@ -217,6 +222,7 @@ impl PhaseTally {
         PhaseCost {
             phase,
             steps,
+            simulated_time: self.simulated_time,
             seconds,
             ms_per_step: per_step(1e3 * seconds),
             median_iterations: self
@@ -370,9 +376,12 @@ impl Tally {
                 .phases
                 .iter()
                 .find(|p| PhaseName::of(p.kind) == *name)
-                .map_or(0, |p| p.end.max_steps);
+                .map_or(String::new(), |p| match p.end.max_time {
+                    Some(t) => format!("{t} t0 or {} steps", p.end.max_steps),
+                    None => format!("{} steps", p.end.max_steps),
+                });
             s.warnings.push(format!(
-                "phase {name} stopped at its step cap ({cap} steps) before its end criterion: its results are not those of a finished phase; raise max_steps in its [phase.end] (or --max-steps)"
+                "phase {name} stopped at its cap ({cap}) before its end criterion: its results are not those of a finished phase; raise max_time or max_steps in its [phase.end] (or --max-time, --max-steps)"
             ));
         }
     }

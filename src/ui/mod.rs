@@ -12,6 +12,7 @@
 
 pub mod keys;
 pub mod packing;
+pub mod signals;
 pub mod view;
 
 pub use view::{MIN_SIZE, view};
@@ -114,6 +115,11 @@ pub fn run<B: Backend>(
     let mut dirty = true;
     let mut next_tick = Instant::now();
     loop {
+        // A SIGTERM or SIGHUP quits as `q` does (see `signals`).
+        if signals::take_quit_signal().is_some() {
+            app::update(model, Message::Quit);
+            app::perform(model, worker, &opts.dir);
+        }
         dirty |= app::poll(model, worker);
         if dirty {
             let t = Instant::now();

@@ -1592,3 +1592,50 @@ fn the_status_line_warns_when_over_1_percent_of_the_last_seconds_steps_hit_the_c
         }
     }
 }
+
+/// Events that raise `signal` in this process after a few quiet ticks, then stay quiet
+/// (falling back to `q` after far more ticks than a quit takes, so that a loop that
+/// ignores the signal fails the test instead of hanging it).
+struct RaiseAfter {
+    signal: i32,
+    calls: u32,
+}
+
+impl Events for RaiseAfter {
+    fn next(&mut self, timeout: Duration) -> std::io::Result<Option<Event>> {
+        self.calls += 1;
+        if self.calls == 3 {
+            // SAFETY: raising a signal whose handler only stores to an atomic.
+            unsafe {
+                libc::raise(self.signal);
+            }
+        }
+        if self.calls > 300 {
+            return Ok(Some(ch('q')));
+        }
+        std::thread::sleep(timeout.min(Duration::from_millis(5)));
+        Ok(None)
+    }
+}
+
+#[test]
+fn sigterm_and_sighup_quit_the_explorer_as_q_does() {
+    ui::signals::catch_quit_signals();
+    for signal in [libc::SIGTERM, libc::SIGHUP] {
+        let mut m = demo_model();
+        let w = Worker::spawn(
+            TestEngine::new(100, Family::Trimer, 0.3),
+            WorkerSettings::default(),
+        );
+        let mut t = Terminal::new(TestBackend::new(120, 40)).unwrap();
+        let mut events = RaiseAfter { signal, calls: 0 };
+        ui::run(&mut t, &mut m, &w, &mut events, &RunOptions::default()).unwrap();
+        assert!(m.quit);
+        assert!(
+            events.calls < 10,
+            "{}: the loop quit only after {} ticks (by the fallback q)",
+            ui::signals::name(signal),
+            events.calls
+        );
+    }
+}

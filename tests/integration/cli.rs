@@ -289,7 +289,7 @@ fn a_run_with_steps_at_the_sweep_cap_says_so_in_its_summary_and_json() {
     assert!(
         warnings
             .iter()
-            .any(|w| w.contains("step cap (150 steps)") && w.contains("max_steps")),
+            .any(|w| w.contains("its cap (150 steps)") && w.contains("max_steps")),
         "{warnings:?}"
     );
     let printed = text(&printed.stdout);
@@ -327,4 +327,49 @@ fn run_max_steps_cuts_phases_and_family_alone_takes_its_usual_eta() {
     assert_eq!(s["family"], "rounded-rectangle");
     assert_eq!(s["eta"], 0.3);
     assert_input_error(&["run", "--max-steps", "0"], &["--max-steps", "0"]);
+}
+
+/// A phase's cap is a duration: `--max-time` stops CD and MD after the same simulated
+/// time, whatever their time steps (a step cap meant 400 t0 for CD but a small part of
+/// what MD needs), and the run says it was cut (exit code 3, `capped_phases`).
+#[test]
+fn max_time_caps_cd_and_md_at_the_same_simulated_time_and_says_so() {
+    for method in ["cd", "md"] {
+        let out = grains(&[
+            "run",
+            "compaction",
+            "-n",
+            "60",
+            "--method",
+            method,
+            "--max-time",
+            "3",
+            "--json",
+        ]);
+        assert_eq!(
+            out.status.code(),
+            Some(3),
+            "{method}: {}",
+            text(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(
+            v["capped_phases"],
+            serde_json::json!(["compaction"]),
+            "{method}: {v}"
+        );
+        let p = &v["phases"][0];
+        let t = p["simulated_time"].as_f64().unwrap();
+        let steps = p["steps"].as_f64().unwrap();
+        // Stopped at the first step reaching 3 t0: within one step (≤ 1e-2 t0) of it.
+        assert!(
+            (3.0..3.0 + 1.01e-2).contains(&t),
+            "{method}: {t} t0 in {steps} steps"
+        );
+        assert!(
+            v["warnings"].to_string().contains("3 t0"),
+            "{method}: the warning names the cap: {}",
+            v["warnings"]
+        );
+    }
 }

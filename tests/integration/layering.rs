@@ -13,13 +13,14 @@ use std::path::{Path, PathBuf};
 /// Each module and the modules it imports directly; what those import is allowed too.
 const LAYERS: &[(&str, &[&str])] = &[
     ("math", &[]),
+    ("limits", &["math"]),
     ("shape", &["math"]),
     ("packing", &["shape"]),
     ("world", &["shape"]),
     ("contact", &["world"]),
     ("law", &["contact"]),
     ("effect", &["law"]),
-    ("solver", &["effect"]),
+    ("solver", &["effect", "limits"]),
     ("measure", &["contact"]),
     ("sim", &["solver", "measure", "packing"]),
     ("scene", &["sim"]),

@@ -86,6 +86,7 @@ impl Replayable for Toy {
                     last_check: self.world.time,
                     done: false,
                     capped: false,
+                    start_time: self.world.time,
                 })
             }
             _ => {}
@@ -529,15 +530,21 @@ fn manifest_error(name: &str, edit: impl Fn(&str) -> String) -> (SessionError, S
 #[test]
 fn a_wrong_format_version_is_refused() {
     let (e, msg) = manifest_error("version", |t| {
-        t.replace("\"format_version\": 1", "\"format_version\": 7")
+        t.replace(
+            &format!("\"format_version\": {}", grains::session::FORMAT_VERSION),
+            "\"format_version\": 7",
+        )
     });
     assert!(
         matches!(e, SessionError::UnsupportedVersion { .. }),
         "{msg}"
     );
-    assert!(msg.contains("format_version = 7") && msg.contains("reads format_version 1"));
+    assert!(msg.contains("format_version = 7") && msg.contains("reads format_version 1 or 2"));
     let (_, msg) = manifest_error("version-type", |t| {
-        t.replace("\"format_version\": 1", "\"format_version\": \"1\"")
+        t.replace(
+            &format!("\"format_version\": {}", grains::session::FORMAT_VERSION),
+            "\"format_version\": \"1\"",
+        )
     });
     assert!(msg.contains("`format_version` must be an integer"), "{msg}");
 }
@@ -889,4 +896,17 @@ fn a_recorder_killed_mid_run_leaves_a_readable_session() {
     assert!(report.ok(), "{report:?}");
     assert_eq!(report.frames_checked, r.frames().len());
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A session of format 1 (before phases carried a cap on their duration; the recorded
+/// demo is one) still opens, with every record read through the old layout.
+#[test]
+fn a_format_1_session_still_reads() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/demo");
+    let r = SessionReader::open(&dir).unwrap();
+    assert_eq!(r.manifest().format_version, 1);
+    assert!(r.warning().is_none(), "{:?}", r.warning());
+    assert!(r.frames().len() > 2);
+    let last = r.frame(r.frames().len() - 1).unwrap();
+    assert!(last.phase.is_some_and(|p| p.end.max_time.is_none()));
 }
