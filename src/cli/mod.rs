@@ -17,6 +17,7 @@ pub mod progress;
 pub mod replay;
 pub mod run;
 pub mod scene_args;
+pub mod scenes;
 pub mod shape;
 pub mod snapshot;
 pub mod sweep;
@@ -70,6 +71,9 @@ pub enum Command {
     Snapshot(snapshot::SnapshotArgs),
     /// Sweep η for every family (and method): the benchmark's figures, resumable, on one machine or as shards of a job array
     Sweep(sweep::SweepArgs),
+    /// List the built-in scenes, or print one as a complete, commented scene file
+    /// (`grains scenes show NAME`)
+    Scenes(scenes::ScenesArgs),
     /// Measure what accuracy costs in time: one scene on ladders of each knob (CD tolerance, time step, sweep cap; MD stiffness, time step) against converged references, resumable and shardable like a sweep
     Accuracy(accuracy::AccuracyArgs),
 }
@@ -298,6 +302,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Snapshot(a) => snapshot::run(a),
         Command::Sweep(a) => sweep::run(a),
         Command::Accuracy(a) => accuracy::run(a),
+        Command::Scenes(a) => scenes::run(a),
     }
 }
 

@@ -45,6 +45,9 @@ pub struct Curve {
     pub errors: Vec<(f64, f64)>,
     /// Palette index of its colour (None: its position in the panel).
     pub colour: Option<usize>,
+    /// Drawn light (a quarter of its colour's opacity), behind what matters: e.g. raw,
+    /// spiky values under their running mean.
+    pub faint: bool,
 }
 
 impl Curve {
@@ -270,7 +273,12 @@ fn draw_panel(
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], RGBColor(160, 160, 160)));
     }
     for (i, c) in panel.curves.iter().enumerate() {
-        let colour = PALETTE[c.colour.unwrap_or(i) % PALETTE.len()];
+        let full = PALETTE[c.colour.unwrap_or(i) % PALETTE.len()];
+        let colour = if c.faint {
+            full.mix(0.25)
+        } else {
+            full.mix(1.0)
+        };
         let finite = || {
             c.points
                 .iter()
@@ -485,6 +493,7 @@ mod tests {
             errors: vec![(0.1, 0.9), (0.45, 0.55)],
             marker: Marker::Square,
             colour: Some(1),
+            faint: false,
         };
         let f = Figure {
             title: "t".into(),

@@ -46,11 +46,30 @@ pub fn curves_figure(scene: &Scene, samples: &[Sample], summary: &Summary) -> Fi
             .find(|s| s.strains.yy >= last.strains.yy * 2.0 / 3.0)
             .map(|s| s.strains.q);
         let window = from.map(|a| (a, last.strains.q));
+        // sin φ from the walls is instantaneous and spiky: its raw values faint
+        // behind, its running mean over a thirtieth of the final strain on top
+        let walls = series(&|s| Some(s.gauges.sin_phi_walls));
+        // (at least five samples wide, for sparse samples)
+        let width = (last.strains.q / 30.0).max(5.0 * last.strains.q / shear.len() as f64);
         let mut panels = vec![Panel {
             y_label: "sin φ".into(),
             curves: vec![
-                curve("contacts", series(&|s| Some(s.gauges.sin_phi))),
-                curve("walls", series(&|s| Some(s.gauges.sin_phi_walls))),
+                Curve {
+                    colour: Some(1),
+                    faint: true,
+                    ..curve("walls (raw)", walls.clone())
+                },
+                Curve {
+                    colour: Some(0),
+                    ..curve("contacts", series(&|s| Some(s.gauges.sin_phi)))
+                },
+                Curve {
+                    colour: Some(1),
+                    ..curve(
+                        &format!("walls, running mean over Δε_q = {width:.3}"),
+                        running_mean(&walls, width),
+                    )
+                },
             ],
             reference: summary
                 .sin_phi_star
@@ -128,5 +147,53 @@ pub fn curves_figure(scene: &Scene, samples: &[Sample], summary: &Summary) -> Fi
         ],
         columns: 2,
         x_log: false,
+    }
+}
+
+/// The centred running mean of `points` (sorted by x) over an x window of `width`.
+fn running_mean(points: &[(f64, f64)], width: f64) -> Vec<(f64, f64)> {
+    let finite: Vec<(f64, f64)> = points
+        .iter()
+        .copied()
+        .filter(|(x, y)| x.is_finite() && y.is_finite())
+        .collect();
+    let (mut lo, mut hi, mut sum) = (0, 0, 0.0);
+    finite
+        .iter()
+        .map(|&(x, _)| {
+            while hi < finite.len() && finite[hi].0 <= x + 0.5 * width {
+                sum += finite[hi].1;
+                hi += 1;
+            }
+            while finite[lo].0 < x - 0.5 * width {
+                sum -= finite[lo].1;
+                lo += 1;
+            }
+            (x, sum / (hi - lo) as f64)
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::running_mean;
+
+    #[test]
+    fn the_running_mean_of_an_alternating_series_is_its_mean() {
+        let pts: Vec<(f64, f64)> = (0..200)
+            .map(|i| (i as f64 * 0.01, if i % 2 == 0 { 1.0 } else { -1.0 }))
+            .collect();
+        let m = running_mean(&pts, 0.2);
+        assert_eq!(m.len(), pts.len());
+        for &(_, y) in &m[20..180] {
+            assert!(y.abs() <= 1.0 / 20.0 + 1e-12, "{y}");
+        }
+        // A constant stays itself, to the ends.
+        let c: Vec<(f64, f64)> = (0..50).map(|i| (i as f64, 0.3)).collect();
+        assert!(
+            running_mean(&c, 5.0)
+                .iter()
+                .all(|&(_, y)| (y - 0.3).abs() < 1e-12)
+        );
     }
 }

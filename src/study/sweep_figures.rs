@@ -74,6 +74,7 @@ fn series(pts: &[Point], y: &dyn Fn(&Point) -> Value) -> Vec<Curve> {
                     marker(f)
                 },
                 colour: Some(colour(f)),
+                faint: false,
             }
         })
         .collect()
@@ -228,6 +229,7 @@ fn fit_figure(rows: &[Row], head: &str) -> Figure {
                 .collect(),
             marker: marker(fit.family),
             colour: Some(colour(fit.family)),
+            faint: false,
         });
         let last = own.iter().map(|p| p.eta).fold(fit.eta_min, f64::max);
         let line: Vec<(f64, f64)> = (0..=40)
@@ -271,6 +273,7 @@ fn cd_md_figure(sin: &[Point], head: &str) -> Option<Figure> {
             errors: pairs.iter().map(|(_, m)| m.spread).collect(),
             marker: marker(f),
             colour: Some(colour(f)),
+            faint: false,
         });
     }
     (!curves.is_empty()).then(|| {

@@ -1639,3 +1639,50 @@ fn sigterm_and_sighup_quit_the_explorer_as_q_does() {
         );
     }
 }
+
+/// Keys pressed faster than the worker answers apply in order to the latest state:
+/// a burst of ↑ and ↓, with the worker's updates arriving in between, records each η
+/// once, in order (a stale update used to reset the model's η, so quick keys repeated
+/// values: `SetEta 0.4, 0.4, 0.35, 0.35 …`).
+#[test]
+fn a_burst_of_keys_applies_in_order_to_the_latest_state() {
+    let (mut m, w, actions) = running_model(100);
+    let dir = std::path::Path::new(".");
+    let mut keys = vec![KeyCode::Up; 4];
+    keys.extend(vec![KeyCode::Down; 9]);
+    for (i, k) in keys.into_iter().enumerate() {
+        press(&mut m, key(k));
+        app::perform(&mut m, &w, dir);
+        if i % 3 == 1 {
+            // An update computed before the last keys were seen arrives now.
+            if let Some(u) = w.take() {
+                app::update(&mut m, Message::Worker(Box::new(u)));
+            }
+        }
+    }
+    let t = Instant::now();
+    while actions.lock().unwrap().len() < 13 {
+        assert!(
+            t.elapsed() < Duration::from_secs(10),
+            "{:?}",
+            actions.lock()
+        );
+        wait_update(&mut m, &w);
+    }
+    let got: Vec<Action> = actions.lock().unwrap().clone();
+    let want: Vec<Action> = [
+        0.35, 0.4, 0.45, 0.5, 0.45, 0.4, 0.35, 0.3, 0.25, 0.2, 0.15, 0.1, 0.05,
+    ]
+    .into_iter()
+    .map(Action::SetEta)
+    .collect();
+    assert_eq!(got.len(), want.len(), "{got:?}");
+    for (g, w) in got.iter().zip(&want) {
+        match (g, w) {
+            (Action::SetEta(a), Action::SetEta(b)) => assert!((a - b).abs() < 1e-12, "{got:?}"),
+            _ => panic!("{got:?}"),
+        }
+    }
+    wait_update(&mut m, &w);
+    assert!((m.eta - 0.05).abs() < 1e-12, "model η {}", m.eta);
+}

@@ -451,3 +451,58 @@ fn replay_without_a_terminal_says_so_and_names_the_headless_actions() {
         text(&out.stderr)
     );
 }
+
+/// `--summary` and `--verify` say when `gauges.csv` is missing or damaged (they used to
+/// count 0 rows in silence); the frames do not depend on it, so both still succeed.
+#[test]
+fn summary_and_verify_warn_when_the_gauges_are_missing_or_damaged() {
+    let d = demo_copy("gauges-warning");
+    let dir = d.to_str().unwrap();
+    let text_of = |args: &[&str]| {
+        let out = grains(args);
+        assert!(out.status.success(), "{args:?}: {}", text(&out.stderr));
+        text(&out.stderr)
+    };
+    assert!(!text_of(&["replay", dir, "--summary"]).contains("warning"));
+    let g = d.join("gauges.csv");
+    let rows = std::fs::read_to_string(&g).unwrap();
+    let cut: String = rows.lines().take(5).collect::<Vec<_>>().join("\n") + "\n1,2,3\n";
+    std::fs::write(&g, cut).unwrap();
+    let e = text_of(&["replay", dir, "--summary"]);
+    assert!(e.contains("warning") && e.contains("line 6"), "{e}");
+    std::fs::remove_file(&g).unwrap();
+    for mode in ["--summary", "--verify"] {
+        let e = text_of(&["replay", dir, mode]);
+        assert!(
+            e.contains("warning") && e.contains("gauges.csv"),
+            "{mode}: {e}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// A log with a corrupt record in its middle: `--png` draws from the frames before it,
+/// as the player does, and says so; the summary shows what is readable and refuses.
+#[test]
+fn a_picture_of_a_corrupt_log_uses_the_frames_before_the_damage() {
+    let d = demo_copy("corrupt-png");
+    let log = d.join("log.bin");
+    let mut bytes = std::fs::read(&log).unwrap();
+    let mid = bytes.len() / 2;
+    bytes[mid] ^= 0xff;
+    std::fs::write(&log, &bytes).unwrap();
+    let png = d.join("f.png");
+    let out = grains(&[
+        "replay",
+        d.to_str().unwrap(),
+        "--png",
+        png.to_str().unwrap(),
+    ]);
+    let e = text(&out.stderr);
+    assert!(out.status.success(), "{e}");
+    assert!(e.contains("warning") && e.contains("corrupt"), "{e}");
+    assert_eq!(&std::fs::read(&png).unwrap()[..4], b"\x89PNG");
+    let out = grains(&["replay", d.to_str().unwrap(), "--summary"]);
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -290,6 +290,7 @@ pub fn pareto_figure(rows: &[AccuracyRow], head: &str) -> Figure {
                 errors: pts.iter().map(|p| p.1).collect(),
                 marker: markers[i % markers.len()],
                 colour: Some(i),
+                faint: false,
             });
         }
         let defaults: Vec<_> = rows
