@@ -152,5 +152,6 @@ pub fn run_in_terminal(
         // restored.
     };
     ratatui::restore();
+    ui::signals::restore_default_signals();
     result.map(|_| ()).map_err(CliError::from)
 }

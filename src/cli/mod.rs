@@ -215,7 +215,7 @@ pub enum CliError {
     Capped(Vec<String>),
     /// A run finished, but some phase stopped at its step cap before its end criterion
     /// (exit 3): its summary is printed and says so.
-    #[error("phase(s) {} stopped at the step cap before the end criterion: the results are those of an unfinished phase (raise max_time or max_steps in [phase.end], or --max-time, --max-steps)", .0.join(", "))]
+    #[error("phase(s) {} stopped at their cap before the end criterion: the results are those of an unfinished phase (raise max_time or max_steps in [phase.end], or --max-time, --max-steps)", .0.join(", "))]
     RunCapped(Vec<String>),
 }
 

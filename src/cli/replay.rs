@@ -115,6 +115,11 @@ pub struct ReplayArgs {
     /// Write the recorded frame's particles and contacts as legacy VTK for ParaView.
     #[arg(long, value_name = "FILE")]
     pub vtk: Option<PathBuf>,
+    /// Write every recorded frame as a ParaView time series into this folder:
+    /// `session.pvd` (and `session.vtk.series`) over one legacy VTK file per frame,
+    /// each with its simulated time.
+    #[arg(long, value_name = "OUTDIR", conflicts_with_all = ["verify", "branch", "gif", "png", "vtk"])]
+    pub vtk_series: Option<PathBuf>,
     /// Overwrite output files that already exist (without it they are refused before
     /// any work starts).
     #[arg(long)]
@@ -131,7 +136,8 @@ fn plays(a: &ReplayArgs) -> bool {
             || a.resume_frame.is_some()
             || a.gif.is_some()
             || a.png.is_some()
-            || a.vtk.is_some())
+            || a.vtk.is_some()
+            || a.vtk_series.is_some())
 }
 
 /// The message when there is no terminal to play the session in.
@@ -156,7 +162,8 @@ pub fn run(a: ReplayArgs) -> Result<(), CliError> {
             // A picture or a GIF uses the frames before the damage, as the player
             // does, and says so; a summary shows what is readable and then refuses; a
             // verification or a branch refuses.
-            let pictures = a.gif.is_some() || a.png.is_some() || a.vtk.is_some();
+            let pictures =
+                a.gif.is_some() || a.png.is_some() || a.vtk.is_some() || a.vtk_series.is_some();
             if pictures && !a.verify && a.branch.is_none() {
                 eprintln!("warning: {}", CliError::Corrupt(w.clone()));
             } else {
@@ -199,6 +206,9 @@ pub fn run(a: ReplayArgs) -> Result<(), CliError> {
     }
     if let Some(gif) = &a.gif {
         export_gif(&reader, gif, a.fps, a.width_px, a.json)?;
+    }
+    if let Some(dir) = &a.vtk_series {
+        return vtk_series(&reader, dir, a.force, a.json);
     }
     if a.png.is_some() || a.vtk.is_some() {
         return frame_snapshot(&reader, &a);
@@ -646,6 +656,100 @@ fn each_frame(
         }
         Ok::<_, CliError>(ControlFlow::Continue(()))
     })?;
+    Ok(())
+}
+
+/// Every frame as a ParaView time series in `dir`: one legacy VTK file per frame (its
+/// state and contact forces, as `--vtk` writes one), `session.pvd` listing them with
+/// their simulated times, and `session.vtk.series` (the same list in the JSON form
+/// ParaView also reads for legacy files).
+fn vtk_series(reader: &SessionReader, dir: &Path, force: bool, json: bool) -> Result<(), CliError> {
+    let total = reader.frames().len();
+    if total == 0 {
+        return Err(CliError::Usage(format!(
+            "session log '{}' holds no frame to export",
+            reader.log_path().display()
+        )));
+    }
+    super::output::folder(
+        "--vtk-series",
+        dir,
+        &["session.pvd", "session.vtk.series", "frame_00000.vtk"],
+        force,
+    )?;
+    let mut progress = Progress::new(
+        !json,
+        || indicatif::ProgressBar::new(total as u64),
+        "VTK [{elapsed_precise}] {wide_bar} {pos}/{len} frames",
+        indicatif::ProgressStyle::default_bar(),
+        None,
+    );
+    let mut sim = fresh(reader)?;
+    let mut files: Vec<(f64, String)> = Vec::new();
+    each_frame(reader, &mut sim, |sim, k| {
+        let name = format!("frame_{k:05}.vtk");
+        let forces = sim.contact_forces().to_vec();
+        let out = crate::cli::snapshot::Outputs {
+            png: None,
+            vtk: Some(&dir.join(&name)),
+            vtk_outlines: None,
+            title: format!(
+                "grains replay {}: frame {k}, step {}, t = {} t0",
+                reader.dir().display(),
+                sim.world().step,
+                sim.world().time
+            ),
+        };
+        crate::cli::snapshot::write_outputs(
+            sim.world(),
+            sim.contacts(),
+            &forces,
+            &sim.network,
+            &out,
+        )?;
+        files.push((sim.world().time, name));
+        progress.show(format!("frame {k}"), Some(files.len() as u64));
+        Ok(())
+    })?;
+    progress.finish();
+    let mut pvd = String::from(
+        "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\">\n  <Collection>\n",
+    );
+    for (t, name) in &files {
+        pvd.push_str(&format!(
+            "    <DataSet timestep=\"{t}\" group=\"\" part=\"0\" file=\"{name}\"/>\n"
+        ));
+    }
+    pvd.push_str("  </Collection>\n</VTKFile>\n");
+    let series = serde_json::json!({
+        "file-series-version": "1.0",
+        "files": files.iter().map(|(t, name)| serde_json::json!({"name": name, "time": t})).collect::<Vec<_>>(),
+    });
+    for (name, text) in [
+        ("session.pvd", pvd),
+        ("session.vtk.series", format!("{series:#}\n")),
+    ] {
+        let path = dir.join(name);
+        std::fs::write(&path, text).map_err(|e| {
+            CliError::Render(crate::render::RenderError::WriteFile {
+                path: path.display().to_string(),
+                reason: e.to_string(),
+            })
+        })?;
+    }
+    if json {
+        println!(
+            "{}",
+            serde_json::json!({"vtk_series": dir.join("session.pvd").display().to_string(), "frames": files.len()})
+        );
+    } else {
+        println!(
+            "{} frames written to {} (open {} in ParaView)",
+            files.len(),
+            dir.display(),
+            dir.join("session.pvd").display()
+        );
+    }
     Ok(())
 }
 

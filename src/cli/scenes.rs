@@ -109,6 +109,14 @@ const KEY_DOCS: &[(&str, &str)] = &[
         "max_time",
         "cap on the phase's duration (t0), the same for CD and MD",
     ),
+    ("particle", "friction coefficient μ between particles"),
+    ("wall", "friction coefficient between particles and walls"),
+    ("x", "gravity, x component (⟨d⟩ / t0²)"),
+    ("y", "gravity, y component (⟨d⟩ / t0²)"),
+    (
+        "rate",
+        "viscous damping rate c (1 / t0): a force −c m v and torque −c I ω",
+    ),
 ];
 
 /// Runs `grains scenes`.

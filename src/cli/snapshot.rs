@@ -205,7 +205,10 @@ pub fn run(a: SnapshotArgs) -> Result<(), CliError> {
     let mut sim = Simulation::new(&scene)?;
     sim.start_compaction();
     run_phase(&mut sim, None)?;
-    let mut capped = sim.phase().is_some_and(|p| p.capped || !p.done);
+    let mut cut = Vec::new();
+    if sim.phase().is_some_and(|p| p.capped || !p.done) {
+        cut.push("compaction".to_string());
+    }
     if shear {
         let target = a.strain.unwrap_or_else(|| {
             scene
@@ -217,8 +220,11 @@ pub fn run(a: SnapshotArgs) -> Result<(), CliError> {
         });
         sim.start_shear();
         run_phase(&mut sim, Some(target))?;
-        capped |= sim.strains().yy < target;
+        if sim.strains().yy < target {
+            cut.push("shear".to_string());
+        }
     }
+    let capped = !cut.is_empty();
     let g = sim.gauges();
     let snap = sim.snapshot();
     let forces = sim.contact_forces().to_vec();
@@ -230,7 +236,7 @@ pub fn run(a: SnapshotArgs) -> Result<(), CliError> {
             scene.seed,
             snap.step,
             if capped {
-                " (phase cut at its step cap)"
+                " (phase cut at its cap)"
             } else {
                 ""
             }
@@ -261,14 +267,13 @@ pub fn run(a: SnapshotArgs) -> Result<(), CliError> {
         g.z,
         data.pairs.len()
     );
-    if capped {
-        println!(
-            "warning: a phase stopped at its step cap before its end criterion (see --max-steps)"
-        );
-    }
     println!("picture written to {}", a.png.display());
     for p in [&a.vtk, &a.vtk_outlines].into_iter().flatten() {
         println!("VTK written to {}", p.display());
+    }
+    // The picture is of an unfinished phase: written, and said so with exit code 3.
+    if capped {
+        return Err(CliError::RunCapped(cut));
     }
     Ok(())
 }

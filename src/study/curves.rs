@@ -47,10 +47,9 @@ pub fn curves_figure(scene: &Scene, samples: &[Sample], summary: &Summary) -> Fi
             .map(|s| s.strains.q);
         let window = from.map(|a| (a, last.strains.q));
         // sin φ from the walls is instantaneous and spiky: its raw values faint
-        // behind, its running mean over a thirtieth of the final strain on top
+        // behind, its running mean over a thirtieth of the samples (at least five) on top
         let walls = series(&|s| Some(s.gauges.sin_phi_walls));
-        // (at least five samples wide, for sparse samples)
-        let width = (last.strains.q / 30.0).max(5.0 * last.strains.q / shear.len() as f64);
+        let samples = (walls.len() / 30).max(5) | 1;
         let mut panels = vec![Panel {
             y_label: "sin φ".into(),
             curves: vec![
@@ -66,8 +65,8 @@ pub fn curves_figure(scene: &Scene, samples: &[Sample], summary: &Summary) -> Fi
                 Curve {
                     colour: Some(1),
                     ..curve(
-                        &format!("walls, running mean over Δε_q = {width:.3}"),
-                        running_mean(&walls, width),
+                        &format!("walls, running mean of {samples} samples"),
+                        running_mean(&walls, samples),
                     )
                 },
             ],
@@ -150,26 +149,25 @@ pub fn curves_figure(scene: &Scene, samples: &[Sample], summary: &Summary) -> Fi
     }
 }
 
-/// The centred running mean of `points` (sorted by x) over an x window of `width`.
-fn running_mean(points: &[(f64, f64)], width: f64) -> Vec<(f64, f64)> {
+/// The centred running mean of `points` over `window` consecutive points (fewer at the
+/// ends), non-finite points left out. By index, not by x: the strain of a noisy shear's
+/// first samples need not grow monotonically.
+fn running_mean(points: &[(f64, f64)], window: usize) -> Vec<(f64, f64)> {
     let finite: Vec<(f64, f64)> = points
         .iter()
         .copied()
         .filter(|(x, y)| x.is_finite() && y.is_finite())
         .collect();
-    let (mut lo, mut hi, mut sum) = (0, 0, 0.0);
-    finite
-        .iter()
-        .map(|&(x, _)| {
-            while hi < finite.len() && finite[hi].0 <= x + 0.5 * width {
-                sum += finite[hi].1;
-                hi += 1;
-            }
-            while finite[lo].0 < x - 0.5 * width {
-                sum -= finite[lo].1;
-                lo += 1;
-            }
-            (x, sum / (hi - lo) as f64)
+    let mut prefix = vec![0.0];
+    for &(_, y) in &finite {
+        prefix.push(prefix.last().unwrap_or(&0.0) + y);
+    }
+    let half = window / 2;
+    (0..finite.len())
+        .map(|i| {
+            let lo = i.saturating_sub(half);
+            let hi = (i + half + 1).min(finite.len());
+            (finite[i].0, (prefix[hi] - prefix[lo]) / (hi - lo) as f64)
         })
         .collect()
 }
@@ -183,7 +181,7 @@ mod tests {
         let pts: Vec<(f64, f64)> = (0..200)
             .map(|i| (i as f64 * 0.01, if i % 2 == 0 { 1.0 } else { -1.0 }))
             .collect();
-        let m = running_mean(&pts, 0.2);
+        let m = running_mean(&pts, 21);
         assert_eq!(m.len(), pts.len());
         for &(_, y) in &m[20..180] {
             assert!(y.abs() <= 1.0 / 20.0 + 1e-12, "{y}");
@@ -191,7 +189,7 @@ mod tests {
         // A constant stays itself, to the ends.
         let c: Vec<(f64, f64)> = (0..50).map(|i| (i as f64, 0.3)).collect();
         assert!(
-            running_mean(&c, 5.0)
+            running_mean(&c, 5)
                 .iter()
                 .all(|&(_, y)| (y - 0.3).abs() < 1e-12)
         );

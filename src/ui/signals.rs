@@ -28,6 +28,17 @@ pub fn catch_quit_signals() {
     }
 }
 
+/// Gives SIGTERM and SIGHUP their default action back (the process ends), once the
+/// explorer has quit.
+pub fn restore_default_signals() {
+    #[cfg(unix)]
+    // SAFETY: SIG_DFL is a valid disposition for both signals.
+    unsafe {
+        libc::signal(libc::SIGTERM, libc::SIG_DFL);
+        libc::signal(libc::SIGHUP, libc::SIG_DFL);
+    }
+}
+
 /// The quit signal received since the last call, if any (and forgets it).
 pub fn take_quit_signal() -> Option<i32> {
     match RECEIVED.swap(0, Ordering::SeqCst) {

@@ -763,6 +763,7 @@ fn the_run_loop_on_a_test_backend_applies_keys_and_quits() {
         ],
         Duration::from_millis(150),
     );
+    let _one_loop = one_ui_loop();
     let stats = ui::run(&mut t, &mut m, &w, &mut script, &RunOptions::default()).unwrap();
     assert!(m.quit);
     assert!(stats.frames >= 6);
@@ -796,6 +797,7 @@ fn keys_are_answered_at_once_while_a_large_packing_computes_slowly() {
     }
     let mut script = Script::new(items, Duration::from_millis(100));
     let start = Instant::now();
+    let _one_loop = one_ui_loop();
     let stats = ui::run(&mut t, &mut m, &w, &mut script, &RunOptions::default()).unwrap();
     let wall = start.elapsed().as_secs_f64();
     let latency: Vec<f64> = script
@@ -957,6 +959,7 @@ fn a_panic_in_the_engine_stops_the_loop_with_its_message() {
     );
     let mut t = Terminal::new(TestBackend::new(80, 24)).unwrap();
     let mut script = Script::new(vec![None; 50], Duration::from_millis(20));
+    let _one_loop = one_ui_loop();
     let err = ui::run(&mut t, &mut m, &w, &mut script, &RunOptions::default()).unwrap_err();
     let text = err.to_string();
     assert!(
@@ -1401,6 +1404,7 @@ fn the_run_loop_plays_a_replay_with_its_own_key_map() {
         ],
         Duration::from_millis(150),
     );
+    let _one_loop = one_ui_loop();
     ui::run(&mut t, &mut m, &w, &mut script, &RunOptions::default()).unwrap();
     assert!(m.quit);
     let s = screen(&t);
@@ -1629,6 +1633,7 @@ fn sigterm_and_sighup_quit_the_explorer_as_q_does() {
         );
         let mut t = Terminal::new(TestBackend::new(120, 40)).unwrap();
         let mut events = RaiseAfter { signal, calls: 0 };
+        let _one_loop = one_ui_loop();
         ui::run(&mut t, &mut m, &w, &mut events, &RunOptions::default()).unwrap();
         assert!(m.quit);
         assert!(
@@ -1638,6 +1643,8 @@ fn sigterm_and_sighup_quit_the_explorer_as_q_does() {
             events.calls
         );
     }
+    // The rest of this test process is killed by SIGTERM as usual.
+    ui::signals::restore_default_signals();
 }
 
 /// Keys pressed faster than the worker answers apply in order to the latest state:
@@ -1685,4 +1692,11 @@ fn a_burst_of_keys_applies_in_order_to_the_latest_state() {
     }
     wait_update(&mut m, &w);
     assert!((m.eta - 0.05).abs() < 1e-12, "model η {}", m.eta);
+}
+
+/// Serialises the tests that run `ui::run`: the loop takes any quit signal the process
+/// received, so the signal test must not have its signal taken by another test's loop.
+fn one_ui_loop() -> std::sync::MutexGuard<'static, ()> {
+    static LOOP: Mutex<()> = Mutex::new(());
+    LOOP.lock().unwrap_or_else(|e| e.into_inner())
 }

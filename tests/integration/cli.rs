@@ -318,7 +318,9 @@ fn run_max_steps_cuts_phases_and_family_alone_takes_its_usual_eta() {
     let why = text(&out.stderr);
     assert_eq!(out.status.code(), Some(3), "{why}");
     assert!(
-        why.contains("compaction") && why.contains("step cap") && why.lines().count() == 1,
+        why.contains("compaction")
+            && why.contains("stopped at their cap")
+            && why.lines().count() == 1,
         "one line naming the phase: {why}"
     );
     let s: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();

@@ -506,3 +506,64 @@ fn a_picture_of_a_corrupt_log_uses_the_frames_before_the_damage() {
     assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// `--vtk-series OUTDIR` writes every frame as a ParaView time series: `session.pvd`
+/// lists one VTK file per recorded frame with its simulated time, in order; a second
+/// export into the same folder is refused without `--force`.
+#[test]
+fn vtk_series_writes_every_frame_with_its_time() {
+    let out_dir = temp("vtk-series");
+    let d = demo();
+    let frames = SessionReader::open(&d).unwrap().frames().len();
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "replay",
+            d.to_str().unwrap(),
+            "--vtk-series",
+            out_dir.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        grains(&args)
+    };
+    let out = run(&[]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let pvd = std::fs::read_to_string(out_dir.join("session.pvd")).unwrap();
+    let times: Vec<f64> = pvd
+        .lines()
+        .filter(|l| l.contains("<DataSet"))
+        .map(|l| {
+            let file = l
+                .split("file=\"")
+                .nth(1)
+                .unwrap()
+                .split('"')
+                .next()
+                .unwrap();
+            let vtk = std::fs::read_to_string(out_dir.join(file)).unwrap();
+            assert!(vtk.starts_with("# vtk DataFile Version 3.0"), "{file}");
+            l.split("timestep=\"")
+                .nth(1)
+                .unwrap()
+                .split('"')
+                .next()
+                .unwrap()
+                .parse()
+                .unwrap()
+        })
+        .collect();
+    assert_eq!(times.len(), frames, "{pvd}");
+    assert!(times.windows(2).all(|w| w[1] > w[0]), "{times:?}");
+    let series: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("session.vtk.series")).unwrap())
+            .unwrap();
+    assert_eq!(series["files"].as_array().unwrap().len(), frames);
+    let again = run(&[]);
+    assert_eq!(again.status.code(), Some(2));
+    assert!(
+        text(&again.stderr).contains("--force"),
+        "{}",
+        text(&again.stderr)
+    );
+    assert!(run(&["--force"]).status.success());
+    let _ = std::fs::remove_dir_all(&out_dir);
+}

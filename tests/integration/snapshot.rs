@@ -421,14 +421,13 @@ fn a_step_cap_cuts_a_phase_and_says_so() {
         .arg(&png)
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    // The picture is written, and the run says it is of unfinished phases: exit 3
+    // (it used to exit 0).
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{err}");
+    assert!(err.contains("compaction, shear stopped at"), "{err}");
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("shear at step 200"), "{text}");
-    assert!(text.contains("step cap"), "{text}");
     assert!(std::fs::metadata(&png).unwrap().len() > 100);
     let _ = std::fs::remove_file(&png);
 }
