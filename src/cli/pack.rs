@@ -39,8 +39,8 @@ pub struct PackArgs {
     /// Write a picture of the packing to this PNG file.
     #[arg(long)]
     pub png: Option<PathBuf>,
-    /// Width of the picture in pixels.
-    #[arg(long, default_value_t = 1200)]
+    /// Width of the picture in pixels (16 to 16384).
+    #[arg(long, default_value_t = 1200, value_parser = clap::value_parser!(u32).range(16..=16384))]
     pub width_px: u32,
     /// Colouring of the picture: family, or contacts (number of contacts of each
     /// reference disk, walls included).

@@ -115,6 +115,9 @@ pub struct ReplayArgs {
     /// Write the recorded frame's particles and contacts as legacy VTK for ParaView.
     #[arg(long, value_name = "FILE")]
     pub vtk: Option<PathBuf>,
+    /// Also write the recorded frame's particle outlines as VTK polygons to this file.
+    #[arg(long, value_name = "FILE", requires = "vtk")]
+    pub vtk_outlines: Option<PathBuf>,
     /// Write every recorded frame as a ParaView time series into this folder:
     /// `session.pvd` (and `session.vtk.series`) over one legacy VTK file per frame,
     /// each with its simulated time.
@@ -196,7 +199,12 @@ pub fn run(a: ReplayArgs) -> Result<(), CliError> {
         }
         return verify(&reader, a.json);
     }
-    for (option, path) in [("--gif", &a.gif), ("--png", &a.png), ("--vtk", &a.vtk)] {
+    for (option, path) in [
+        ("--gif", &a.gif),
+        ("--png", &a.png),
+        ("--vtk", &a.vtk),
+        ("--vtk-outlines", &a.vtk_outlines),
+    ] {
         if let Some(p) = path {
             super::output::file(option, p, a.force)?;
         }
@@ -267,7 +275,7 @@ fn frame_snapshot(reader: &SessionReader, a: &ReplayArgs) -> Result<(), CliError
     let out = crate::cli::snapshot::Outputs {
         png: a.png.as_deref().map(|p| (p, options)),
         vtk: a.vtk.as_deref(),
-        vtk_outlines: None,
+        vtk_outlines: a.vtk_outlines.as_deref(),
         title,
     };
     crate::cli::snapshot::write_outputs(sim.world(), sim.contacts(), &forces, &sim.network, &out)?;

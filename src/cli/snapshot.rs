@@ -65,6 +65,9 @@ pub struct SnapshotArgs {
     /// Also write the particle outlines as VTK polygons to this file.
     #[arg(long)]
     pub vtk_outlines: Option<PathBuf>,
+    /// Print the result as JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
     /// Overwrite output files that already exist (without it they are refused before
     /// any work starts).
     #[arg(long)]
@@ -256,13 +259,41 @@ pub fn run(a: SnapshotArgs) -> Result<(), CliError> {
         title,
     };
     let data = write_outputs(sim.world(), sim.contacts(), &forces, &sim.network, &out)?;
+    if a.json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "family": snap.family.name(),
+                "eta": snap.eta,
+                "phase": snap.phase.to_string(),
+                "step": snap.step,
+                "seconds": t0.elapsed().as_secs_f64(),
+                "sin_phi": (g.z > 0.0).then_some(g.sin_phi),
+                "packing_fraction": g.packing_fraction,
+                "z": g.z,
+                "contact_pairs": data.pairs.len(),
+                "png": a.png.display().to_string(),
+                "vtk": a.vtk.as_ref().map(|p| p.display().to_string()),
+                "vtk_outlines": a.vtk_outlines.as_ref().map(|p| p.display().to_string()),
+                "capped_phases": cut,
+            })
+        );
+        if capped {
+            return Err(CliError::RunCapped(cut));
+        }
+        return Ok(());
+    }
     println!(
-        "{} {} at step {} ({:.1} s): sin φ = {:.3}, ρ = {:.4}, Z = {:.2}, {} contact pairs",
+        "{} {} at step {} ({:.1} s): sin φ = {}, ρ = {:.4}, Z = {:.2}, {} contact pairs",
         snap.family.name(),
         snap.phase,
         snap.step,
         t0.elapsed().as_secs_f64(),
-        g.sin_phi,
+        if g.z > 0.0 {
+            format!("{:.3}", g.sin_phi)
+        } else {
+            "— (no contacts)".to_string()
+        },
         g.packing_fraction,
         g.z,
         data.pairs.len()

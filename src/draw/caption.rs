@@ -76,7 +76,12 @@ impl Caption {
             v.push(format!("ε = {e:.3}"));
         }
         if let Some(s) = self.sin_phi {
-            v.push(format!("sin φ = {s:.3}"));
+            // NaN: no force-bearing contact, so no stress and no sin φ.
+            v.push(if s.is_nan() {
+                "sin φ = —".to_string()
+            } else {
+                format!("sin φ = {s:.3}")
+            });
         }
         if let Some(r) = self.rho {
             v.push(format!("ρ = {r:.3}"));
@@ -117,7 +122,7 @@ pub fn state_caption(s: &StateFacts, g: &Gauges, note: String) -> Caption {
         method: Some(s.method.to_uppercase()),
         phase: Some(s.phase.to_string()),
         strain: s.shear_strain,
-        sin_phi: Some(g.sin_phi),
+        sin_phi: Some(if g.z > 0.0 { g.sin_phi } else { Real::NAN }),
         rho: Some(g.packing_fraction),
         z: Some(g.z),
         note: Some(note),
@@ -128,6 +133,15 @@ pub fn state_caption(s: &StateFacts, g: &Gauges, note: String) -> Caption {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_undefined_sin_phi_reads_as_a_dash() {
+        let c = Caption {
+            sin_phi: Some(Real::NAN),
+            ..Caption::default()
+        };
+        assert_eq!(c.items(), vec!["sin φ = —"]);
+    }
 
     #[test]
     fn caption_writes_only_present_fields_with_greek() {

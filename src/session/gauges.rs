@@ -51,7 +51,8 @@ impl GaugeTable {
 }
 
 /// Reads `gauges.csv` of the session folder `dir`. Errors: the file is missing or
-/// unreadable, or its header is not [`GAUGES_HEADER`] (another format).
+/// unreadable, or its header is neither [`GAUGES_HEADER`] nor the older names of the
+/// same columns (another format).
 pub fn read_gauges(dir: &Path) -> Result<GaugeTable, SessionError> {
     let file = dir.join(GAUGES_FILE);
     let text = match std::fs::read_to_string(&file) {
@@ -63,7 +64,8 @@ pub fn read_gauges(dir: &Path) -> Result<GaugeTable, SessionError> {
     };
     let mut lines = text.lines();
     let header = lines.next().unwrap_or("");
-    if header.trim_end() != GAUGES_HEADER {
+    if header.trim_end() != GAUGES_HEADER && header.trim_end() != super::recorder::GAUGES_HEADER_V1
+    {
         return Err(SessionError::GaugesHeader { file });
     }
     let mut table = GaugeTable::default();

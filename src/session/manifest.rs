@@ -72,8 +72,10 @@ use std::path::Path;
 /// ## `gauges.csv`
 ///
 /// Comma-separated, a header line then one line per sample: `step`, `time`, the contact
-/// stress `sxx,sxy,syx,syy`, the wall stress `wall_sxx,wall_syy`, principal stresses
-/// `s1,s2`, `sin_phi`, `sin_phi_walls`, `packing_fraction`, `z`, `z_with_walls`, `zc`,
+/// stress `sigma_xx,sigma_xy,sigma_yx,sigma_yy`, the wall stress
+/// `sigma_xx_walls,sigma_yy_walls`, principal stresses `sigma1,sigma2` (the names of
+/// `metrics.csv`; sessions recorded before used `sxx…`, `wall_sxx…`, `s1,s2`, still
+/// read), `sin_phi`, `sin_phi_walls`, `packing_fraction`, `z`, `z_with_walls`, `zc`,
 /// `rattler_fraction`, `mobilization` (empty when μ = 0), the contact-kind fractions
 /// `kind_point,kind_side_to_side,kind_simple,kind_double,kind_triple`,
 /// `kinetic_energy`, and the strains `eps_xx,eps_yy,eps_q,eps_v`. Numbers are written

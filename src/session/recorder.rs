@@ -16,7 +16,11 @@ use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 /// The header line of `gauges.csv` (without the newline).
-pub const GAUGES_HEADER: &str = "step,time,sxx,sxy,syx,syy,wall_sxx,wall_syy,s1,s2,sin_phi,sin_phi_walls,packing_fraction,z,z_with_walls,zc,rattler_fraction,mobilization,kind_point,kind_side_to_side,kind_simple,kind_double,kind_triple,kinetic_energy,eps_xx,eps_yy,eps_q,eps_v";
+pub const GAUGES_HEADER: &str = "step,time,sigma_xx,sigma_xy,sigma_yx,sigma_yy,sigma_xx_walls,sigma_yy_walls,sigma1,sigma2,sin_phi,sin_phi_walls,packing_fraction,z,z_with_walls,zc,rattler_fraction,mobilization,kind_point,kind_side_to_side,kind_simple,kind_double,kind_triple,kinetic_energy,eps_xx,eps_yy,eps_q,eps_v";
+
+/// The header of `gauges.csv` in sessions recorded before the columns took the names
+/// of `metrics.csv` (the same columns in the same order; still read).
+pub const GAUGES_HEADER_V1: &str = "step,time,sxx,sxy,syx,syy,wall_sxx,wall_syy,s1,s2,sin_phi,sin_phi_walls,packing_fraction,z,z_with_walls,zc,rattler_fraction,mobilization,kind_point,kind_side_to_side,kind_simple,kind_double,kind_triple,kinetic_energy,eps_xx,eps_yy,eps_q,eps_v";
 
 /// Writes one session folder. Records must come in step order (steps never
 /// decrease). Dropping a recorder without [`Recorder::finish`] loses nothing that was

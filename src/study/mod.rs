@@ -39,7 +39,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// The CSV header of the metrics time series.
-pub const CSV_HEADER: &str = "step,time,phase,eps_xx,eps_yy,eps_q,eps_v,sin_phi,sin_phi_walls,sigma1,sigma2,sigma_xx_walls,sigma_yy_walls,rho,z,z_walls,zc,rattler_fraction,m,kinetic_energy,iterations,residual,converged,max_overlap,contacts,inertial_number";
+pub const CSV_HEADER: &str = "step,time,phase,eps_xx,eps_yy,eps_q,eps_v,sin_phi,sin_phi_walls,sigma1,sigma2,sigma_xx_walls,sigma_yy_walls,packing_fraction,z,z_with_walls,zc,rattler_fraction,mobilization,kinetic_energy,iterations,residual,converged,max_overlap,contacts,inertial_number";
 
 /// What a case writes besides its summary, and how often it samples.
 #[derive(Clone, Copy, Debug)]

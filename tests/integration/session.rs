@@ -910,3 +910,59 @@ fn a_format_1_session_still_reads() {
     let last = r.frame(r.frames().len() - 1).unwrap();
     assert!(last.phase.is_some_and(|p| p.end.max_time.is_none()));
 }
+
+/// One vocabulary: a quantity has the same column name in `metrics.csv`, a session's
+/// `gauges.csv` and the gauges' JSON (they used to differ: `rho`/`packing_fraction`,
+/// `m`/`mobilization`, `z_walls`/`z_with_walls`, `s1`/`sigma1`).
+#[test]
+fn metrics_gauges_and_json_name_each_quantity_alike() {
+    let metrics: Vec<&str> = grains::study::CSV_HEADER.split(',').collect();
+    let gauges: Vec<&str> = grains::session::GAUGES_HEADER.split(',').collect();
+    for q in [
+        "step",
+        "time",
+        "sin_phi",
+        "sin_phi_walls",
+        "sigma1",
+        "sigma2",
+        "sigma_xx_walls",
+        "sigma_yy_walls",
+        "packing_fraction",
+        "z",
+        "z_with_walls",
+        "zc",
+        "rattler_fraction",
+        "mobilization",
+        "kinetic_energy",
+        "eps_xx",
+        "eps_yy",
+        "eps_q",
+        "eps_v",
+    ] {
+        assert!(metrics.contains(&q), "metrics.csv lacks {q}");
+        assert!(gauges.contains(&q), "gauges.csv lacks {q}");
+    }
+    let json = serde_json::to_value(Gauges::default()).unwrap();
+    for q in [
+        "sin_phi",
+        "sin_phi_walls",
+        "packing_fraction",
+        "z",
+        "z_with_walls",
+        "zc",
+        "rattler_fraction",
+        "mobilization",
+        "kinetic_energy",
+    ] {
+        assert!(json.get(q).is_some(), "the gauges' JSON lacks {q}");
+    }
+    // A session recorded with the old names still reads (the demo is one).
+    let demo = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/demo");
+    let header = std::fs::read_to_string(demo.join("gauges.csv")).unwrap();
+    assert!(
+        header.starts_with("step,time,sxx"),
+        "the demo's gauges are of the old names"
+    );
+    let t = grains::session::read_gauges(&demo).unwrap();
+    assert!(t.warning.is_none() && !t.rows.is_empty());
+}
