@@ -426,41 +426,31 @@ impl Integrator for CdSolver {
     }
 
     fn set_knob(&mut self, knob: Knob, value: Real) -> Result<(), String> {
-        match knob {
-            // The ranges are `CdParams::check`'s, as for scene files and the command line.
-            Knob::Tolerance => {
-                let p = CdParams {
-                    tolerance: value,
-                    ..self.params
-                };
-                p.check().map_err(|e| {
-                    format!(
-                        "CD tolerance {} is not allowed: {}",
-                        crate::limits::number(value),
-                        e.allowed
-                    )
-                })?;
-                self.params = p;
-                Ok(())
-            }
-            Knob::TimeStep => {
-                let p = CdParams {
-                    dt: value,
-                    ..self.params
-                };
-                p.check().map_err(|e| {
-                    format!(
-                        "CD time step {} is not allowed: {}",
-                        crate::limits::number(value),
-                        e.allowed
-                    )
-                })?;
-                self.set_time_step(value);
-                Ok(())
-            }
+        let p = match knob {
+            Knob::Tolerance => CdParams {
+                tolerance: value,
+                ..self.params
+            },
+            Knob::TimeStep => CdParams {
+                dt: value,
+                ..self.params
+            },
             Knob::Stiffness => {
-                Err("CD particles are rigid: stiffness is an MD knob (switch method with m)".into())
+                return Err(
+                    "CD particles are rigid: stiffness is an MD knob (switch method with m)".into(),
+                );
             }
-        }
+        };
+        // The ranges are `CdParams::check`'s, as for scene files and the command line.
+        p.check().map_err(|e| {
+            format!(
+                "CD {} {} is not allowed: {}",
+                knob.name(),
+                crate::limits::number(value),
+                e.allowed
+            )
+        })?;
+        self.params = p;
+        Ok(())
     }
 }
