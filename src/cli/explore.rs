@@ -145,13 +145,20 @@ pub fn run_in_terminal(
             &mut terminal,
             model,
             &worker,
-            &mut TerminalEvents,
+            &mut TerminalEvents::start(),
             &RunOptions::default(),
         )
         // The worker is dropped (stopped and joined) here, before the terminal is
         // restored.
     };
-    ratatui::restore();
+    if ui::signals::terminal_hung_up(std::time::Duration::ZERO) {
+        // Nothing left to restore, and ratatui's complaints about it would go to the
+        // same dead terminal (a failed write to stderr panics, in a drop: an abort).
+        std::mem::forget(terminal);
+    } else {
+        drop(terminal);
+        ratatui::restore();
+    }
     ui::signals::restore_default_signals();
     result.map(|_| ()).map_err(CliError::from)
 }

@@ -30,16 +30,73 @@ pub trait Events {
     fn next(&mut self, timeout: Duration) -> std::io::Result<Option<Event>>;
 }
 
-/// The real terminal's events (crossterm).
-#[derive(Debug, Default)]
-pub struct TerminalEvents;
+/// The real terminal's events, read by a thread of their own and handed over a
+/// channel, so that the loop keeps its tick (and hears SIGTERM and SIGHUP) whatever
+/// happens to the terminal. crossterm 0.29 reads a hung-up terminal forever: its
+/// input loop retries a read that returns end of file without end, so a loop that
+/// called it directly spun a core and ignored signals once the terminal went away.
+/// The reader checks for the hang-up before it lets crossterm read, and reports it
+/// as the SIGHUP it is.
+#[derive(Debug)]
+pub struct TerminalEvents {
+    events: std::sync::mpsc::Receiver<std::io::Result<Event>>,
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+}
+
+impl TerminalEvents {
+    /// Starts the reader thread (it ends when this is dropped, within 50 ms).
+    pub fn start() -> Self {
+        use std::sync::atomic::Ordering;
+        let (send, events) = std::sync::mpsc::channel();
+        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let stopped = stop.clone();
+        let wait = Duration::from_millis(50);
+        std::thread::Builder::new()
+            .name("terminal input".into())
+            .spawn(move || {
+                while !stopped.load(Ordering::SeqCst) {
+                    if signals::terminal_hung_up(wait) {
+                        signals::note_hang_up();
+                        return;
+                    }
+                    // Keys wait in the terminal, resizes in crossterm's signal pipe:
+                    // ask crossterm without waiting either way.
+                    let got = match event::poll(Duration::ZERO) {
+                        Ok(true) => event::read().map(Some),
+                        Ok(false) => Ok(None),
+                        Err(e) => Err(e),
+                    };
+                    let failed = got.is_err();
+                    if let Some(got) = got.transpose()
+                        && (send.send(got).is_err() || failed)
+                    {
+                        return;
+                    }
+                }
+            })
+            .expect("the terminal input thread starts");
+        TerminalEvents { events, stop }
+    }
+}
+
+impl Drop for TerminalEvents {
+    fn drop(&mut self) {
+        self.stop.store(true, std::sync::atomic::Ordering::SeqCst);
+    }
+}
 
 impl Events for TerminalEvents {
     fn next(&mut self, timeout: Duration) -> std::io::Result<Option<Event>> {
-        if event::poll(timeout)? {
-            Ok(Some(event::read()?))
-        } else {
-            Ok(None)
+        use std::sync::mpsc::RecvTimeoutError;
+        match self.events.recv_timeout(timeout) {
+            Ok(got) => got.map(Some),
+            Err(RecvTimeoutError::Timeout) => Ok(None),
+            // The reader ended without an error: the terminal hung up, and the quit
+            // it raised is taken at the top of the loop. Wait out the tick meanwhile.
+            Err(RecvTimeoutError::Disconnected) => {
+                std::thread::sleep(timeout);
+                Ok(None)
+            }
         }
     }
 }

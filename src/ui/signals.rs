@@ -4,6 +4,9 @@
 //! synced, the terminal restored. Without this the default action kills the process
 //! with the terminal left in raw mode and the last frames unsynced.
 //!
+//! A terminal that hangs up without the signal reaching us (seen by the terminal
+//! input thread) quits the same way.
+//!
 //! Ctrl-C is not a signal here: the terminal is in raw mode, so it arrives as a key.
 
 use std::sync::atomic::{AtomicI32, Ordering};
@@ -36,6 +39,35 @@ pub fn restore_default_signals() {
     unsafe {
         libc::signal(libc::SIGTERM, libc::SIG_DFL);
         libc::signal(libc::SIGHUP, libc::SIG_DFL);
+    }
+}
+
+/// Records a hang-up of the terminal found by other means than the signal (the
+/// terminal input thread sees it), so that the loop quits as on SIGHUP.
+pub fn note_hang_up() {
+    #[cfg(unix)]
+    RECEIVED.store(libc::SIGHUP, Ordering::SeqCst);
+}
+
+/// Whether the terminal on standard input has hung up, waiting at most `wait` for
+/// something to happen on it (false when nothing did, or input is waiting).
+pub fn terminal_hung_up(wait: std::time::Duration) -> bool {
+    #[cfg(unix)]
+    {
+        let mut fd = libc::pollfd {
+            fd: libc::STDIN_FILENO,
+            events: libc::POLLIN,
+            revents: 0,
+        };
+        let ms = wait.as_millis().min(i32::MAX as u128) as libc::c_int;
+        // SAFETY: one valid pollfd, its count 1; poll only writes `revents`.
+        let n = unsafe { libc::poll(&mut fd, 1, ms) };
+        n > 0 && fd.revents & (libc::POLLHUP | libc::POLLERR | libc::POLLNVAL) != 0
+    }
+    #[cfg(not(unix))]
+    {
+        std::thread::sleep(wait);
+        false
     }
 }
 

@@ -17,3 +17,4 @@ mod session;
 mod shape;
 mod snapshot;
 mod sweep;
+mod terminal;
