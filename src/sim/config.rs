@@ -96,6 +96,33 @@ impl Default for EndCriteria {
     }
 }
 
+/// A compaction whose ρ changed by less than this share of its criterion over a
+/// window, and whose stresses balance, has settled even with a kinetic-energy floor up
+/// to [`KINETIC_FLOOR_FACTOR`] times its criterion (a small chatter must not keep a run
+/// spinning at constant ρ for hours).
+pub const SETTLED_RHO_SHARE: Real = 0.1;
+/// See [`SETTLED_RHO_SHARE`].
+pub const KINETIC_FLOOR_FACTOR: Real = 10.0;
+
+impl EndCriteria {
+    /// Whether a compaction has settled, given over the last window the relative
+    /// change of ρ `drho`, the reduced kinetic energy `ek` (Ek / (N p0 ⟨d⟩²)) and
+    /// whether the contacts carry the walls' load (asked only if needed): either both
+    /// criteria are met, or ρ stands still to a tenth of its criterion and the stresses
+    /// balance with a kinetic-energy floor under ten times its criterion left.
+    pub fn compaction_settled(
+        &self,
+        drho: Real,
+        ek: Real,
+        stresses_balanced: impl FnOnce() -> bool,
+    ) -> bool {
+        (ek < self.kinetic_energy && drho < self.packing_fraction_change)
+            || (drho < SETTLED_RHO_SHARE * self.packing_fraction_change
+                && ek < KINETIC_FLOOR_FACTOR * self.kinetic_energy
+                && stresses_balanced())
+    }
+}
+
 /// A validated dynamic phase.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Phase {
@@ -171,5 +198,29 @@ impl Phase {
             l::END_MAX_TIME.check_as("end.max_time", t)?;
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_compaction_settles_by_its_criteria_or_still_and_balanced_over_a_small_floor() {
+        let e = EndCriteria::default();
+        let (k, r) = (e.kinetic_energy, e.packing_fraction_change);
+        let never = || -> bool { panic!("the balance is not asked for") };
+        // Both criteria met: settled, whatever the stresses.
+        assert!(e.compaction_settled(0.5 * r, 0.5 * k, never));
+        // Still moving: not settled.
+        assert!(!e.compaction_settled(2.0 * r, 0.5 * k, never));
+        // A kinetic floor of 5× the criterion, ρ still and the load carried: settled.
+        assert!(e.compaction_settled(0.05 * r, 5.0 * k, || true));
+        // The same floor but the walls' load not carried (still being compacted).
+        assert!(!e.compaction_settled(0.05 * r, 5.0 * k, || false));
+        // ρ within its criterion but not still enough for the floor rule.
+        assert!(!e.compaction_settled(0.5 * r, 5.0 * k, || true));
+        // A floor above ten times the criterion is motion, not chatter.
+        assert!(!e.compaction_settled(0.0, 20.0 * k, || true));
     }
 }

@@ -61,13 +61,6 @@ pub enum Action {
     StartPhase(Phase),
 }
 
-/// A compaction whose ρ changed by less than this share of its criterion over a
-/// window, and whose stresses balance, has settled even with a kinetic-energy floor up
-/// to [`KINETIC_FLOOR_FACTOR`] times its criterion (a small chatter must not keep a run
-/// spinning at constant ρ for hours).
-pub const SETTLED_RHO_SHARE: Real = 0.1;
-/// See [`SETTLED_RHO_SHARE`].
-pub const KINETIC_FLOOR_FACTOR: Real = 10.0;
 /// Relative difference of the contacts' and the walls' mean stress below which a
 /// packing holds its load statically.
 pub const STRESS_BALANCE: Real = 1e-2;
@@ -528,17 +521,11 @@ impl Simulation {
                         let ek = crate::measure::kinetic_energy(&self.world)
                             / (n * self.config.pressure * d * d);
                         let drho = ((rho - ph.last_rho) / rho).abs();
-                        let e = ph.end;
-                        if ek < e.kinetic_energy && drho < e.packing_fraction_change {
-                            ph.done = true;
-                        } else if drho < SETTLED_RHO_SHARE * e.packing_fraction_change
-                            && ek < KINETIC_FLOOR_FACTOR * e.kinetic_energy
-                            && self.stresses_balanced()
-                        {
-                            // Settled with a small kinetic-energy floor left: ρ stands
-                            // still and the grains carry the walls' load.
-                            ph.done = true;
-                        }
+                        // The stress balance is only worked out when the floor
+                        // rule needs it.
+                        ph.done = ph
+                            .end
+                            .compaction_settled(drho, ek, || self.stresses_balanced());
                         ph.last_rho = rho;
                         ph.last_check = self.world.time;
                     }
