@@ -107,6 +107,11 @@ impl Camera {
             (self.top as Real + self.height as Real - q.y) as f32,
         )
     }
+
+    /// The world point at pixel coordinates (the inverse of [`Camera::to_pixel`]).
+    pub fn to_world(&self, x: Real, y: Real) -> Vec2 {
+        self.origin + Vec2::new(x, self.top as Real + self.height as Real - y) / self.scale
+    }
 }
 
 /// A picture as straight-alpha (not premultiplied) sRGB bytes, row-major from the top

@@ -8,6 +8,7 @@
 //! anything by itself and knows nothing about terminals.
 
 use crate::measure::Gauges;
+use crate::render::overlay::StateOverlay;
 use crate::scene::Scene;
 use crate::session::{RecordPolicy, Recording};
 use crate::sim::{Action, Simulation, Snapshot};
@@ -63,6 +64,24 @@ pub trait Engine: Send + 'static {
     fn chart(&mut self) -> Option<Vec<(f64, f64)>> {
         None
     }
+    /// The same for sin φ from the walls' forces (given when [`Engine::chart`] is).
+    fn chart_walls(&mut self) -> Option<Vec<(f64, f64)>> {
+        None
+    }
+    /// The per-particle and per-contact quantities of the current state (pressures,
+    /// rattlers, contact counts, every touching pair and its forces) that the colour
+    /// modes and the inspector show; `None` (the default) for an engine without
+    /// contacts to show.
+    fn overlay(&mut self) -> Option<StateOverlay> {
+        None
+    }
+}
+
+/// The overlay of a simulation's current state: the one computation the explorer,
+/// a replay and the `snapshot` command share (`StateOverlay::compute`).
+pub fn overlay_of(sim: &mut Simulation) -> StateOverlay {
+    let forces = sim.contact_forces().to_vec();
+    StateOverlay::compute(sim.world(), sim.contacts(), &forces, &sim.network)
 }
 
 /// Where the playback of a recorded session is.
@@ -120,6 +139,12 @@ impl Engine for Box<dyn Engine> {
     fn chart(&mut self) -> Option<Vec<(f64, f64)>> {
         (**self).chart()
     }
+    fn chart_walls(&mut self) -> Option<Vec<(f64, f64)>> {
+        (**self).chart_walls()
+    }
+    fn overlay(&mut self) -> Option<StateOverlay> {
+        (**self).overlay()
+    }
 }
 
 /// Why no engine could be built for a scene.
@@ -148,6 +173,9 @@ impl Engine for Simulation {
     }
     fn phase_done(&self) -> bool {
         self.phase().map(|p| p.done).unwrap_or(false)
+    }
+    fn overlay(&mut self) -> Option<StateOverlay> {
+        Some(overlay_of(self))
     }
 }
 
@@ -260,5 +288,8 @@ impl Engine for RecordedSimulation {
     }
     fn take_notice(&mut self) -> Option<String> {
         self.notice.take()
+    }
+    fn overlay(&mut self) -> Option<StateOverlay> {
+        Some(overlay_of(&mut self.sim))
     }
 }

@@ -69,9 +69,20 @@ pub enum Message {
     PreviousMapPoint,
     /// Take the selected point's family, η and method: re-inscribe and compact.
     JumpToMapPoint,
+    /// The picture's next colour mode.
+    CycleColour,
+    /// Select the next grain (reading order).
+    NextGrain,
+    /// Select the previous grain.
+    PreviousGrain,
+    /// Select the grain under this world point (a click on the packing).
+    SelectAt(crate::math::Vec2),
+    /// Show or hide the drawing-time figures.
+    ToggleFrameTimes,
     /// Show or hide the help overlay.
     ToggleHelp,
-    /// Hide the help overlay.
+    /// Hide the help overlay if it is open, else (in a replay) forget a frame number
+    /// being typed, else clear the inspector's selection.
     CloseHelp,
     /// Leave the explorer.
     Quit,

@@ -36,6 +36,8 @@
 
 pub mod engine;
 pub mod eta_map;
+pub mod history;
+pub mod inspect;
 pub mod message;
 pub mod model;
 pub mod perform;

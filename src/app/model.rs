@@ -7,8 +7,10 @@ use super::message::Effect;
 use super::playback::{REPLAY_FPS, replay_settings};
 use super::replay::ReplayInfo;
 use super::worker::{Command, WorkerSettings};
+use crate::draw::ColourMode;
 use crate::math::Real;
 use crate::measure::Gauges;
+use crate::render::overlay::StateOverlay;
 use crate::scene::{Method, Scene};
 use crate::shape::Family;
 use crate::sim::{MethodKind, Snapshot};
@@ -58,6 +60,8 @@ pub struct Latest {
     pub phase_done: bool,
     /// In a replay, the frame it is and how many there are.
     pub position: Option<Position>,
+    /// Pressures, rattlers, contacts and forces of the state, if the engine has them.
+    pub overlay: Option<StateOverlay>,
 }
 
 /// Live explorer or replay of a recording: what the keys mean.
@@ -121,6 +125,13 @@ pub struct Model {
     pub latest: Option<Latest>,
     /// The shear curve: (εq, sin φ).
     pub chart: Vec<(f64, f64)>,
+    /// sin φ from the walls' forces against εq, beside it.
+    pub chart_walls: Vec<(f64, f64)>,
+    /// εq at which the shear entered the window sin φ* is averaged over (the last
+    /// third of its vertical strain), once it has.
+    pub star_window: Option<f64>,
+    /// The vertical strain the scene's shear ends at.
+    pub shear_strain: Real,
     /// The message under the status line.
     pub status: Option<Status>,
     /// Why the simulation thread died, if it did.
@@ -137,6 +148,14 @@ pub struct Model {
     pub replay: Option<Replay>,
     /// sin φ* against η: a loaded sweep and the shears completed here.
     pub eta_map: super::EtaMap,
+    /// How the picture colours the grains.
+    pub colour: ColourMode,
+    /// The grain the inspector shows, if one is selected.
+    pub selected: Option<usize>,
+    /// Recent values of the gauges, for their sparklines.
+    pub history: super::history::History,
+    /// The last frame's drawing time and the longest recent one (ms), shown by `t`.
+    pub frame_times: Option<super::history::FrameTimes>,
 }
 
 impl Model {
@@ -168,6 +187,16 @@ impl Model {
             quit: false,
             latest: None,
             chart: Vec::new(),
+            chart_walls: Vec::new(),
+            star_window: None,
+            shear_strain: scene
+                .config
+                .phases
+                .iter()
+                .find(|p| matches!(p.kind, crate::sim::PhaseKind::Shear { .. }))
+                .map_or(crate::sim::EndCriteria::default().vertical_strain, |p| {
+                    p.end.vertical_strain
+                }),
             status: Some(Status {
                 text: "preparing the packing… press ? for the keys".into(),
                 level: Level::Info,
@@ -179,6 +208,10 @@ impl Model {
             session: None,
             replay: None,
             eta_map: super::EtaMap::new(),
+            colour: ColourMode::Family,
+            selected: None,
+            history: super::history::History::default(),
+            frame_times: None,
         }
     }
 

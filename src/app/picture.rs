@@ -2,7 +2,7 @@
 //! packing and its caption's facts) and the PNG the `p` key writes.
 
 use super::model::Model;
-use crate::draw::{Overlay, PackingView, StateFacts, state_caption};
+use crate::draw::{ColourMode, Highlight, PackingView, StateFacts, state_caption};
 use crate::render::{RenderOptions, render_packing};
 use crate::sim::Snapshot;
 use std::path::{Path, PathBuf};
@@ -52,13 +52,30 @@ pub fn write_png(m: &Model, dir: &Path) -> Result<PathBuf, String> {
         ),
         _ => format!("step {}", s.step),
     };
+    // The explorer's colours and selection, as on the screen (family colours when
+    // the state came without its contacts).
+    let segments = m
+        .selected
+        .map(|i| super::inspect::contact_segments(l, i))
+        .unwrap_or_default();
+    let mut overlay = l.overlay.as_ref().map(|o| o.overlay()).unwrap_or_default();
+    overlay.highlight = m.selected.map(|particle| Highlight {
+        particle,
+        contacts: &segments,
+    });
+    let mode = if overlay.check(&view, m.colour).is_ok() {
+        m.colour
+    } else {
+        ColourMode::Family
+    };
     let options = RenderOptions {
         width_px: PNG_WIDTH,
+        mode,
         caption: Some(state_caption(&snapshot_facts(s), g, note)),
         ..RenderOptions::default()
     };
     let path = dir.join(format!("snapshot-{}.png", s.step));
-    render_packing(&view, &Overlay::default(), &options)
+    render_packing(&view, &overlay, &options)
         .and_then(|p| p.save_png(&path))
         .map_err(|e| e.to_string())?;
     Ok(path)

@@ -208,9 +208,12 @@ pub(super) fn replay_update(m: &mut Model, msg: Message) -> Option<Message> {
             ),
         ),
         Message::CloseHelp => {
-            m.help = false;
             if m.replay.as_mut()?.typed.take().is_some() {
+                m.help = false;
                 m.say(Level::Info, "frame number forgotten");
+            } else {
+                // The help, then the selection, as in the live explorer.
+                return Some(Message::CloseHelp);
             }
         }
         other => return Some(other),

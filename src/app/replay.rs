@@ -288,6 +288,10 @@ impl Engine for ReplayEngine {
         self.notice.take()
     }
 
+    fn overlay(&mut self) -> Option<crate::render::overlay::StateOverlay> {
+        Some(super::engine::overlay_of(&mut self.sim))
+    }
+
     fn position(&self) -> Option<Position> {
         Some(Position {
             index: self.index,
@@ -302,29 +306,41 @@ impl Engine for ReplayEngine {
     }
 
     fn chart(&mut self) -> Option<Vec<(f64, f64)>> {
+        Some(self.curve(|g| g.sin_phi))
+    }
+
+    fn chart_walls(&mut self) -> Option<Vec<(f64, f64)>> {
+        Some(self.curve(|g| g.sin_phi_walls))
+    }
+}
+
+impl ReplayEngine {
+    /// A gauge against εq over the shear up to the frame shown (empty outside
+    /// shear), read from the gauge table.
+    fn curve(&mut self, pick: fn(&Gauges) -> f64) -> Vec<(f64, f64)> {
         let shear = self
             .sim
             .phase()
             .is_some_and(|p| matches!(p.kind, PhaseKind::Shear { .. }));
         if !shear {
-            return Some(Vec::new());
+            return Vec::new();
         }
         let step = self.sim.world().step;
         let from = self.curve_start;
         let mut points = Vec::new();
         // The curve starts at the state the shear started from, at zero strain.
         if let Some(row) = from.and_then(|s| self.table.at(s)) {
-            points.push((0.0, row.gauges.sin_phi));
+            points.push((0.0, pick(&row.gauges)));
         }
         let rows = match from {
             Some(s) => self.table.between(s, step),
             None => &self.table.rows[..self.table.rows.partition_point(|r| r.step <= step)],
         };
-        points.extend(rows.iter().map(|r| (r.strains.q, r.gauges.sin_phi)));
+        points.extend(rows.iter().map(|r| (r.strains.q, pick(&r.gauges))));
         if rows.last().is_none_or(|r| r.step != step) {
-            points.push((self.sim.strains().q, self.gauges.sin_phi));
+            points.push((self.sim.strains().q, pick(&self.gauges)));
         }
-        Some(points)
+        points
     }
 }
 

@@ -191,8 +191,12 @@ fn receive(m: &mut Model, up: WorkerUpdate) {
     }
     if up.chart_reset {
         m.chart.clear();
+        m.chart_walls.clear();
+        m.star_window = None;
     }
     m.chart.extend(up.chart.iter().copied());
+    m.chart_walls.extend(up.chart_walls.iter().copied());
+    star_window(m, &up);
     for n in &up.notes {
         let (level, text) = note_text(n);
         m.say(level, text);
@@ -239,6 +243,30 @@ fn receive(m: &mut Model, up: WorkerUpdate) {
         running: up.running,
         phase_done: up.phase_done,
         position: up.position,
+        overlay: up.overlay.clone(),
+    });
+    m.history.push(&m.latest);
+    super::inspect::follow(m);
+}
+
+/// Finds where the window of sin φ* begins: the last third of the shear's vertical
+/// strain (`study::summary` averages over it). A curve that arrives whole (a replay)
+/// has its start located on the curve by the strain it reached.
+fn star_window(m: &mut Model, up: &WorkerUpdate) {
+    let s = &up.snapshot;
+    if s.phase != crate::sim::PhaseName::Shear || m.star_window.is_some() {
+        return;
+    }
+    let start = crate::study::summary::STAR_WINDOW_START * m.shear_strain;
+    if s.strains.yy < start {
+        return;
+    }
+    m.star_window = Some(if m.replay.is_some() && s.strains.yy > 0.0 {
+        // The whole curve came at once: εq grows in proportion to εyy closely
+        // enough to place the shading.
+        s.strains.q * start / s.strains.yy
+    } else {
+        s.strains.q
     });
 }
 
@@ -419,8 +447,24 @@ pub fn update(m: &mut Model, msg: Message) {
         Message::NextMapPoint => select_point(m, true),
         Message::PreviousMapPoint => select_point(m, false),
         Message::JumpToMapPoint => jump_to_point(m),
+        Message::CycleColour => super::inspect::cycle_colour(m),
+        Message::NextGrain => super::inspect::step_selection(m, true),
+        Message::PreviousGrain => super::inspect::step_selection(m, false),
+        Message::SelectAt(p) => super::inspect::select_at(m, p),
+        Message::ToggleFrameTimes => {
+            m.frame_times = match m.frame_times {
+                Some(_) => None,
+                None => Some(super::history::FrameTimes::default()),
+            }
+        }
         Message::ToggleHelp => m.help = !m.help,
-        Message::CloseHelp => m.help = false,
+        Message::CloseHelp => {
+            if m.help {
+                m.help = false;
+            } else {
+                super::inspect::clear_selection(m);
+            }
+        }
         Message::Quit => {
             m.quit = true;
             m.send(Command::Quit);

@@ -16,6 +16,7 @@
 
 use super::engine::{Engine, Position};
 use crate::measure::Gauges;
+use crate::render::overlay::StateOverlay;
 use crate::sim::run::{DriveError, Observer, StepError, Stepper, Until, drive};
 use crate::sim::{Action, PhaseName, Snapshot};
 use crate::solver::StepReport;
@@ -81,6 +82,8 @@ pub struct WorkerUpdate {
     pub commands_seen: u64,
     /// New points (εq, sin φ) of the shear curve since the previous update taken.
     pub chart: Vec<(f64, f64)>,
+    /// The same for sin φ from the walls' forces.
+    pub chart_walls: Vec<(f64, f64)>,
     /// True if the curve restarted (a new phase, packing or method) since the previous
     /// update taken: the UI drops its old points.
     pub chart_reset: bool,
@@ -88,6 +91,9 @@ pub struct WorkerUpdate {
     pub notes: Vec<Note>,
     /// Where a recording's playback is ([`Engine::position`]); `None` when live.
     pub position: Option<Position>,
+    /// The state's pressures, rattlers, contacts and forces (for the colour modes and
+    /// the inspector), if the engine has them.
+    pub overlay: Option<StateOverlay>,
 }
 
 /// Settings of the worker loop.
@@ -336,14 +342,18 @@ impl<E: Engine> Loop<E> {
             self.last_phase = Some(snapshot.phase);
         }
         let mut chart = Vec::new();
+        let mut chart_walls = Vec::new();
         if let Some(whole) = self.engine.chart() {
             // The engine knows the whole curve: it replaces what the UI has.
             chart = whole;
+            chart_walls = self.engine.chart_walls().unwrap_or_default();
             self.chart_reset = true;
         } else if snapshot.phase == PhaseName::Shear {
             chart.push((snapshot.strains.q, gauges.sin_phi));
+            chart_walls.push((snapshot.strains.q, gauges.sin_phi_walls));
         }
         let position = self.engine.position();
+        let overlay = self.engine.overlay();
         let (steps, capped) = self.recent.iter().fold((0u64, 0u64), |(a, b), &(_, s, u)| {
             (a + u64::from(s), b + u64::from(u))
         });
@@ -361,9 +371,11 @@ impl<E: Engine> Loop<E> {
             phase_done,
             commands_seen: self.seen,
             chart,
+            chart_walls,
             chart_reset: std::mem::take(&mut self.chart_reset),
             notes: std::mem::take(&mut self.notes),
             position,
+            overlay,
         };
         let mut mb = lock(&self.mailbox);
         if let Some(old) = mb.latest.take() {
@@ -371,6 +383,9 @@ impl<E: Engine> Loop<E> {
                 let mut pts = old.chart;
                 pts.append(&mut up.chart);
                 up.chart = pts;
+                let mut pts = old.chart_walls;
+                pts.append(&mut up.chart_walls);
+                up.chart_walls = pts;
             }
             up.chart_reset |= old.chart_reset;
             let mut notes = old.notes;

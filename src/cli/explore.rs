@@ -133,6 +133,12 @@ pub fn run_in_terminal(
     require_terminal()?;
     ui::signals::catch_quit_signals();
     let mut terminal = ratatui::try_init().map_err(CliError::Terminal)?;
+    // Clicks select grains (the inspector). Most terminals still select text with
+    // Shift held.
+    let _ = ratatui::crossterm::execute!(
+        std::io::stdout(),
+        ratatui::crossterm::event::EnableMouseCapture
+    );
     // After ratatui's hook: a panic in the simulation is reported by the UI, which
     // then restores the terminal itself.
     app::worker::quiet_worker_panics();
@@ -157,6 +163,10 @@ pub fn run_in_terminal(
         std::mem::forget(terminal);
     } else {
         drop(terminal);
+        let _ = ratatui::crossterm::execute!(
+            std::io::stdout(),
+            ratatui::crossterm::event::DisableMouseCapture
+        );
         ratatui::restore();
     }
     ui::signals::restore_default_signals();

@@ -23,12 +23,12 @@ pub mod style;
 
 pub use caption::{Caption, StateFacts, state_caption};
 pub use colour::{
-    BACKGROUND, CHAIN_POINT, CHAIN_SIDE, CONTACT_COLOURS, EDGE, MUTED, MUTED_EDGE, RATTLER, Rgba,
-    TEXT, WALL, contact_colour, family_colour, viridis,
+    BACKGROUND, CHAIN_POINT, CHAIN_SIDE, CONTACT_COLOURS, EDGE, HIGHLIGHT, MUTED, MUTED_EDGE,
+    RATTLER, Rgba, TEXT, WALL, contact_colour, family_colour, viridis,
 };
 pub use legend::{Legend, LegendItem, legend, significant};
 pub use outline::{Piece, Pieces, pieces};
-pub use overlay::{ForceSegment, Overlay, OverlayError};
+pub use overlay::{ForceSegment, Highlight, Overlay, OverlayError};
 pub use paint::{
     PackingView, Painter, chain_segments, inside_frame, paint_packing, particle_colour,
 };

@@ -41,6 +41,18 @@ pub struct Overlay<'a> {
     pub contacts_label: Option<&'a str>,
     /// Normal forces as segments.
     pub forces: Option<&'a [ForceSegment]>,
+    /// A particle to pick out (the explorer's inspector), in any colour mode.
+    pub highlight: Option<Highlight<'a>>,
+}
+
+/// A particle picked out of the picture: its outline drawn thick in
+/// [`super::colour::HIGHLIGHT`], and its contacts as lines of that colour on top.
+#[derive(Clone, Copy, Debug)]
+pub struct Highlight<'a> {
+    /// Index of the particle.
+    pub particle: usize,
+    /// Its contacts, centre to centre (or to the contact point on a wall).
+    pub contacts: &'a [ForceSegment],
 }
 
 /// Why an overlay cannot serve a colour mode.

@@ -5,8 +5,8 @@
 //! force chains kept inside the frame.
 
 use super::colour::{
-    CHAIN_POINT, CHAIN_SIDE, EDGE, MUTED, MUTED_EDGE, RATTLER, Rgba, WALL, contact_colour,
-    family_colour, viridis,
+    CHAIN_POINT, CHAIN_SIDE, EDGE, HIGHLIGHT, MUTED, MUTED_EDGE, RATTLER, Rgba, WALL,
+    contact_colour, family_colour, viridis,
 };
 use super::overlay::{ForceSegment, Overlay};
 use super::style::{
@@ -185,6 +185,21 @@ pub fn paint_packing(p: &mut impl Painter, view: &PackingView, overlay: &Overlay
             };
             if let Some((a, b, width)) = inside_frame(view, s.a, s.b, width) {
                 p.line(a, b, width, colour);
+            }
+        }
+    }
+    if let Some(h) = overlay.highlight
+        && h.particle < view.shapes.len()
+    {
+        let i = h.particle;
+        let shape = &view.shapes[i];
+        let outline = shape.outline().placed(view.centres[i], view.angles[i]);
+        let fill = particle_colour(view, overlay, style.mode, i, mean_p);
+        let r = view.mean_radius();
+        p.fill_outline(&outline, fill, HIGHLIGHT, 0.25 * r);
+        for s in h.contacts {
+            if let Some((a, b, width)) = inside_frame(view, s.a, s.b, 0.18 * r) {
+                p.line(a, b, width, HIGHLIGHT);
             }
         }
     }

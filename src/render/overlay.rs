@@ -192,6 +192,7 @@ impl StateOverlay {
             contacts: Some(&self.contacts),
             contacts_label: Some(CONTACTS_LABEL),
             forces: Some(&self.forces),
+            highlight: None,
         }
     }
 

@@ -202,6 +202,12 @@ pub struct Snapshot {
     pub time_step: Real,
     /// Knob values of the current method.
     pub knobs: Vec<(Knob, Real)>,
+    /// Centroid velocities (⟨d⟩ / t0).
+    pub velocities: Vec<Vec2>,
+    /// Angular velocities (rad / t0).
+    pub spins: Vec<Real>,
+    /// The current phase's friction (none outside a phase or in a frictionless one).
+    pub friction: Option<crate::effect::Friction>,
 }
 
 /// The world of a prepared packing: its particles at rest inside fixed walls that
@@ -630,6 +636,9 @@ impl Simulation {
             inertial_number: self.inertial_number(),
             time_step: self.integrator.time_step(),
             knobs,
+            velocities: w.bodies.velocity.clone(),
+            spins: w.bodies.spin.clone(),
+            friction: self.phase.and_then(|p| p.effects.friction),
         }
     }
 

@@ -22,6 +22,10 @@ use crate::solver::StepReport;
 use std::ops::ControlFlow;
 use std::time::Instant;
 
+/// Where the window of the "star" means (sin φ*, M*, Z*, ρ*) starts, as a share of
+/// the shear's final vertical strain: its last third.
+pub const STAR_WINDOW_START: f64 = 2.0 / 3.0;
+
 /// Share of a phase's steps at the sweep cap above which the summary warns (1 %).
 pub const UNCONVERGED_WARNING: f64 = 0.01;
 
@@ -321,7 +325,7 @@ impl Tally {
         let target = shear.last().map(|s| s.strains.yy).unwrap_or(0.0);
         let window: Vec<&&Sample> = shear
             .iter()
-            .filter(|s| s.strains.yy >= target * 2.0 / 3.0)
+            .filter(|s| s.strains.yy >= target * STAR_WINDOW_START)
             .collect();
         let mean = |f: &dyn Fn(&Sample) -> Option<f64>| {
             let v: Vec<f64> = window.iter().filter_map(|s| f(s)).collect();

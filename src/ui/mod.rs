@@ -12,6 +12,7 @@
 
 pub mod keys;
 pub mod packing;
+pub mod panels;
 pub mod signals;
 pub mod view;
 
@@ -146,6 +147,18 @@ pub fn message_in(ev: &Event, mode: app::Mode) -> Option<Message> {
     }
 }
 
+/// The message a mouse event sends: a left click on the packing selects the grain
+/// under it; anywhere else, nothing.
+pub fn click_message(ev: &Event, m: &Model, screen: ratatui::layout::Size) -> Option<Message> {
+    use ratatui::crossterm::event::{MouseButton, MouseEventKind};
+    let Event::Mouse(me) = ev else { return None };
+    if me.kind != MouseEventKind::Down(MouseButton::Left) {
+        return None;
+    }
+    let area = ratatui::layout::Rect::new(0, 0, screen.width, screen.height);
+    view::click_to_world(m, area, me.column, me.row).map(Message::SelectAt)
+}
+
 /// Frame statistics of a run, for measuring.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct RunStats {
@@ -171,6 +184,8 @@ pub fn run<B: Backend>(
     // screen costs nothing, leaving the cores to the physics.
     let mut dirty = true;
     let mut next_tick = Instant::now();
+    // When the last key or click came, until its answer is drawn (for `t`).
+    let mut pending_key: Option<Instant> = None;
     loop {
         // A SIGTERM or SIGHUP quits as `q` does (see `signals`).
         if signals::take_quit_signal().is_some() {
@@ -186,6 +201,12 @@ pub fn run<B: Backend>(
             stats.draw_seconds += d;
             stats.max_draw_seconds = stats.max_draw_seconds.max(d);
             dirty = false;
+            if let Some(times) = &mut model.frame_times {
+                times.record(1e3 * d);
+                if let Some(k) = pending_key.take() {
+                    times.key_ms = times.key_ms.max(1e3 * k.elapsed().as_secs_f64());
+                }
+            }
         }
         if model.quit {
             return Ok(stats);
@@ -206,7 +227,13 @@ pub fn run<B: Backend>(
                 terminal.autoresize().map_err(|e| term(&e))?;
                 dirty = true;
             }
+            if let Some(msg) = click_message(&ev, model, terminal.size().map_err(|e| term(&e))?) {
+                pending_key = Some(Instant::now());
+                app::update(model, msg);
+                dirty = true;
+            }
             if let Some(msg) = message_in(&ev, model.mode()) {
+                pending_key = Some(Instant::now());
                 app::update(model, msg);
                 app::perform(model, worker, &opts.dir);
                 dirty = true;

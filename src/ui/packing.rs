@@ -3,10 +3,17 @@
 //! renders into pixels at (columns × 2·rows), and each cell shows two of them as `▀`, foreground = upper
 //! pixel, background = lower pixel, in true colour. A terminal cell is about twice as
 //! tall as wide, so the pixels come out nearly square and the shapes undistorted.
-//! This module draws only; it decides nothing about what is shown.
+//! Every colour mode of the snapshots works here, force chains included (drawn with
+//! the snapshots' threshold and widths, as far as cells allow), and the inspector's
+//! grain is picked out as in a PNG.
+//!
+//! [`cell_to_world`] inverts the drawing for the mouse. This module draws only; it
+//! decides nothing about what is shown.
 
-use crate::draw::{BACKGROUND, Overlay};
-use crate::render::{RenderOptions, render_rgba};
+use crate::draw::{BACKGROUND, ColourMode, ForceSegment, Highlight};
+use crate::math::Vec2;
+use crate::render::overlay::StateOverlay;
+use crate::render::{Camera, RenderOptions, RgbaImage, render_rgba};
 use crate::sim::Snapshot;
 use ratatui::buffer::Buffer;
 use ratatui::layout::Rect;
@@ -17,23 +24,66 @@ use ratatui::widgets::Widget;
 pub struct PackingWidget<'a> {
     /// What to draw.
     pub snapshot: &'a Snapshot,
+    /// The state's pressures, rattlers, contacts and forces, if known.
+    pub overlay: Option<&'a StateOverlay>,
+    /// How to colour the grains (family when the overlay is missing).
+    pub colour: ColourMode,
+    /// The selected grain and its contacts, picked out.
+    pub highlight: Option<(usize, &'a [ForceSegment])>,
 }
 
-impl Widget for PackingWidget<'_> {
-    fn render(self, area: Rect, buf: &mut Buffer) {
-        let (w, h) = (area.width as u32, 2 * area.height as u32);
-        let s = self.snapshot;
-        let view = crate::app::snapshot_view(s);
+impl PackingWidget<'_> {
+    /// The picture the widget shows in a `width × height`-pixel area (two pixels per
+    /// cell vertically), exactly as the PNG painter draws it: `None` if the area is
+    /// too small to draw in.
+    pub fn picture(&self, width: u32, height: u32) -> Option<RgbaImage> {
+        let view = crate::app::snapshot_view(self.snapshot);
+        let mut overlay = self.overlay.map(|o| o.overlay()).unwrap_or_default();
+        overlay.highlight = self
+            .highlight
+            .map(|(particle, contacts)| Highlight { particle, contacts });
+        let colour = if overlay.check(&view, self.colour).is_ok() {
+            self.colour
+        } else {
+            ColourMode::Family
+        };
         let options = RenderOptions {
-            width_px: w,
-            height_px: Some(h),
+            width_px: width,
+            height_px: Some(height),
+            mode: colour,
             caption: None,
             legend: false,
             ..RenderOptions::default()
         };
         // The renderer refuses pictures under 16 pixels a side: too small to show.
         // Its pixels come demultiplied (straight alpha), as a terminal wants them.
-        let Ok(img) = render_rgba(&view, &Overlay::default(), &options) else {
+        render_rgba(&view, &overlay, &options).ok()
+    }
+}
+
+/// The camera of the widget's picture in a panel of `inner` cells.
+pub fn camera(s: &Snapshot, inner: Rect) -> Camera {
+    let (min, max) = crate::app::snapshot_view(s).bounds();
+    Camera::fit(min, max, inner.width as u32, 2 * inner.height as u32)
+}
+
+/// The world point at the middle of cell (`col`, `row`) of the terminal, for a packing
+/// drawn in `inner`; `None` outside it.
+pub fn cell_to_world(s: &Snapshot, inner: Rect, col: u16, row: u16) -> Option<Vec2> {
+    let inside = col >= inner.x
+        && col < inner.x + inner.width
+        && row >= inner.y
+        && row < inner.y + inner.height;
+    inside.then(|| {
+        let x = (col - inner.x) as f64 + 0.5;
+        let y = 2.0 * (row - inner.y) as f64 + 1.0;
+        camera(s, inner).to_world(x, y)
+    })
+}
+
+impl Widget for PackingWidget<'_> {
+    fn render(self, area: Rect, buf: &mut Buffer) {
+        let Some(img) = self.picture(area.width as u32, 2 * area.height as u32) else {
             return;
         };
         let colour = |x: u32, y: u32| {

@@ -7,7 +7,10 @@
 
 use super::keys::{REPLAY_LIVE_KEYS, keymap};
 use super::packing::PackingWidget;
-use crate::app::{Latest, Level, Mode, Model, Origin, Replay, fps_text};
+use super::panels::{gauges_panel, inspector_panel};
+use crate::app::inspect::colour_text;
+use crate::app::{Level, Mode, Model, Origin, Replay, fps_text};
+use crate::draw::ColourMode;
 use crate::shape::Family;
 use crate::sim::MethodKind;
 use crate::solver::Knob;
@@ -16,7 +19,7 @@ use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::style::{Color, Modifier, Style};
 use ratatui::symbols::Marker;
 use ratatui::text::{Line, Span};
-use ratatui::widgets::{Axis, Block, Chart, Clear, Dataset, GraphType, LineGauge, Paragraph, Wrap};
+use ratatui::widgets::{Axis, Block, Chart, Clear, Dataset, GraphType, Paragraph, Wrap};
 
 /// The smallest terminal the explorer draws in (columns, rows).
 pub const MIN_SIZE: (u16, u16) = (60, 20);
@@ -37,23 +40,21 @@ pub fn view(m: &Model, f: &mut Frame) {
         Mode::Live => (2, 1),
         Mode::Replay => (2, 2),
     };
-    let [main, status, message] = Layout::vertical([
+    let [_, status, message] = Layout::vertical([
         Constraint::Min(8),
         Constraint::Length(status_rows),
         Constraint::Length(message_rows),
     ])
     .areas(area);
-    let side = (area.width * 38 / 100).clamp(32, 56);
-    let [left, right] =
-        Layout::horizontal([Constraint::Min(20), Constraint::Length(side)]).areas(main);
-    packing_panel(m, f, left);
-    let [gauges, chart] =
-        Layout::vertical([Constraint::Length(9), Constraint::Min(5)]).areas(right);
-    gauges_panel(m, f, gauges);
-    if m.eta_map.visible {
-        eta_map_panel(m, f, chart);
+    let a = areas(m, area);
+    packing_panel(m, f, a.packing);
+    gauges_panel(m, f, a.gauges);
+    if let Some(i) = m.selected {
+        inspector_panel(m, i, f, a.chart);
+    } else if m.eta_map.visible {
+        eta_map_panel(m, f, a.chart);
     } else {
-        chart_panel(m, f, chart);
+        chart_panel(m, f, a.chart);
     }
     match &m.replay {
         Some(r) => replay_status_line(m, r, f, status),
@@ -63,6 +64,52 @@ pub fn view(m: &Model, f: &mut Frame) {
     if m.help {
         help_overlay(m.mode(), f, area);
     }
+}
+
+/// Where the panels go on a screen of `area` (the same for every frame of a mode).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Areas {
+    /// The packing panel, its border included.
+    pub packing: Rect,
+    /// The gauges.
+    pub gauges: Rect,
+    /// The chart, the η map or the inspector.
+    pub chart: Rect,
+}
+
+/// The panels' places (the event loop maps mouse clicks with it).
+pub fn areas(m: &Model, area: Rect) -> Areas {
+    let (status_rows, message_rows) = match m.mode() {
+        Mode::Live => (2, 1),
+        Mode::Replay => (2, 2),
+    };
+    let [main, _, _] = Layout::vertical([
+        Constraint::Min(8),
+        Constraint::Length(status_rows),
+        Constraint::Length(message_rows),
+    ])
+    .areas(area);
+    let side = (area.width * 38 / 100).clamp(32, 56);
+    let [packing, right] =
+        Layout::horizontal([Constraint::Min(20), Constraint::Length(side)]).areas(main);
+    let [gauges, chart] =
+        Layout::vertical([Constraint::Length(9), Constraint::Min(5)]).areas(right);
+    Areas {
+        packing,
+        gauges,
+        chart,
+    }
+}
+
+/// The world point under a click at (`col`, `row`), if it falls on the packing
+/// panel's picture.
+pub fn click_to_world(m: &Model, screen: Rect, col: u16, row: u16) -> Option<crate::math::Vec2> {
+    if screen.width < MIN_SIZE.0 || screen.height < MIN_SIZE.1 {
+        return None;
+    }
+    let l = m.latest.as_ref()?;
+    let inner = Block::bordered().inner(areas(m, screen).packing);
+    super::packing::cell_to_world(&l.snapshot, inner, col, row)
 }
 
 fn too_small(m: &Model, f: &mut Frame, area: Rect) {
@@ -91,23 +138,43 @@ fn packing_panel(m: &Model, f: &mut Frame, area: Rect) {
         Some(r) => format!("replay of {}", r.dir.display()),
         None => format!("scene {}", m.scene),
     };
-    let title = format!(
-        " {} ({}) · η {:.3} · {} particles · {source} ",
-        family.name(),
-        family.letter(),
-        m.latest.as_ref().map(|l| l.snapshot.eta).unwrap_or(m.eta),
-        m.n,
+    let colours = if m.colour == ColourMode::Family {
+        String::new()
+    } else {
+        format!(" · {}", colour_text(m.colour))
+    };
+    let name = if family.letter() == family.name() {
+        family.name().to_string()
+    } else {
+        format!("{} ({})", family.name(), family.letter())
+    };
+    let title = fit_words(
+        &format!(
+            " {name} · η {:.3} · {} particles{colours} · {source} ",
+            m.latest.as_ref().map(|l| l.snapshot.eta).unwrap_or(m.eta),
+            m.n,
+        ),
+        area.width.saturating_sub(2) as usize,
     );
     let block = Block::bordered().title(title);
     let inner = block.inner(area);
     f.render_widget(block, area);
     match &m.latest {
-        Some(l) => f.render_widget(
-            PackingWidget {
-                snapshot: &l.snapshot,
-            },
-            inner,
-        ),
+        Some(l) => {
+            let segments = m
+                .selected
+                .map(|i| crate::app::inspect::contact_segments(l, i))
+                .unwrap_or_default();
+            f.render_widget(
+                PackingWidget {
+                    snapshot: &l.snapshot,
+                    overlay: l.overlay.as_ref(),
+                    colour: m.colour,
+                    highlight: m.selected.map(|i| (i, segments.as_slice())),
+                },
+                inner,
+            )
+        }
         None => f.render_widget(
             Paragraph::new("preparing the packing (deposit, inscription)…").style(DIM),
             inner,
@@ -115,76 +182,14 @@ fn packing_panel(m: &Model, f: &mut Frame, area: Rect) {
     }
 }
 
-fn gauge<'a>(label: &str, value: String, ratio: Option<f64>) -> LineGauge<'a> {
-    LineGauge::default()
-        .label(Line::from(vec![
-            Span::raw(format!("{label:<6}")),
-            Span::styled(
-                format!("{value:>8} "),
-                Style::new().add_modifier(Modifier::BOLD),
-            ),
-        ]))
-        .ratio(ratio.unwrap_or(0.0).clamp(0.0, 1.0))
-        .filled_style(Style::new().fg(ACCENT))
-        .unfilled_style(Style::new().fg(Color::DarkGray))
-}
-
-fn gauges_panel(m: &Model, f: &mut Frame, area: Rect) {
-    let block = Block::bordered().title(" gauges ");
-    let inner = block.inner(area);
-    f.render_widget(block, area);
-    let Some(Latest {
-        gauges: g,
-        snapshot: s,
-        ..
-    }) = &m.latest
-    else {
-        f.render_widget(
-            Paragraph::new("waiting for the first state…").style(DIM),
-            inner,
-        );
-        return;
-    };
-    let rows = Layout::vertical([Constraint::Length(1); 7]).split(inner);
-    let items = [
-        gauge("sin φ", format!("{:.3}", g.sin_phi), Some(g.sin_phi)),
-        gauge(
-            "walls",
-            format!("{:.3}", g.sin_phi_walls),
-            Some(g.sin_phi_walls),
-        ),
-        match g.mobilization {
-            Some(v) => gauge("M", format!("{v:.3}"), Some(v)),
-            None => gauge("M", "— μ=0".into(), None),
-        },
-        gauge("Z", format!("{:.3}", g.z), Some(g.z / 6.0)),
-        gauge("Zc", format!("{:.3}", g.zc), Some(g.zc / 6.0)),
-        gauge(
-            "ρ",
-            format!("{:.4}", g.packing_fraction),
-            Some(g.packing_fraction),
-        ),
-        gauge(
-            "I",
-            if s.inertial_number > 0.0 {
-                format!("{:.1e}", s.inertial_number)
-            } else {
-                "—".into()
-            },
-            Some(if s.inertial_number > 0.0 {
-                ((s.inertial_number.log10() + 6.0) / 6.0).clamp(0.0, 1.0)
-            } else {
-                0.0
-            }),
-        ),
-    ];
-    for (w, r) in items.into_iter().zip(rows.iter()) {
-        f.render_widget(w, *r);
-    }
-}
-
 fn chart_panel(m: &Model, f: &mut Frame, area: Rect) {
-    let block = Block::bordered().title(" sin φ against εq ");
+    let block = Block::bordered().title(Line::from(vec![
+        Span::raw(" sin φ against εq: "),
+        Span::styled("contacts", Style::new().fg(ACCENT)),
+        Span::raw(", "),
+        Span::styled("walls", Style::new().fg(Color::Gray)),
+        Span::raw(" "),
+    ]));
     if m.chart.is_empty() {
         let inner = block.inner(area);
         f.render_widget(block, area);
@@ -200,27 +205,71 @@ fn chart_panel(m: &Model, f: &mut Frame, area: Rect) {
         return;
     }
     let xmax = m.chart.iter().map(|p| p.0).fold(0.01, f64::max);
+    // The walls' sin φ is spiky: its range is not allowed to squash the curve.
     let ymax = m.chart.iter().map(|p| p.1).fold(0.5, f64::max) * 1.1;
-    let chart = Chart::new(vec![
+    let walls: Vec<(f64, f64)> = m
+        .chart_walls
+        .iter()
+        .map(|&(x, y)| (x, y.clamp(0.0, ymax)))
+        .collect();
+    // The window sin φ* is averaged over, shaded once the strain reaches it: a
+    // column of dim bars from its start to the strain reached.
+    let shade: Vec<(f64, f64)> = match m.star_window {
+        Some(q0) => {
+            let cols = area.width.saturating_sub(8).max(1) as f64;
+            let dx = xmax / cols / 2.0;
+            let mut v = Vec::new();
+            let mut x = q0;
+            while x <= xmax {
+                v.push((x, ymax));
+                x += dx;
+            }
+            v
+        }
+        None => Vec::new(),
+    };
+    let mut sets = Vec::new();
+    if !shade.is_empty() {
+        sets.push(
+            Dataset::default()
+                .name("sin φ* window")
+                .marker(Marker::Braille)
+                .graph_type(GraphType::Bar)
+                .style(Style::new().fg(Color::Rgb(60, 60, 70)))
+                .data(&shade),
+        );
+    }
+    sets.push(
         Dataset::default()
+            .name("walls")
+            .marker(Marker::Braille)
+            .graph_type(GraphType::Line)
+            .style(Style::new().fg(Color::Gray))
+            .data(&walls),
+    );
+    sets.push(
+        Dataset::default()
+            .name("contacts")
             .marker(Marker::Braille)
             .graph_type(GraphType::Line)
             .style(Style::new().fg(ACCENT))
             .data(&m.chart),
-    ])
-    .block(block)
-    .x_axis(
-        Axis::default()
-            .bounds([0.0, xmax])
-            .labels(["0".to_string(), format!("εq {xmax:.3}")])
-            .style(DIM),
-    )
-    .y_axis(
-        Axis::default()
-            .bounds([0.0, ymax])
-            .labels(["0".to_string(), format!("{ymax:.2}")])
-            .style(DIM),
     );
+    let chart = Chart::new(sets)
+        .block(block)
+        .legend_position(None)
+        .x_axis(
+            Axis::default()
+                .bounds([0.0, xmax])
+                .labels(["0".to_string(), format!("εq {xmax:.3}")])
+                .style(DIM),
+        )
+        .y_axis(
+            Axis::default()
+                .bounds([0.0, ymax])
+                .labels(["0".to_string(), format!("{ymax:.2}")])
+                .style(DIM),
+        );
     f.render_widget(chart, area);
 }
 
@@ -339,26 +388,74 @@ fn knob_text(method: MethodKind, k: Knob, v: f64) -> String {
     }
 }
 
-fn status_line(m: &Model, f: &mut Frame, area: Rect) {
+/// `text` cut to at most `width` characters at a word boundary, ending in "…" when
+/// cut (a single word longer than the width is cut inside it, as nothing else fits).
+pub fn fit_words(text: &str, width: usize) -> String {
+    if text.chars().count() <= width {
+        return text.to_string();
+    }
+    if width == 0 {
+        return String::new();
+    }
+    let room = width - 1;
+    let head: String = text.chars().take(room).collect();
+    let cut = match head.rfind(' ') {
+        Some(k) if k > 0 => head[..k].trim_end().to_string(),
+        _ => head,
+    };
+    format!("{cut}…")
+}
+
+/// One row of items separated by " │ ", keeping the leading items that fit in
+/// `width` columns (the items are in order of importance; what does not fit is left
+/// out whole, never wrapped or cut).
+fn fit_items(items: Vec<Span<'static>>, width: u16) -> Line<'static> {
     let sep = Span::styled(" │ ", DIM);
+    let mut spans: Vec<Span<'static>> = Vec::new();
+    let mut used = 0usize;
+    for item in items {
+        let w = item.width();
+        let extra = if spans.is_empty() { w } else { w + 3 };
+        if used + extra > width as usize {
+            break;
+        }
+        if !spans.is_empty() {
+            spans.push(sep.clone());
+        }
+        spans.push(item);
+        used += extra;
+    }
+    Line::from(spans)
+}
+
+fn status_line(m: &Model, f: &mut Frame, area: Rect) {
     let bold = Style::new().add_modifier(Modifier::BOLD);
-    let mut spans: Vec<Span> = Vec::new();
     let (family, eta) = m
         .latest
         .as_ref()
         .map(|l| (l.snapshot.family, l.snapshot.eta))
         .unwrap_or((m.family, m.eta));
-    spans.push(Span::styled(
+    let mut what = vec![Span::styled(
         format!("{} η {eta:.3}", family.letter()),
         bold,
-    ));
+    )];
     if family != m.family || (eta - m.eta).abs() > 1e-9 {
-        spans.push(Span::styled(
+        what.push(Span::styled(
             format!(" → {} η {:.3}", m.family.letter(), m.eta),
             Style::new().fg(ACCENT),
         ));
     }
-    spans.push(sep.clone());
+    let mut first: Vec<Span<'static>> = vec![Span::styled(
+        what.iter()
+            .map(|s| s.content.to_string())
+            .collect::<String>(),
+        if what.len() > 1 {
+            Style::new().fg(ACCENT).add_modifier(Modifier::BOLD)
+        } else {
+            bold
+        },
+    )];
+    let mut second: Vec<Span<'static>> = Vec::new();
     match &m.latest {
         Some(l) => {
             let s = &l.snapshot;
@@ -374,64 +471,76 @@ fn status_line(m: &Model, f: &mut Frame, area: Rect) {
             } else {
                 "idle"
             };
-            spans.push(Span::styled(format!("{} ({state})", s.phase), bold));
-            spans.push(sep.clone());
-            spans.push(Span::styled(m.method.name().to_uppercase(), bold));
-            spans.push(sep.clone());
-            spans.push(Span::raw(format!("step {}", s.step)));
-            spans.push(sep.clone());
-            spans.push(Span::raw(format!("{:.2} ms/step", l.ms_per_step)));
-            spans.push(sep.clone());
-            // More than 1 % of the last second's steps at the cap: the solve is not
-            // reaching its tolerance, which the user should see at a glance.
-            let at_cap = l.capped_share > crate::study::summary::UNCONVERGED_WARNING;
-            let text = if at_cap {
-                format!(
-                    "{} it res {:.1e} ({:.0} % at cap)",
-                    r.iterations,
-                    r.residual,
-                    100.0 * l.capped_share
-                )
-            } else {
-                format!(
-                    "{} it res {:.1e}{}",
-                    r.iterations,
-                    r.residual,
-                    if r.converged { "" } else { " (not converged)" }
-                )
-            };
-            spans.push(if at_cap {
-                Span::styled(
-                    text,
-                    Style::new().fg(Color::Yellow).add_modifier(Modifier::BOLD),
-                )
-            } else {
-                Span::raw(text)
-            });
+            first.push(Span::styled(format!("{} ({state})", s.phase), bold));
+            first.push(Span::styled(m.method.name().to_uppercase(), bold));
+            first.push(Span::raw(format!("step {}", s.step)));
+            second.push(Span::raw(format!("{:.2} ms/step", l.ms_per_step)));
+            if let Some(t) = m.frame_times {
+                second.push(Span::styled(
+                    format!(
+                        "draw {:.1} ms, max {:.1}, key {:.0} ms",
+                        t.last_ms, t.max_ms, t.key_ms
+                    ),
+                    Style::new().fg(ACCENT),
+                ));
+            }
+            match s.method {
+                MethodKind::Cd => {
+                    // More than 1 % of the last second's steps at the cap: the solve
+                    // is not reaching its tolerance, which the user should see at a
+                    // glance.
+                    let at_cap = l.capped_share > crate::study::summary::UNCONVERGED_WARNING;
+                    second.push(if at_cap {
+                        Span::styled(
+                            format!(
+                                "{} it res {:.1e} ({:.0} % at cap)",
+                                r.iterations,
+                                r.residual,
+                                100.0 * l.capped_share
+                            ),
+                            Style::new().fg(Color::Yellow).add_modifier(Modifier::BOLD),
+                        )
+                    } else {
+                        Span::raw(format!(
+                            "{} it res {:.1e}{}",
+                            r.iterations,
+                            r.residual,
+                            if r.converged { "" } else { " (not converged)" }
+                        ))
+                    });
+                }
+                MethodKind::Md => {
+                    second.push(Span::raw(format!("×{} steps/frame", m.speed)));
+                }
+            }
+            let knobs: Vec<String> = m
+                .knobs
+                .iter()
+                .map(|(k, v)| knob_text(m.method, *k, *v))
+                .collect();
+            second.push(Span::raw(knobs.join(" ")));
+            match s.method {
+                MethodKind::Cd => second.push(Span::raw(format!("×{} steps/frame", m.speed))),
+                MethodKind::Md => {
+                    second.push(Span::raw(format!("overlap {:.1e} ⟨d⟩", r.max_overlap)))
+                }
+            }
         }
-        None => spans.push(Span::styled("starting", DIM)),
+        None => {
+            first.push(Span::styled("starting", DIM));
+            second.push(Span::raw(format!("×{} steps/frame", m.speed)));
+        }
     }
-    spans.push(sep.clone());
-    let knobs: Vec<String> = m
-        .knobs
-        .iter()
-        .map(|(k, v)| knob_text(m.method, *k, *v))
-        .collect();
-    spans.push(Span::raw(knobs.join(" ")));
-    spans.push(sep);
-    spans.push(Span::raw(format!("×{} steps/frame", m.speed)));
     if m.session.is_some() {
-        spans.push(Span::styled(" │ ", DIM));
-        spans.push(Span::styled("● rec", Style::new().fg(Color::Red)));
+        first.push(Span::styled("● rec", Style::new().fg(Color::Red)));
     }
-    f.render_widget(
-        Paragraph::new(Line::from(spans)).wrap(Wrap { trim: true }),
-        area,
-    );
+    let [top, bottom] =
+        Layout::vertical([Constraint::Length(1), Constraint::Length(1)]).areas(area);
+    f.render_widget(Paragraph::new(fit_items(first, top.width)), top);
+    f.render_widget(Paragraph::new(fit_items(second, bottom.width)), bottom);
 }
 
 fn replay_status_line(m: &Model, r: &Replay, f: &mut Frame, area: Rect) {
-    let sep = Span::styled(" │ ", DIM);
     let bold = Style::new().add_modifier(Modifier::BOLD);
     let Some(l) = &m.latest else {
         f.render_widget(
@@ -442,7 +551,6 @@ fn replay_status_line(m: &Model, r: &Replay, f: &mut Frame, area: Rect) {
     };
     let s = &l.snapshot;
     let at_end = l.position.is_some_and(|p| p.at_end());
-    // What matters most first: it wraps onto the second row on a narrow terminal.
     let state = if m.dead.is_some() {
         Span::styled("■ stopped", Style::new().fg(Color::Red))
     } else if m.paused {
@@ -461,43 +569,46 @@ fn replay_status_line(m: &Model, r: &Replay, f: &mut Frame, area: Rect) {
     } else {
         format!("εv {:.4}", s.strains.v)
     };
-    let mut spans: Vec<Span> = vec![
+    let mut first: Vec<Span<'static>> = vec![
         state,
-        sep.clone(),
         Span::styled(format!("frame {index}/{}", r.last()), bold),
-        sep.clone(),
         Span::raw(format!("step {}", s.step)),
-        sep.clone(),
         Span::raw(strain),
-        sep.clone(),
-        Span::raw(fps_text(r.fps)),
-        sep.clone(),
-        Span::styled(
-            format!(
-                "{} {} · {} η {:.3}",
-                s.phase,
-                s.method.name().to_uppercase(),
-                s.family.letter(),
-                s.eta
-            ),
-            bold,
-        ),
     ];
     if let Some(n) = r.typed {
-        spans.push(sep.clone());
-        spans.push(Span::styled(format!("go to {n}…"), Style::new().fg(ACCENT)));
+        first.insert(
+            1,
+            Span::styled(format!("go to {n}…"), Style::new().fg(ACCENT)),
+        );
     }
+    let mut second: Vec<Span<'static>> = Vec::new();
     if !r.warnings.is_empty() {
-        spans.push(sep);
-        spans.push(Span::styled(
+        second.push(Span::styled(
             "⚠ session partly unreadable",
             Style::new().fg(Color::Yellow),
         ));
     }
-    f.render_widget(
-        Paragraph::new(Line::from(spans)).wrap(Wrap { trim: true }),
-        area,
-    );
+    second.push(Span::styled(
+        format!(
+            "{} {} · {} η {:.3}",
+            s.phase,
+            s.method.name().to_uppercase(),
+            s.family.letter(),
+            s.eta
+        ),
+        bold,
+    ));
+    second.push(Span::raw(fps_text(r.fps)));
+    if let Some(t) = m.frame_times {
+        second.push(Span::styled(
+            format!("draw {:.1} ms, max {:.1}", t.last_ms, t.max_ms),
+            Style::new().fg(ACCENT),
+        ));
+    }
+    let [top, bottom] =
+        Layout::vertical([Constraint::Length(1), Constraint::Length(1)]).areas(area);
+    f.render_widget(Paragraph::new(fit_items(first, top.width)), top);
+    f.render_widget(Paragraph::new(fit_items(second, bottom.width)), bottom);
 }
 
 fn message_line(m: &Model, f: &mut Frame, area: Rect) {
@@ -513,7 +624,14 @@ fn message_line(m: &Model, f: &mut Frame, area: Rect) {
             Level::Warning => Style::new().fg(Color::Yellow),
             Level::Error => Style::new().fg(Color::Red).add_modifier(Modifier::BOLD),
         };
-        let mut p = Paragraph::new(st.text.as_str()).style(style);
+        // Shortened at a word, never cut mid-word under the help hint: on one row
+        // to its width, on two to what two wrapped rows hold.
+        let room = if text.height > 1 {
+            (text.width as usize * text.height as usize).saturating_sub(text.width as usize / 3)
+        } else {
+            text.width as usize
+        };
+        let mut p = Paragraph::new(fit_words(&st.text, room)).style(style);
         if text.height > 1 {
             p = p.wrap(Wrap { trim: true });
         }

@@ -178,6 +178,9 @@ impl Engine for TestEngine {
             inertial_number: if shear { 1e-3 } else { 0.0 },
             time_step: 2e-3,
             knobs: self.knobs.clone(),
+            velocities: vec![Vec2::zeros(); self.packing.shapes.len()],
+            spins: vec![0.0; self.packing.shapes.len()],
+            friction: None,
         }
     }
 
@@ -829,6 +832,7 @@ fn update_of(e: &mut TestEngine) -> WorkerUpdate {
     let gauges = e.gauges();
     WorkerUpdate {
         chart: vec![(q, gauges.sin_phi)],
+        chart_walls: vec![(q, gauges.sin_phi_walls)],
         snapshot,
         gauges,
         ms_per_step: 1.0,
@@ -840,6 +844,7 @@ fn update_of(e: &mut TestEngine) -> WorkerUpdate {
         chart_reset: false,
         notes: Vec::new(),
         position: None,
+        overlay: None,
     }
 }
 

@@ -6,6 +6,7 @@ mod cli;
 mod common;
 mod contact;
 mod hard_cases;
+mod inspector;
 mod layering;
 mod md;
 mod methods;

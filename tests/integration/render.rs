@@ -234,6 +234,7 @@ fn every_character_of_every_legend_and_caption_has_a_glyph() {
         contacts: Some(&c),
         contacts_label: None,
         forces: Some(&f),
+        highlight: None,
     };
     let mut texts = Vec::new();
     for mode in ColourMode::ALL {
