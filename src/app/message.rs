@@ -79,6 +79,8 @@ pub enum Message {
     SelectAt(crate::math::Vec2),
     /// Show or hide the drawing-time figures.
     ToggleFrameTimes,
+    /// Switch the packing between half blocks and the terminal's graphics.
+    ToggleGraphics,
     /// Show or hide the help overlay.
     ToggleHelp,
     /// Hide the help overlay if it is open, else (in a replay) forget a frame number

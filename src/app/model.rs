@@ -132,6 +132,10 @@ pub struct Model {
     pub star_window: Option<f64>,
     /// The vertical strain the scene's shear ends at.
     pub shear_strain: Real,
+    /// True when the packing is drawn with the terminal's graphics (`V` switches).
+    pub graphics: bool,
+    /// True when the terminal has a graphics protocol to switch to.
+    pub graphics_available: bool,
     /// The message under the status line.
     pub status: Option<Status>,
     /// Why the simulation thread died, if it did.
@@ -189,6 +193,8 @@ impl Model {
             chart: Vec::new(),
             chart_walls: Vec::new(),
             star_window: None,
+            graphics: false,
+            graphics_available: false,
             shear_strain: scene
                 .config
                 .phases

@@ -457,6 +457,24 @@ pub fn update(m: &mut Model, msg: Message) {
                 None => Some(super::history::FrameTimes::default()),
             }
         }
+        Message::ToggleGraphics => {
+            if m.graphics_available {
+                m.graphics = !m.graphics;
+                m.say(
+                    Level::Info,
+                    if m.graphics {
+                        "packing drawn with the terminal's graphics"
+                    } else {
+                        "packing drawn in half blocks"
+                    },
+                );
+            } else {
+                m.say(
+                    Level::Warning,
+                    "this terminal has no graphics protocol (kitty, sixel, iTerm2), or tmux hides it: half blocks only",
+                );
+            }
+        }
         Message::ToggleHelp => m.help = !m.help,
         Message::CloseHelp => {
             if m.help {

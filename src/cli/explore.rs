@@ -13,6 +13,7 @@ use crate::app::{
 };
 use crate::scene::Scene;
 use crate::session::RecordPolicy;
+use crate::ui::graphics::{Graphics, ViewChoice};
 use crate::ui::{self, RunOptions, TerminalEvents};
 use clap::Args;
 use std::io::IsTerminal;
@@ -33,6 +34,10 @@ pub struct ExploreArgs {
     /// Start paused.
     #[arg(long)]
     pub paused: bool,
+    /// How the packing is drawn: `auto` (the terminal's graphics — kitty, sixel,
+    /// iTerm2 — where it has them, half blocks elsewhere), `halfblocks`, `graphics`.
+    #[arg(long, value_enum, default_value_t = crate::ui::graphics::ViewChoice::Auto)]
+    pub view: crate::ui::graphics::ViewChoice,
     /// Do not record the session (by default it is recorded as it runs into a new
     /// folder `<sessions>/<scene>-<date>-<time>/`).
     #[arg(long)]
@@ -117,7 +122,7 @@ pub fn run_engine(
     }
     // The explorer starts by compacting the prepared packing, as any run does.
     let start = [Command::Apply(crate::sim::Action::Compact)];
-    run_in_terminal(&mut model, engine, settings, &start)
+    run_in_terminal(&mut model, engine, settings, &start, a.view)
 }
 
 /// Runs the terminal app for `model` with `engine` on the worker thread (sent the
@@ -129,8 +134,19 @@ pub fn run_in_terminal(
     engine: impl Engine,
     settings: WorkerSettings,
     start: &[Command],
+    view: ViewChoice,
 ) -> Result<(), CliError> {
     require_terminal()?;
+    // The terminal is asked for its graphics before anything reads its input (the
+    // answer comes there), and before it is taken over, so that a refused
+    // `--view graphics` leaves it as it was.
+    let graphics = match view {
+        ViewChoice::Halfblocks => None,
+        _ => Graphics::detect(),
+    };
+    model.graphics = ui::graphics::choose(view, graphics.as_ref().map(|g| g.protocol()))
+        .map_err(CliError::Usage)?;
+    model.graphics_available = graphics.is_some();
     ui::signals::catch_quit_signals();
     let mut terminal = ratatui::try_init().map_err(CliError::Terminal)?;
     // Clicks select grains (the inspector). Most terminals still select text with
@@ -147,12 +163,13 @@ pub fn run_in_terminal(
         for c in start {
             worker.send(*c);
         }
-        ui::run(
+        ui::run_with(
             &mut terminal,
             model,
             &worker,
             &mut TerminalEvents::start(),
             &RunOptions::default(),
+            graphics,
         )
         // The worker is dropped (stopped and joined) here, before the terminal is
         // restored.

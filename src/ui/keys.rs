@@ -247,6 +247,12 @@ pub static KEYMAP: &[Binding] = &[
         message: Message::ToggleFrameTimes,
         description: "drawing and key times",
     },
+    Binding {
+        keys: &[Key::Char('V')],
+        label: "V",
+        message: Message::ToggleGraphics,
+        description: "half blocks ⇄ graphics",
+    },
     HELP,
     Binding {
         keys: &[Key::Esc],
@@ -366,6 +372,12 @@ pub static REPLAY_KEYMAP: &[Binding] = &[
         label: "t",
         message: Message::ToggleFrameTimes,
         description: "drawing and key times",
+    },
+    Binding {
+        keys: &[Key::Char('V')],
+        label: "V",
+        message: Message::ToggleGraphics,
+        description: "half blocks ⇄ graphics",
     },
     HELP,
     Binding {

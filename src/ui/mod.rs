@@ -10,13 +10,14 @@
 //! answered (and redrawn) at once however long a step takes. This module holds no
 //! state of its own and computes no physics.
 
+pub mod graphics;
 pub mod keys;
 pub mod packing;
 pub mod panels;
 pub mod signals;
 pub mod view;
 
-pub use view::{MIN_SIZE, view};
+pub use view::{MIN_SIZE, view, view_with};
 
 use crate::app::{self, Message, Model, Worker};
 use ratatui::Terminal;
@@ -178,6 +179,18 @@ pub fn run<B: Backend>(
     events: &mut impl Events,
     opts: &RunOptions,
 ) -> Result<RunStats, RunError> {
+    run_with(terminal, model, worker, events, opts, None)
+}
+
+/// [`run`], drawing the packing with the terminal's graphics where the model asks.
+pub fn run_with<B: Backend>(
+    terminal: &mut Terminal<B>,
+    model: &mut Model,
+    worker: &Worker,
+    events: &mut impl Events,
+    opts: &RunOptions,
+    mut graphics: Option<graphics::Graphics>,
+) -> Result<RunStats, RunError> {
     let mut stats = RunStats::default();
     let term = |e: &dyn std::fmt::Display| RunError::Terminal(e.to_string());
     // Draw only when something changed (a new state, a key, a resize): an unchanged
@@ -195,7 +208,9 @@ pub fn run<B: Backend>(
         dirty |= app::poll(model, worker);
         if dirty {
             let t = Instant::now();
-            terminal.draw(|f| view(model, f)).map_err(|e| term(&e))?;
+            terminal
+                .draw(|f| view_with(model, f, graphics.as_mut()))
+                .map_err(|e| term(&e))?;
             let d = t.elapsed().as_secs_f64();
             stats.frames += 1;
             stats.draw_seconds += d;

@@ -5,6 +5,7 @@
 //! mode. A replay draws with the same panels as the live explorer; only the status line
 //! and a few words differ. Nothing here changes the model.
 
+use super::graphics::{DrawKey, Graphics};
 use super::keys::{REPLAY_LIVE_KEYS, keymap};
 use super::packing::PackingWidget;
 use super::panels::{gauges_panel, inspector_panel};
@@ -29,6 +30,12 @@ const DIM: Style = Style::new().fg(Color::Gray);
 
 /// Draws the whole screen.
 pub fn view(m: &Model, f: &mut Frame) {
+    view_with(m, f, None);
+}
+
+/// Draws the whole screen, the packing with the terminal's graphics when the model
+/// asks for them and `graphics` has them.
+pub fn view_with(m: &Model, f: &mut Frame, graphics: Option<&mut Graphics>) {
     let area = f.area();
     if area.width < MIN_SIZE.0 || area.height < MIN_SIZE.1 {
         too_small(m, f, area);
@@ -47,7 +54,7 @@ pub fn view(m: &Model, f: &mut Frame) {
     ])
     .areas(area);
     let a = areas(m, area);
-    packing_panel(m, f, a.packing);
+    packing_panel(m, f, a.packing, graphics);
     gauges_panel(m, f, a.gauges);
     if let Some(i) = m.selected {
         inspector_panel(m, i, f, a.chart);
@@ -128,7 +135,7 @@ fn too_small(m: &Model, f: &mut Frame, area: Rect) {
     f.render_widget(Paragraph::new(text).wrap(Wrap { trim: true }), area);
 }
 
-fn packing_panel(m: &Model, f: &mut Frame, area: Rect) {
+fn packing_panel(m: &Model, f: &mut Frame, area: Rect, graphics: Option<&mut Graphics>) {
     let family = m
         .latest
         .as_ref()
@@ -165,15 +172,36 @@ fn packing_panel(m: &Model, f: &mut Frame, area: Rect) {
                 .selected
                 .map(|i| crate::app::inspect::contact_segments(l, i))
                 .unwrap_or_default();
-            f.render_widget(
-                PackingWidget {
-                    snapshot: &l.snapshot,
-                    overlay: l.overlay.as_ref(),
-                    colour: m.colour,
-                    highlight: m.selected.map(|i| (i, segments.as_slice())),
-                },
-                inner,
-            )
+            let widget = PackingWidget {
+                snapshot: &l.snapshot,
+                overlay: l.overlay.as_ref(),
+                colour: m.colour,
+                highlight: m.selected.map(|i| (i, segments.as_slice())),
+            };
+            match graphics {
+                Some(g) if m.graphics => {
+                    let s = &l.snapshot;
+                    let key = DrawKey {
+                        state: (
+                            s.step,
+                            s.time.to_bits(),
+                            s.family as u8,
+                            s.eta.to_bits(),
+                            s.shapes.len(),
+                        ),
+                        view: (
+                            ColourMode::ALL
+                                .iter()
+                                .position(|&c| c == m.colour)
+                                .unwrap_or(0),
+                            m.selected,
+                            inner,
+                        ),
+                    };
+                    g.draw(f, &widget, key, inner);
+                }
+                _ => f.render_widget(widget, inner),
+            }
         }
         None => f.render_widget(
             Paragraph::new("preparing the packing (deposit, inscription)…").style(DIM),

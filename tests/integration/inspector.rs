@@ -397,3 +397,83 @@ fn md_s_status_line_shows_the_time_step_stiffness_and_overlap() {
     assert!(status.contains("steps/frame"), "{status}");
     assert!(!status.contains("it res"), "{status}");
 }
+
+#[test]
+fn the_graphics_view_hands_the_terminal_the_painter_s_picture_at_the_panel_s_pixel_size() {
+    use grains::ui::graphics::{ViewChoice, choose, panel_picture};
+    use ratatui_image::FontSize;
+    use ratatui_image::picker::ProtocolType;
+    let m = model_with_state();
+    let l = m.latest.as_ref().unwrap();
+    let o = l.overlay.as_ref().unwrap();
+    let widget = PackingWidget {
+        snapshot: &l.snapshot,
+        overlay: Some(o),
+        colour: ColourMode::Pressure,
+        highlight: None,
+    };
+    let area = Rect::new(1, 1, 40, 20);
+    let font = FontSize {
+        width: 8,
+        height: 16,
+    };
+    let got = panel_picture(&widget, area, font).unwrap();
+    assert_eq!((got.width, got.height), (320, 320));
+    let want = render_rgba(
+        &app::snapshot_view(&l.snapshot),
+        &o.overlay(),
+        &RenderOptions {
+            width_px: 320,
+            height_px: Some(320),
+            mode: ColourMode::Pressure,
+            caption: None,
+            legend: false,
+            ..RenderOptions::default()
+        },
+    )
+    .unwrap();
+    assert!(got == want, "pixel for pixel the PNG painter's picture");
+    // Without a graphics protocol the half blocks are chosen, and asking for graphics
+    // is refused with the reason.
+    for none in [None, Some(ProtocolType::Halfblocks)] {
+        assert_eq!(choose(ViewChoice::Auto, none), Ok(false));
+        assert!(
+            choose(ViewChoice::Graphics, none)
+                .unwrap_err()
+                .contains("no graphics protocol")
+        );
+    }
+    for p in [
+        ProtocolType::Kitty,
+        ProtocolType::Sixel,
+        ProtocolType::Iterm2,
+    ] {
+        assert_eq!(choose(ViewChoice::Auto, Some(p)), Ok(true));
+        assert_eq!(choose(ViewChoice::Halfblocks, Some(p)), Ok(false));
+    }
+}
+
+#[test]
+fn the_graphics_view_encodes_again_only_when_the_picture_changed() {
+    use grains::ui::graphics::Graphics;
+    use ratatui_image::picker::{Picker, ProtocolType};
+    let mut m = model_with_state();
+    m.graphics = true;
+    let mut picker = Picker::halfblocks();
+    picker.set_protocol_type(ProtocolType::Kitty);
+    let mut g = Graphics::with(picker);
+    let mut t = Terminal::new(TestBackend::new(100, 30)).unwrap();
+    for _ in 0..3 {
+        t.draw(|f| grains::ui::view_with(&m, f, Some(&mut g)))
+            .unwrap();
+    }
+    assert_eq!(g.encoded, 1, "an unchanged state is not encoded again");
+    m.colour = ColourMode::ForceChains;
+    t.draw(|f| grains::ui::view_with(&m, f, Some(&mut g)))
+        .unwrap();
+    assert_eq!(g.encoded, 2, "new colours are");
+    t.backend_mut().resize(120, 36);
+    t.draw(|f| grains::ui::view_with(&m, f, Some(&mut g)))
+        .unwrap();
+    assert_eq!(g.encoded, 3, "a new panel size is");
+}

@@ -47,9 +47,10 @@ pub struct ReplayArgs {
     #[arg(value_name = "DIR")]
     pub dir: PathBuf,
     /// Play the session in the terminal explorer (what happens when no other action
-    /// is given); with --frame K, start at frame K.
-    #[arg(long, conflicts_with_all = ["verify", "branch", "resume_frame", "gif", "png", "vtk", "summary", "json"])]
-    pub view: bool,
+    /// is given); with --frame K, start at frame K. Its value says how the packing is
+    /// drawn, as for `grains explore --view`: auto (the default), halfblocks, graphics.
+    #[arg(long, value_enum, num_args = 0..=1, default_missing_value = "auto", conflicts_with_all = ["verify", "branch", "resume_frame", "gif", "png", "vtk", "summary", "json"])]
+    pub view: Option<crate::ui::graphics::ViewChoice>,
     /// Print what the session holds (scene, frames, actions) instead of playing it.
     #[arg(long, conflicts_with_all = ["verify", "branch", "gif"])]
     pub summary: bool,
@@ -132,7 +133,7 @@ pub struct ReplayArgs {
 
 /// True when the arguments ask for the player: `--view`, or no other action.
 fn plays(a: &ReplayArgs) -> bool {
-    a.view
+    a.view.is_some()
         || !(a.verify
             || a.summary
             || a.json
@@ -237,7 +238,13 @@ fn view(a: &ReplayArgs) -> Result<(), CliError> {
     }
     let mut model = crate::app::Model::replaying(&engine.info());
     let settings = crate::app::replay_settings(crate::app::REPLAY_FPS);
-    crate::cli::explore::run_in_terminal(&mut model, engine, settings, &[])
+    crate::cli::explore::run_in_terminal(
+        &mut model,
+        engine,
+        settings,
+        &[],
+        a.view.unwrap_or_default(),
+    )
 }
 
 /// A fresh simulation of the session's scene.
