@@ -15,7 +15,8 @@ use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, Paragraph, Sparkline};
 
 const ACCENT: Color = Color::Rgb(230, 159, 0);
-const DIM: Style = Style::new().fg(Color::Gray);
+// Dimmed rather than grey, so that it reads on light and dark terminals alike.
+const DIM: Style = Style::new().add_modifier(Modifier::DIM);
 /// The inspector's colour: the picture's highlight (`draw::HIGHLIGHT`).
 pub const HIGHLIGHT: Color = Color::Rgb(86, 180, 233);
 

@@ -26,7 +26,8 @@ use ratatui::widgets::{Axis, Block, Chart, Clear, Dataset, GraphType, Paragraph,
 pub const MIN_SIZE: (u16, u16) = (60, 20);
 
 const ACCENT: Color = Color::Rgb(230, 159, 0);
-const DIM: Style = Style::new().fg(Color::Gray);
+// Dimmed rather than grey, so that it reads on light and dark terminals alike.
+const DIM: Style = Style::new().add_modifier(Modifier::DIM);
 
 /// Draws the whole screen.
 pub fn view(m: &Model, f: &mut Frame) {
