@@ -69,6 +69,9 @@ pub enum RenderError {
     },
 }
 
+/// The smallest mean grain diameter, in pixels, at which grain edges are drawn.
+pub const MIN_EDGE_GRAIN_PX: Real = 4.0;
+
 /// Maps world coordinates (y up) to pixel coordinates (y down).
 #[derive(Clone, Copy, Debug)]
 pub struct Camera {
@@ -333,7 +336,7 @@ pub struct RenderOptions {
     pub height_px: Option<u32>,
     /// How particles are coloured.
     pub mode: ColourMode,
-    /// Draw particle edges.
+    /// Draw particle edges (where grains are at least [`MIN_EDGE_GRAIN_PX`] across).
     pub edges: bool,
     /// Force-chain threshold, in units of the mean normal force
     /// (default [`DEFAULT_FORCE_THRESHOLD`]).
@@ -636,7 +639,7 @@ pub fn render_packing(
     overlay: &Overlay,
     options: &RenderOptions,
 ) -> Result<SkiaPainter, RenderError> {
-    let style = options.style();
+    let mut style = options.style();
     overlay.check(view, style.mode)?;
     let width = options.width_px;
     if !(16..=16384).contains(&width) {
@@ -677,6 +680,9 @@ pub fn render_packing(
     };
     let mut camera = Camera::fit(min, max, width, pack_h);
     camera.top = cap_h;
+    // Edges are a few hundredths of a grain wide: below MIN_EDGE_GRAIN_PX pixels per
+    // grain they are invisible, yet stroking them costs more than the fills.
+    style.edges &= 2.0 * view.mean_radius() * camera.scale >= MIN_EDGE_GRAIN_PX;
     let mut p = SkiaPainter::new(width, total_h, camera)?;
     paint_packing(&mut p, view, overlay, &style);
     if let Some(b) = &caption {
