@@ -17,6 +17,7 @@ pub mod limits;
 pub mod math;
 pub mod measure;
 pub mod packing;
+pub mod parry;
 pub mod render;
 pub mod scene;
 pub mod session;

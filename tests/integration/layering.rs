@@ -14,7 +14,8 @@ use std::path::{Path, PathBuf};
 const LAYERS: &[(&str, &[&str])] = &[
     ("math", &[]),
     ("limits", &["math"]),
-    ("shape", &["math"]),
+    ("parry", &["math"]),
+    ("shape", &["math", "parry"]),
     ("packing", &["shape"]),
     ("world", &["shape"]),
     ("contact", &["world"]),
