@@ -69,7 +69,7 @@ fn pair_kinds(c: &mut Criterion) {
         let s = shape(fa);
         let world = grains::sim::world_of(
             &grains::packing::Packing {
-                shapes: vec![s],
+                shapes: vec![s.clone()],
                 centres: vec![Vec2::new(1.0, 1.0)],
                 angles: vec![0.0],
                 width: 2.0,

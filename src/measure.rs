@@ -594,7 +594,7 @@ mod tests {
         // Two unit disks side by side between the left and right walls, pressed together.
         let s = Shape::new(Family::Disk, 0.0, 1.0).unwrap();
         let p = Packing {
-            shapes: vec![s, s],
+            shapes: vec![s.clone(), s],
             centres: vec![Vec2::new(1.0, 1.0), Vec2::new(3.0, 1.0)],
             angles: vec![0.0, 0.0],
             width: 4.0,

@@ -15,7 +15,7 @@
 //! is the initial state that compaction starts from.
 
 use crate::math::{PI, Real, Vec2, rng};
-use crate::shape::{Family, Shape, ShapeError};
+use crate::shape::{Family, PolygonDef, Shape, ShapeError};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
@@ -458,11 +458,23 @@ pub fn inscribe(
     eta: Real,
     seed: u64,
 ) -> Result<Packing, PackingError> {
+    inscribe_with(reference, family, eta, None, seed)
+}
+
+/// As [`inscribe`], and for [`Family::Polygon`] the user polygon `polygon` (the same
+/// orientations as any other family for a seed).
+pub fn inscribe_with(
+    reference: &DiskPacking,
+    family: Family,
+    eta: Real,
+    polygon: Option<&PolygonDef>,
+    seed: u64,
+) -> Result<Packing, PackingError> {
     let mut g = rng(seed, 2);
     let mut shapes = Vec::with_capacity(reference.len());
     let mut angles = Vec::with_capacity(reference.len());
     for &r in &reference.radii {
-        shapes.push(Shape::new(family, eta, r)?);
+        shapes.push(Shape::of(family, eta, polygon, r)?);
         let u: Real = g.random();
         angles.push(2.0 * PI * u);
     }

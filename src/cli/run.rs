@@ -169,9 +169,15 @@ impl Observer<Case, CaseError> for RunProgress {
 
 fn print_summary(s: &Summary) {
     let f = |v: Option<f64>| v.map(|x| format!("{x:.4}")).unwrap_or_else(|| "—".into());
+    // A polygon has no η.
+    let shape = if s.family == crate::shape::Family::Polygon.name() {
+        s.family.to_string()
+    } else {
+        format!("{} η = {:.4}", s.family, s.eta)
+    };
     println!(
-        "scene {} — {} η = {:.4}, N = {}, method {}",
-        s.scene, s.family, s.eta, s.n, s.method
+        "scene {} — {shape}, N = {}, method {}",
+        s.scene, s.n, s.method
     );
     println!(
         "  after compaction: ρ_iso = {}  Z = {}  Zc = {}",

@@ -31,7 +31,15 @@ const KEY_DOCS: &[(&str, &str)] = &[
     ("description", "one line saying what the scene is"),
     (
         "family",
-        "disk, A (trimer), B (rounded-rectangle), C (truncated-triangle), D (elongated-hexagon)",
+        "disk, A (trimer), B (rounded-rectangle), C (truncated-triangle), D (elongated-hexagon), polygon ([packing.polygon])",
+    ),
+    (
+        "vertices",
+        "the polygon's vertices [[x, y], ...]: convex, 3 to 62, either orientation, any unit",
+    ),
+    (
+        "rounding",
+        "the polygon's rounding radius, in the vertices' unit (0: sharp corners)",
     ),
     (
         "eta",

@@ -40,7 +40,8 @@ impl Caption {
     pub fn packing(family: Family, eta: Real, particles: usize) -> Caption {
         Caption {
             family: Some(family),
-            eta: (family != Family::Disk).then_some(eta),
+            // A disk's η is 0 by definition; a polygon has none.
+            eta: (family != Family::Disk && family.has_eta()).then_some(eta),
             particles: Some(particles),
             ..Caption::default()
         }
@@ -53,6 +54,7 @@ impl Caption {
         if let Some(f) = self.family {
             v.push(match f {
                 Family::Disk => "disks".to_string(),
+                Family::Polygon => "polygons".to_string(),
                 _ => format!("{} {}", f.letter(), f.name()),
             });
         }

@@ -87,6 +87,8 @@ pub fn family_colour(f: Family) -> Rgba {
         Family::RoundedRectangle => Rgba::rgb(0, 158, 115),
         Family::TruncatedTriangle => Rgba::rgb(204, 121, 167),
         Family::ElongatedHexagon => Rgba::rgb(213, 94, 0),
+        // Okabe–Ito blue: apart from the η-set's five.
+        Family::Polygon => Rgba::rgb(0, 114, 178),
     }
 }
 

@@ -39,7 +39,7 @@ use std::io::{self, Write};
 /// mid-point lies within `R (1 − cos 5°) ≈ 0.004 R` of the arc.
 pub const ARC_STEP: Real = std::f64::consts::PI / 18.0;
 
-/// The family's id in exports: 0 disk, 1 A, 2 B, 3 C, 4 D.
+/// The family's id in exports: 0 disk, 1 A, 2 B, 3 C, 4 D, 5 a user polygon.
 pub fn family_id(f: Family) -> i32 {
     match f {
         Family::Disk => 0,
@@ -47,6 +47,7 @@ pub fn family_id(f: Family) -> i32 {
         Family::RoundedRectangle => 2,
         Family::TruncatedTriangle => 3,
         Family::ElongatedHexagon => 4,
+        Family::Polygon => 5,
     }
 }
 

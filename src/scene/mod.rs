@@ -5,7 +5,8 @@
 //! geometric), isotropic compaction, biaxial shear. Each dynamic phase declares its
 //! effects — only those run — and its end criterion. Unknown keys are errors; every
 //! error names the file, the key and what is allowed. Built-in scenes live in
-//! `assets/scenes/` and are compiled into the binary (`demo`, `compaction`, `biaxial`).
+//! `assets/scenes/` and are compiled into the binary (`demo`, `compaction`, `biaxial`,
+//! `pentagons`: a user-defined polygon).
 //!
 //! Units (see the README): lengths in mean diameters ⟨d⟩, the confining pressure `p0`
 //! (force / length in 2D) and the areal density ρs set the time unit
@@ -14,7 +15,7 @@
 
 use crate::effect::{Damping, Effects, Friction, Gravity};
 use crate::math::{Real, Vec2};
-use crate::shape::{Family, parse_eta};
+use crate::shape::{Family, PolygonDef, PolygonError, PolygonInput, parse_eta};
 use crate::solver::cd::CdParams;
 use crate::solver::md::MdParams;
 
@@ -32,13 +33,17 @@ pub use spec::{
 };
 
 /// Built-in scenes: `(name, TOML text)`.
-pub const BUILTIN: [(&str, &str); 3] = [
+pub const BUILTIN: [(&str, &str); 4] = [
     ("demo", include_str!("../../assets/scenes/demo.toml")),
     (
         "compaction",
         include_str!("../../assets/scenes/compaction.toml"),
     ),
     ("biaxial", include_str!("../../assets/scenes/biaxial.toml")),
+    (
+        "pentagons",
+        include_str!("../../assets/scenes/pentagons.toml"),
+    ),
 ];
 
 /// Why a scene is not valid.
@@ -74,7 +79,7 @@ pub enum SceneError {
     },
     /// No built-in scene of that name.
     #[error(
-        "no built-in scene '{0}': built-in scenes are demo, compaction, biaxial (or give a file with --scene)"
+        "no built-in scene '{0}': built-in scenes are demo, compaction, biaxial, pentagons (or give a file with --scene)"
     )]
     UnknownBuiltin(String),
 }
@@ -101,6 +106,8 @@ struct FlatScene {
     description: String,
     family: Family,
     eta: Real,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    polygon: Option<PolygonDef>,
     n: usize,
     seed: u64,
     rmin: Real,
@@ -118,6 +125,7 @@ impl From<FlatScene> for Scene {
             config: Config {
                 family: f.family,
                 eta: f.eta,
+                polygon: f.polygon,
                 n: f.n,
                 seed: f.seed,
                 rmin: f.rmin,
@@ -138,6 +146,7 @@ impl From<Scene> for FlatScene {
             description: s.description,
             family: c.family,
             eta: c.eta,
+            polygon: c.polygon,
             n: c.n,
             seed: c.seed,
             rmin: c.rmin,

@@ -44,6 +44,10 @@ pub struct PackingSpec {
     /// Smallest radius (default 1/(3 ln 3): ⟨d⟩ = 1).
     #[serde(default)]
     pub rmin: Option<Real>,
+    /// `[packing.polygon]`, for `family = "polygon"`: `vertices = [[x, y], ...]` (convex,
+    /// either orientation, any unit) and `rounding` (same unit, default 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub polygon: Option<PolygonInput>,
 }
 
 fn one() -> i64 {
@@ -233,10 +237,14 @@ impl Scene {
             description: self.description.clone(),
             packing: PackingSpec {
                 family: self.family.letter().to_string(),
-                eta: Some(toml::Value::Float(self.eta)),
+                eta: self
+                    .family
+                    .has_eta()
+                    .then_some(toml::Value::Float(self.eta)),
                 n: self.n as i64,
                 seed: self.seed as i64,
                 rmin: Some(self.rmin),
+                polygon: self.polygon.as_ref().map(|p| p.input().clone()),
             },
             method: MethodSpec {
                 kind: kind.to_string(),

@@ -22,6 +22,16 @@ impl SceneSpec {
                 crate::shape::FAMILY_NAMES,
             )
         })?;
+        let polygon = self.polygon(family, file)?;
+        if family == Family::Polygon
+            && let Some(v) = &self.packing.eta
+        {
+            return Err(bad(
+                "packing.eta",
+                v.to_string(),
+                "no η for a polygon (its shape is its vertices): remove the key",
+            ));
+        }
         let eta = match &self.packing.eta {
             None => family.default_eta(),
             Some(toml::Value::Float(v)) => *v,
@@ -63,6 +73,7 @@ impl SceneSpec {
             config: Config {
                 family,
                 eta,
+                polygon,
                 n: self.packing.n as usize,
                 seed: self.packing.seed as u64,
                 rmin,
@@ -74,6 +85,55 @@ impl SceneSpec {
         };
         scene.config.check().map_err(|e| out_of_range(file, e))?;
         Ok(scene)
+    }
+}
+
+impl SceneSpec {
+    /// `[packing.polygon]` validated: required for family polygon; with another family
+    /// it is the polygon the explorer's family key can switch to. A bad vertex is named
+    /// by its key `packing.polygon.vertices[i]`.
+    fn polygon(&self, family: Family, file: &str) -> Result<Option<PolygonDef>, SceneError> {
+        let value = |key: String, value: String, allowed: String| SceneError::Value {
+            file: file.to_string(),
+            key,
+            value,
+            allowed,
+        };
+        let Some(p) = &self.packing.polygon else {
+            return if family == Family::Polygon {
+                Err(value(
+                    "packing.polygon".into(),
+                    "(missing)".into(),
+                    "family polygon needs [packing.polygon] with vertices = [[x, y], ...]".into(),
+                ))
+            } else {
+                Ok(None)
+            };
+        };
+        PolygonDef::new(&p.vertices, p.rounding)
+            .map(Some)
+            .map_err(|e| polygon_error(p, &e, file))
+    }
+}
+
+/// A polygon's refusal as the scene file's error, naming the key (the vertex).
+fn polygon_error(p: &PolygonInput, e: &PolygonError, file: &str) -> SceneError {
+    let (key, value) = match (e, e.vertex()) {
+        (_, Some(i)) => (
+            format!("packing.polygon.vertices[{i}]"),
+            format!("[{}, {}]", p.vertices[i][0], p.vertices[i][1]),
+        ),
+        (PolygonError::Rounding(r), None) => ("packing.polygon.rounding".into(), r.to_string()),
+        _ => (
+            "packing.polygon.vertices".into(),
+            format!("{} vertices", p.vertices.len()),
+        ),
+    };
+    SceneError::Value {
+        file: file.to_string(),
+        key,
+        value,
+        allowed: e.to_string(),
     }
 }
 

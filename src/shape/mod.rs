@@ -14,12 +14,23 @@
 //! 30–90 % too large), and the shoelace formulas for the polygons. Masses follow from an
 //! areal density chosen by the caller (`mass = density × area`).
 //!
+//! Beside the η-set, a scene may define its own grain: a convex polygon, optionally
+//! rounded ([`Family::Polygon`], built by [`Shape::polygon`] from a validated
+//! [`PolygonDef`], see `polygon`). It has no η: its η is reported as 0.
+//!
 //! This module does not detect contacts nor draw; it only describes shapes.
+
+mod polygon;
+
+pub use polygon::{
+    MAX_POLYGON_VERTICES, PolygonDef, PolygonError, PolygonInput, RoundedPolygon, outline_integrals,
+};
 
 use crate::math::{PI, Real, Vec2};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::str::FromStr;
+use std::sync::Arc;
 
 /// `η0 = 1 − √3/2 ≈ 0.134`: at η0 both the truncated triangle (C) and the elongated
 /// hexagon (D) are the regular hexagon; it is the lower end of their η ranges.
@@ -38,6 +49,9 @@ pub enum Family {
     TruncatedTriangle,
     /// D: an equiangular hexagon elongated along its tip-to-tip axis.
     ElongatedHexagon,
+    /// A user-defined convex polygon, optionally rounded (a scene's `[packing.polygon]`);
+    /// not of the η-set: it has no η, and is not in [`Family::ALL`].
+    Polygon,
 }
 
 impl Family {
@@ -58,6 +72,7 @@ impl Family {
             Family::RoundedRectangle => "B",
             Family::TruncatedTriangle => "C",
             Family::ElongatedHexagon => "D",
+            Family::Polygon => "P",
         }
     }
 
@@ -69,6 +84,7 @@ impl Family {
             Family::RoundedRectangle => "rounded-rectangle",
             Family::TruncatedTriangle => "truncated-triangle",
             Family::ElongatedHexagon => "elongated-hexagon",
+            Family::Polygon => "polygon",
         }
     }
 
@@ -81,11 +97,16 @@ impl Family {
             Family::RoundedRectangle => (0.0, 1.0, false),
             Family::TruncatedTriangle => (ETA0, 0.5, true),
             Family::ElongatedHexagon => (ETA0, 1.0, false),
+            // No η: the one value stored is 0.
+            Family::Polygon => (0.0, 0.0, true),
         }
     }
 
     /// The valid η range written for people, e.g. `0 ≤ η ≤ 0.5`.
     pub fn eta_range_text(self) -> String {
+        if self == Family::Polygon {
+            return "a polygon has no η (its shape is its vertices)".to_string();
+        }
         let (lo, hi, inc) = self.eta_range();
         let lo_txt = if lo == ETA0 {
             "η0 = 1 − √3/2 ≈ 0.13397".to_string()
@@ -103,6 +124,35 @@ impl Family {
     pub fn accepts(self, eta: Real) -> bool {
         let (lo, hi, inc) = self.eta_range();
         eta.is_finite() && eta >= lo && if inc { eta <= hi } else { eta < hi }
+    }
+
+    /// True for the families of the η-set (all but [`Family::Polygon`]).
+    pub fn has_eta(self) -> bool {
+        self != Family::Polygon
+    }
+
+    /// The families a scene can switch between, in the explorer's order: the η-set,
+    /// then the scene's polygon if it defines one.
+    pub fn cycle(with_polygon: bool) -> Vec<Family> {
+        let mut v = Family::ALL.to_vec();
+        if with_polygon {
+            v.push(Family::Polygon);
+        }
+        v
+    }
+
+    /// The family after this one in [`Family::cycle`]`(with_polygon)`, wrapping.
+    pub fn next_in(self, with_polygon: bool) -> Family {
+        let c = Family::cycle(with_polygon);
+        let i = c.iter().position(|f| *f == self).unwrap_or(c.len() - 1);
+        c[(i + 1) % c.len()]
+    }
+
+    /// The family before this one in [`Family::cycle`]`(with_polygon)`, wrapping.
+    pub fn previous_in(self, with_polygon: bool) -> Family {
+        let c = Family::cycle(with_polygon);
+        let i = c.iter().position(|f| *f == self).unwrap_or(0);
+        c[(i + c.len() - 1) % c.len()]
     }
 
     /// The next family in [`Family::ALL`], wrapping.
@@ -124,6 +174,7 @@ impl Family {
             Family::Disk => 0.0,
             Family::Trimer | Family::RoundedRectangle => 0.3,
             Family::TruncatedTriangle | Family::ElongatedHexagon => ETA0,
+            Family::Polygon => 0.0,
         }
     }
 }
@@ -135,8 +186,7 @@ impl fmt::Display for Family {
 }
 
 /// The names accepted for a family on the command line and in scene files.
-pub const FAMILY_NAMES: &str =
-    "disk, A|trimer, B|rounded-rectangle, C|truncated-triangle, D|elongated-hexagon";
+pub const FAMILY_NAMES: &str = "disk, A|trimer, B|rounded-rectangle, C|truncated-triangle, D|elongated-hexagon, polygon (with [packing.polygon] vertices)";
 
 impl FromStr for Family {
     type Err = ShapeError;
@@ -147,6 +197,7 @@ impl FromStr for Family {
             "b" | "rounded-rectangle" | "rounded" | "stadium" => Ok(Family::RoundedRectangle),
             "c" | "truncated-triangle" | "triangle" => Ok(Family::TruncatedTriangle),
             "d" | "elongated-hexagon" | "hexagon" => Ok(Family::ElongatedHexagon),
+            "p" | "polygon" => Ok(Family::Polygon),
             _ => Err(ShapeError::UnknownFamily(s.to_string())),
         }
     }
@@ -188,6 +239,9 @@ pub enum ShapeError {
     /// η is not a number.
     #[error("η '{0}' is not a number (write e.g. 0.3, or eta0 for 1 − √3/2)")]
     NotANumber(String),
+    /// A polygon is defined by its vertices, not by a family and η.
+    #[error("a polygon is defined by its vertices (a scene's [packing.polygon]), not by η")]
+    PolygonNeedsVertices,
 }
 
 /// A convex polygon with at most six vertices, counter-clockwise, in the body frame.
@@ -261,7 +315,7 @@ impl Polygon {
 }
 
 /// The exact geometry of a shape in its body frame (centroid at the origin).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum Geometry {
     /// A disk of the given radius.
     Disk {
@@ -286,10 +340,14 @@ pub enum Geometry {
     },
     /// A convex polygon (C and D).
     Polygon(Polygon),
+    /// A user-defined convex polygon, optionally rounded (shared: every particle of a
+    /// packing has its own size, but copying a shape only counts a reference).
+    Rounded(Arc<RoundedPolygon>),
 }
 
-/// A particle shape of the η-set, with its exact area and moment of inertia.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+/// A particle shape of the η-set (or a user polygon), with its exact area and moment of
+/// inertia.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Shape {
     family: Family,
     eta: Real,
@@ -319,6 +377,7 @@ impl Shape {
         let r = radius;
         let s = 1.0 - eta;
         let (geometry, area, polar_moment) = match family {
+            Family::Polygon => return Err(ShapeError::PolygonNeedsVertices),
             Family::Disk => (
                 Geometry::Disk { radius: r },
                 PI * r * r,
@@ -402,6 +461,36 @@ impl Shape {
         })
     }
 
+    /// The user polygon `def` scaled to the circumradius `radius`.
+    pub fn polygon(def: &PolygonDef, radius: Real) -> Result<Shape, ShapeError> {
+        if !(radius.is_finite() && radius > 0.0) {
+            return Err(ShapeError::BadRadius(radius));
+        }
+        let (p, area, polar_moment) = def.shape(radius);
+        Ok(Shape {
+            family: Family::Polygon,
+            eta: 0.0,
+            radius,
+            geometry: Geometry::Rounded(Arc::new(p)),
+            area,
+            polar_moment,
+        })
+    }
+
+    /// The shape of `family` and `eta` (or the scene's polygon `def` when the family is
+    /// [`Family::Polygon`]) of circumradius `radius`.
+    pub fn of(
+        family: Family,
+        eta: Real,
+        def: Option<&PolygonDef>,
+        radius: Real,
+    ) -> Result<Shape, ShapeError> {
+        match (family, def) {
+            (Family::Polygon, Some(d)) => Shape::polygon(d, radius),
+            _ => Shape::new(family, eta, radius),
+        }
+    }
+
     /// The family.
     pub fn family(&self) -> Family {
         self.family
@@ -414,9 +503,13 @@ impl Shape {
     pub fn circumradius(&self) -> Real {
         self.radius
     }
-    /// Radius (1 − η) R of the inscribed circle (length).
+    /// Radius (1 − η) R of the inscribed circle (length); for a user polygon the
+    /// largest circle about its centroid that it contains.
     pub fn inradius(&self) -> Real {
-        (1.0 - self.eta) * self.radius
+        match &self.geometry {
+            Geometry::Rounded(p) => p.inradius(),
+            _ => (1.0 - self.eta) * self.radius,
+        }
     }
     /// The exact geometry in the body frame.
     pub fn geometry(&self) -> &Geometry {
@@ -447,7 +540,7 @@ impl Shape {
             Geometry::Disk { .. } => 0.0,
             Geometry::Trimer { lobe_offset, .. } => lobe_offset,
             Geometry::RoundedRectangle { half_length, .. } => half_length,
-            Geometry::Polygon(_) => self.radius,
+            Geometry::Polygon(_) | Geometry::Rounded(_) => self.radius,
         }
     }
 
@@ -463,6 +556,7 @@ impl Shape {
     /// True if the body-frame point `p` is inside the shape (or on its border).
     pub fn contains(&self, p: Vec2) -> bool {
         match self.geometry {
+            Geometry::Rounded(ref poly) => poly.contains(p),
             Geometry::Disk { radius } => p.norm_squared() <= radius * radius,
             Geometry::Trimer {
                 lobe_radius,
@@ -560,6 +654,7 @@ impl Shape {
             centre + Vec2::new(radius * ang.cos(), radius * ang.sin())
         };
         match self.geometry {
+            Geometry::Rounded(ref p) => p.outline(),
             Geometry::Disk { radius } => Outline {
                 start: Vec2::new(radius, 0.0),
                 segments: vec![arc(Vec2::zeros(), radius, 0.0, 2.0 * PI)],

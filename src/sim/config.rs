@@ -7,7 +7,7 @@
 use crate::effect::Effects;
 use crate::limits::{self as l, OutOfRange};
 use crate::math::Real;
-use crate::shape::Family;
+use crate::shape::{Family, PolygonDef};
 use crate::solver::Method;
 use serde::{Deserialize, Serialize};
 
@@ -16,8 +16,11 @@ use serde::{Deserialize, Serialize};
 pub struct Config {
     /// Family.
     pub family: Family,
-    /// η.
+    /// η (0 for a polygon, which has none).
     pub eta: Real,
+    /// The user polygon, for [`Family::Polygon`] (a scene's `[packing.polygon]`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub polygon: Option<PolygonDef>,
     /// Number of particles.
     pub n: usize,
     /// Seed.
@@ -140,8 +143,15 @@ impl Config {
     /// (`packing.n`, `method.cd.time_step`, `phase[1].effects.friction.particle`), so
     /// that callers can name the option or key that set the value.
     pub fn check(&self) -> Result<(), OutOfRange> {
+        if self.family == Family::Polygon && self.polygon.is_none() {
+            return Err(OutOfRange {
+                key: "packing.polygon".into(),
+                value: Real::NAN,
+                allowed: "a [packing.polygon] table with the vertices, for family polygon".into(),
+            });
+        }
         if !self.family.accepts(self.eta)
-            || crate::shape::Shape::new(self.family, self.eta, 1.0).is_err()
+            || crate::shape::Shape::of(self.family, self.eta, self.polygon.as_ref(), 1.0).is_err()
         {
             return Err(OutOfRange {
                 key: "packing.eta".into(),

@@ -11,7 +11,7 @@ use crate::contact::{ContactForce, ContactSet, Detector};
 use crate::effect::{Effects, FreeMotion};
 use crate::math::{Real, Vec2};
 use crate::measure::{Gauges, NetworkOptions, Strains, inertial_number, packing_fraction, strains};
-use crate::packing::{DiskPacking, Packing, default_width, deposit, inscribe, sample_radii};
+use crate::packing::{DiskPacking, Packing, default_width, deposit, inscribe_with, sample_radii};
 use crate::shape::{Family, Shape};
 use crate::solver::cd::CdParams;
 use crate::solver::md::MdParams;
@@ -271,7 +271,13 @@ impl Simulation {
     pub fn new(config: &Config) -> Result<Simulation, SimError> {
         let radii = sample_radii(config.n, config.rmin, config.seed)?;
         let reference = deposit(&radii, default_width(&radii))?;
-        let packing = inscribe(&reference, config.family, config.eta, config.seed)?;
+        let packing = inscribe_with(
+            &reference,
+            config.family,
+            config.eta,
+            config.polygon.as_ref(),
+            config.seed,
+        )?;
         let world = world_of(&packing, config.density, config.seed);
         let integrator = build_integrator(&config.method, &world, config.pressure)?;
         let extent = Extent::of(&world);
@@ -317,6 +323,12 @@ impl Simulation {
     /// Current family.
     pub fn family(&self) -> Family {
         self.family
+    }
+    /// The families this simulation can be re-inscribed with, in the explorer's
+    /// order: the η-set, then the scene's polygon if it defines one
+    /// ([`Family::cycle`]). `Action::SetFamily` with one of them re-inscribes.
+    pub fn families(&self) -> Vec<Family> {
+        Family::cycle(self.config.polygon.is_some())
     }
     /// Current η.
     pub fn eta(&self) -> Real {
@@ -636,8 +648,14 @@ impl Simulation {
     /// Re-inscribes the reference packing with a family and η (same orientations seed),
     /// resets the state and starts compaction.
     pub fn reinscribe(&mut self, family: Family, eta: Real) -> Result<(), SimError> {
-        Shape::new(family, eta, 1.0)?;
-        let packing = inscribe(&self.reference, family, eta, self.config.seed)?;
+        Shape::of(family, eta, self.config.polygon.as_ref(), 1.0)?;
+        let packing = inscribe_with(
+            &self.reference,
+            family,
+            eta,
+            self.config.polygon.as_ref(),
+            self.config.seed,
+        )?;
         let (step, time) = (self.world.step, self.world.time);
         self.world = world_of(&packing, self.config.density, self.config.seed);
         self.extent = Extent::of(&self.world);
@@ -657,7 +675,7 @@ impl Simulation {
         match action {
             Action::SetEta(eta) => self.reinscribe(self.family, eta),
             Action::SetFamily(f) => {
-                let eta = if f.accepts(self.eta) {
+                let eta = if f.has_eta() && self.family.has_eta() && f.accepts(self.eta) {
                     self.eta
                 } else {
                     f.default_eta()

@@ -14,10 +14,14 @@ use crate::sim::PhaseName;
 pub fn curves_figure(scene: &Scene, samples: &[Sample], summary: &Summary) -> Figure {
     let curve = |label: &str, pts: Vec<(f64, f64)>| Curve::line(label, pts);
     let head = format!(
-        "{} — {} η = {}, N = {}, {}",
+        "{} — {}{}, N = {}, {}",
         scene.name,
         scene.family.name(),
-        scene.eta,
+        if scene.family.has_eta() {
+            format!(" η = {}", scene.eta)
+        } else {
+            String::new()
+        },
         scene.n,
         scene.method.name().to_uppercase()
     );

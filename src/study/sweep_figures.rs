@@ -22,6 +22,7 @@ fn marker(f: Family) -> Marker {
         Family::RoundedRectangle => Marker::Square,
         Family::TruncatedTriangle => Marker::Diamond,
         Family::ElongatedHexagon => Marker::Cross,
+        Family::Polygon => Marker::Circle,
     }
 }
 

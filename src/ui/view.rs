@@ -232,6 +232,7 @@ fn family_colour(f: Family) -> Color {
         Family::RoundedRectangle => Color::Rgb(44, 160, 44),
         Family::TruncatedTriangle => Color::Rgb(148, 103, 189),
         Family::ElongatedHexagon => Color::Rgb(140, 86, 75),
+        Family::Polygon => Color::Rgb(127, 127, 127),
     }
 }
 

@@ -182,6 +182,51 @@ const CASES: &[(&str, &str)] = &[
         "run --scene stiff.toml",
         "method.md.stiffness = 1 is not allowed",
     ),
+    // a user polygon: one line naming the file, the key (the vertex) and the reason
+    (
+        "run --scene few.toml",
+        "scene 'few.toml': packing.polygon.vertices = 2 vertices is not allowed: 2 vertices given: a polygon needs from 3",
+    ),
+    (
+        "run --scene nan.toml",
+        "scene 'nan.toml': packing.polygon.vertices[2] = [NaN, 1] is not allowed: vertex 2 has a coordinate that is not a finite number",
+    ),
+    (
+        "run --scene concave.toml",
+        "scene 'concave.toml': packing.polygon.vertices[2] = [0.5, 0.2] is not allowed: the polygon is not convex at vertex 2",
+    ),
+    (
+        "run --scene star.toml",
+        "scene 'star.toml': packing.polygon.vertices[2] = [0.3, -0.95] is not allowed: the polygon is not convex at vertex 2",
+    ),
+    (
+        "run --scene dup.toml",
+        "scene 'dup.toml': packing.polygon.vertices[3] = [1, 0] is not allowed: vertex 3 repeats vertex 1",
+    ),
+    (
+        "run --scene collinear.toml",
+        "scene 'collinear.toml': packing.polygon.vertices[1] = [0.5, 0] is not allowed: vertex 1 is collinear",
+    ),
+    (
+        "run --scene flat.toml",
+        "scene 'flat.toml': packing.polygon.vertices = 3 vertices is not allowed: the vertices enclose no area",
+    ),
+    (
+        "run --scene round.toml",
+        "scene 'round.toml': packing.polygon.rounding = -0.1 is not allowed: rounding radius -0.1 must be a finite number ≥ 0",
+    ),
+    (
+        "run --scene nopoly.toml",
+        "scene 'nopoly.toml': packing.polygon = (missing) is not allowed",
+    ),
+    (
+        "run --scene polyeta.toml",
+        "scene 'polyeta.toml': packing.eta = 0.3 is not allowed: no η for a polygon",
+    ),
+    (
+        "shape --scene concave.toml",
+        "scene 'concave.toml': packing.polygon.vertices[2]",
+    ),
     ("explore --scene n.toml", "packing.n = -5"),
     (
         "snapshot --scene mu.toml --png y.png",
@@ -213,6 +258,53 @@ const SCENES: &[(&str, &str, &str)] = &[
         "vertical_strain = 0.95",
     ),
     ("eta.toml", "family = \"disk\"", "family = \"C\"\neta = 0.7"),
+    (
+        "few.toml",
+        "family = \"disk\"",
+        "family = \"polygon\"\npolygon = { vertices = [[0.0, 0.0], [1.0, 0.0]] }",
+    ),
+    (
+        "nan.toml",
+        "family = \"disk\"",
+        "family = \"polygon\"\npolygon = { vertices = [[0.0, 0.0], [1.0, 0.0], [nan, 1.0]] }",
+    ),
+    (
+        "concave.toml",
+        "family = \"disk\"",
+        "family = \"polygon\"\npolygon = { vertices = [[0.0, 0.0], [1.0, 0.0], [0.5, 0.2], [1.0, 1.0], [0.0, 1.0]] }",
+    ),
+    (
+        // A pentagram: every turn to the left, but winding twice.
+        "star.toml",
+        "family = \"disk\"",
+        "family = \"polygon\"\npolygon = { vertices = [[1.0, 0.0], [-0.8, 0.6], [0.3, -0.95], [0.3, 0.95], [-0.8, -0.6]] }",
+    ),
+    (
+        "dup.toml",
+        "family = \"disk\"",
+        "family = \"polygon\"\npolygon = { vertices = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [1.0, 0.0]] }",
+    ),
+    (
+        "collinear.toml",
+        "family = \"disk\"",
+        "family = \"polygon\"\npolygon = { vertices = [[0.0, 0.0], [0.5, 0.0], [1.0, 0.0], [1.0, 1.0]] }",
+    ),
+    (
+        "flat.toml",
+        "family = \"disk\"",
+        "family = \"polygon\"\npolygon = { vertices = [[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]] }",
+    ),
+    (
+        "round.toml",
+        "family = \"disk\"",
+        "family = \"polygon\"\npolygon = { vertices = [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]], rounding = -0.1 }",
+    ),
+    ("nopoly.toml", "family = \"disk\"", "family = \"polygon\""),
+    (
+        "polyeta.toml",
+        "family = \"disk\"",
+        "family = \"polygon\"\neta = 0.3\npolygon = { vertices = [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]] }",
+    ),
     (
         "damp.toml",
         "damping = { rate = 1.0 }",

@@ -107,7 +107,7 @@ fn disk_packing(n: usize, family: Family, eta: Real, seed: u64) -> World {
 fn tilted_plane(shape: Shape, angle: Real, height: Real, mu: Real, tan_alpha: Real) {
     let alpha = tan_alpha.atan();
     let g = 1.0;
-    let world = one_body_world(shape, Vec2::new(0.0, height), angle);
+    let world = one_body_world(shape.clone(), Vec2::new(0.0, height), angle);
     let effects = Effects {
         gravity: Some(Gravity {
             acceleration: Vec2::new(g * alpha.sin(), -g * alpha.cos()),
@@ -156,10 +156,10 @@ fn tilted_plane(shape: Shape, angle: Real, height: Real, mu: Real, tan_alpha: Re
 fn both_sides_of_mu(shape: Shape, angle: Real, height: Real) {
     let mu = 0.3;
     for tan_alpha in [0.0, 0.1, 0.25, 0.29] {
-        tilted_plane(shape, angle, height, mu, tan_alpha);
+        tilted_plane(shape.clone(), angle, height, mu, tan_alpha);
     }
     for tan_alpha in [0.31, 0.4, 0.45] {
-        tilted_plane(shape, angle, height, mu, tan_alpha);
+        tilted_plane(shape.clone(), angle, height, mu, tan_alpha);
     }
 }
 
@@ -186,7 +186,7 @@ fn a_trimer_on_two_lobes_sticks_below_mu_and_slides_above() {
 
 fn a_rounded_rectangle_on_its_flank_sticks_below_mu_and_slides_above() {
     let s = Shape::new(Family::RoundedRectangle, 0.5, 1.0).unwrap();
-    both_sides_of_mu(s, 0.0, s.inradius());
+    both_sides_of_mu(s.clone(), 0.0, s.inradius());
 }
 
 #[test]
@@ -194,14 +194,14 @@ fn a_rounded_rectangle_on_its_flank_sticks_below_mu_and_slides_above() {
 fn a_truncated_triangle_on_a_long_side_sticks_below_mu_and_slides_above() {
     // At angle 0 the side with outward normal at 270° lies at y = −s R.
     let s = Shape::new(Family::TruncatedTriangle, 0.3, 1.0).unwrap();
-    both_sides_of_mu(s, 0.0, s.inradius());
+    both_sides_of_mu(s.clone(), 0.0, s.inradius());
 }
 
 #[test]
 
 fn an_elongated_hexagon_on_a_long_side_sticks_below_mu_and_slides_above() {
     let s = Shape::new(Family::ElongatedHexagon, 0.5, 1.0).unwrap();
-    both_sides_of_mu(s, 0.0, s.inradius());
+    both_sides_of_mu(s.clone(), 0.0, s.inradius());
 }
 
 // ---------------------------------------------------------------- equilibrium
@@ -212,7 +212,7 @@ fn a_column_of_disks_carries_the_weight_above_each_contact() {
     let r = 0.5;
     let shape = Shape::new(Family::Disk, 0.0, r).unwrap();
     let p = Packing {
-        shapes: vec![shape; n],
+        shapes: vec![shape.clone(); n],
         centres: (0..n)
             .map(|k| Vec2::new(r * 1.001, r + 2.0 * r * k as Real + 1e-4 * k as Real))
             .collect(),

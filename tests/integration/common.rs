@@ -30,7 +30,7 @@ pub fn world_in(
     seed: u64,
 ) -> World {
     let p = Packing {
-        shapes: bodies.iter().map(|b| b.0).collect(),
+        shapes: bodies.iter().map(|b| b.0.clone()).collect(),
         centres: bodies.iter().map(|b| b.1).collect(),
         angles: bodies.iter().map(|b| b.2).collect(),
         width: right - left,

@@ -57,6 +57,7 @@ fn pieces(s: &Shape, pos: Vec2, ang: Real) -> Vec<Piece> {
                 r: cap_radius,
             }]
         }
+        Geometry::Rounded(_) => unreachable!("not of the η-set"),
         Geometry::Polygon(p) => vec![Piece {
             core: p.vertices().iter().map(|v| pos + rotate(*v, ang)).collect(),
             r: 0.0,
@@ -185,6 +186,7 @@ fn etas(f: Family) -> &'static [Real] {
         Family::RoundedRectangle => &[0.0, 0.3, 0.5, 0.9],
         Family::TruncatedTriangle => &[ETA0, 0.3, 0.5],
         Family::ElongatedHexagon => &[ETA0, 0.5, 0.9],
+        Family::Polygon => unreachable!("not of the η-set"),
     }
 }
 
@@ -196,7 +198,7 @@ fn shape_of(fi: usize, ei: usize, r: Real) -> Shape {
 
 fn world_of(bodies: &[(Shape, Vec2, Real)], width: Real, height: Real) -> World {
     let p = Packing {
-        shapes: bodies.iter().map(|b| b.0).collect(),
+        shapes: bodies.iter().map(|b| b.0.clone()).collect(),
         centres: bodies.iter().map(|b| b.1).collect(),
         angles: bodies.iter().map(|b| b.2).collect(),
         width,
@@ -510,7 +512,8 @@ fn sweep(shape: &Shape, a_angle: Real, angles: &[Real]) -> Vec<(usize, Vec<u64>)
     // lower face.
     let s = shape.inradius();
     let gap = 0.002;
-    let mut world = world_of(&[(*shape, Vec2::zeros(), a_angle); 2], 1.0, 1.0);
+    let body = (shape.clone(), Vec2::zeros(), a_angle);
+    let mut world = world_of(&[body.clone(), body], 1.0, 1.0);
     // The frame far away, so that the walls do not interfere.
     for w in world.walls.iter_mut() {
         w.coordinate = match w.side {
@@ -632,7 +635,7 @@ fn jitter_around_either_threshold_does_not_flicker() {
 fn a_hexagon_rocking_on_the_floor_switches_once() {
     let h = Shape::new(Family::ElongatedHexagon, 0.3, 0.5).unwrap();
     let s = h.inradius();
-    let mut world = world_of(&[(h, Vec2::new(5.0, s), 0.0)], 10.0, 10.0);
+    let mut world = world_of(&[(h.clone(), Vec2::new(5.0, s), 0.0)], 10.0, 10.0);
     let mut det = Detector::new();
     let mut set = ContactSet::default();
     let mut counts = Vec::new();

@@ -303,7 +303,7 @@ fn interlocked_trimers_keep_every_lobe_contact() {
     let notch = d / 2.0 + ((a + a2).powi(2) - 0.75 * d * d).sqrt();
     let w = world_of(
         &[
-            (big, Vec2::zeros(), PI / 6.0),
+            (big.clone(), Vec2::zeros(), PI / 6.0),
             (small, Vec2::new(0.0, notch + d2 + 1e-7), PI / 6.0),
         ],
         [-side, side, -(d + a), 10.0],
@@ -361,7 +361,7 @@ fn interlocked_trimers_keep_every_lobe_contact() {
     let to1 = p1 - centre;
     let w = world_of(
         &[
-            (big, Vec2::zeros(), PI / 6.0),
+            (big.clone(), Vec2::zeros(), PI / 6.0),
             (big, centre, to1.y.atan2(to1.x)),
         ],
         [-10.0, 10.0, -10.0, 10.0],
@@ -401,7 +401,7 @@ fn a_column_and_a_pile_of_trimers_stay_at_rest_for_1000_steps() {
     let bodies: Vec<_> = (0..4)
         .map(|k| {
             (
-                s,
+                s.clone(),
                 Vec2::new(0.0, a + d / 2.0 + k as Real * (rise + 1e-7)),
                 PI / 2.0,
             )
@@ -522,15 +522,15 @@ fn slender_rounded_rectangles_lying_side_to_side_and_crossing_stay_stable() {
     };
     let stacked = world_of(
         &[
-            (s, Vec2::new(0.0, cap), 0.0),
-            (s, Vec2::new(0.3, 3.0 * cap + 1e-7), 0.0),
+            (s.clone(), Vec2::new(0.0, cap), 0.0),
+            (s.clone(), Vec2::new(0.3, 3.0 * cap + 1e-7), 0.0),
         ],
         [-3.0, 3.0, 0.0, 5.0],
     );
     let tilt: Real = 0.3;
     let crossing = world_of(
         &[
-            (s, Vec2::new(0.0, cap), 0.0),
+            (s.clone(), Vec2::new(0.0, cap), 0.0),
             (
                 s,
                 Vec2::new(half, 2.0 * cap + half * tilt.sin() + cap + 0.01),
@@ -596,10 +596,10 @@ fn small_disks_thrown_at_sharp_polygons_do_not_tunnel() {
             unreachable!()
         };
         let small = shape(Family::Disk, 0.0, 0.05);
-        let mut bodies = vec![(big, Vec2::zeros(), 0.0)];
+        let mut bodies = vec![(big.clone(), Vec2::zeros(), 0.0)];
         for v in poly.vertices() {
             // Aimed at the corner and at the middle of the next side.
-            bodies.push((small, *v * 1.6, 0.0));
+            bodies.push((small.clone(), *v * 1.6, 0.0));
         }
         let mut w = world_of(&bodies, [-3.0, 3.0, -3.0, 3.0]);
         let speed = 5.0;
@@ -662,8 +662,8 @@ fn near_parallel_edges_keep_one_two_point_contact_and_its_normal() {
         let above = top_of_lower - extent(upper + tilt, false) + 1e-7;
         let w = world_of(
             &[
-                (s, Vec2::zeros(), lower),
-                (s, Vec2::new(0.1, above), upper + tilt),
+                (s.clone(), Vec2::zeros(), lower),
+                (s.clone(), Vec2::new(0.1, above), upper + tilt),
             ],
             [-4.0, 4.0, -bottom, 6.0],
         );
@@ -786,7 +786,7 @@ fn a_particle_touching_two_walls_at_once_is_held_by_both() {
         ((disk, Vec2::zeros(), 0.0), Vec2::new(-0.5, -0.5)),
         ((tri, Vec2::zeros(), 225f64.to_radians()), corner),
     ] {
-        let w = world_of(&[body], [wall.x, 10.0, wall.y, 10.0]);
+        let w = world_of(std::slice::from_ref(&body), [wall.x, 10.0, wall.y, 10.0]);
         let m = w.bodies.mass[0];
         for method in [cd(2e-3), md()] {
             let name = format!(
@@ -1039,7 +1039,10 @@ fn cd_impacts_do_not_rebound_over_two_decades_of_time_step() {
             let w = {
                 // The trimer lands flat on two lobes: a rebound of its centre would be one
                 // of its contacts (a spinning landing may lift the centre legitimately).
-                let mut w = world_of(&[(s, Vec2::new(0.0, 1.0), PI / 2.0)], [-5.0, 5.0, 0.0, 5.0]);
+                let mut w = world_of(
+                    &[(s.clone(), Vec2::new(0.0, 1.0), PI / 2.0)],
+                    [-5.0, 5.0, 0.0, 5.0],
+                );
                 w.bodies.velocity[0] = Vec2::new(0.0, -2.0);
                 w
             };
@@ -1105,7 +1108,11 @@ fn a_monodisperse_hexagonal_crystal_under_load_holds() {
         let shift = if j % 2 == 0 { 0.0 } else { 0.5 };
         let count = if j % 2 == 0 { cols } else { cols - 1 };
         for i in 0..count {
-            bodies.push((disk, Vec2::new(i as Real + shift, j as Real * h), 0.0));
+            bodies.push((
+                disk.clone(),
+                Vec2::new(i as Real + shift, j as Real * h),
+                0.0,
+            ));
         }
     }
     let top = (rows - 1) as Real * h + 0.5;

@@ -10,6 +10,7 @@ mod layering;
 mod md;
 mod methods;
 mod packing;
+mod polygon;
 mod render;
 mod replay;
 mod scene;

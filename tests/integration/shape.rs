@@ -24,6 +24,7 @@ fn nu_closed_form(family: Family, eta: Real) -> Real {
             (4.5 * s * (1.0 - s * s).sqrt() + (3.0 * SQRT3 / 4.0) * (2.0 * s * s - 1.0)) / PI
         }
         Family::ElongatedHexagon => (4.0 * s - 2.0 * s * s / SQRT3) / PI,
+        Family::Polygon => unreachable!("not of the η-set"),
     }
 }
 
@@ -36,6 +37,7 @@ fn spec_range(family: Family) -> (Real, Real, bool) {
         Family::RoundedRectangle => (0.0, 1.0, false),
         Family::TruncatedTriangle => (eta0, 0.5, true),
         Family::ElongatedHexagon => (eta0, 1.0, false),
+        Family::Polygon => unreachable!("not of the η-set"),
     }
 }
 
@@ -271,6 +273,7 @@ fn spec_boundary(family: Family, eta: Real, r: Real) -> (Vec2, Vec<Piece>) {
             pieces.push(Piece::Line(start));
             (start, pieces)
         }
+        Family::Polygon => unreachable!("not of the η-set"),
         Family::ElongatedHexagon => {
             let xc = 1.0 - s / SQRT3;
             let pts = [

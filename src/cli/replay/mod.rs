@@ -301,11 +301,15 @@ fn summary(reader: &SessionReader, json: bool) {
     }
     println!("session {}", reader.dir().display());
     println!(
-        "  scene {}: {} ({}) η = {}, N = {}, seed {}, method {}",
+        "  scene {}: {} ({}){}, N = {}, seed {}, method {}",
         s.name,
         s.family.name(),
         s.family.letter(),
-        s.eta,
+        if s.family.has_eta() {
+            format!(" η = {}", s.eta)
+        } else {
+            String::new()
+        },
         s.n,
         m.seed,
         m.method.name()

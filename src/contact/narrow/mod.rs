@@ -5,10 +5,12 @@
 //!
 //! Each shape is placed in world coordinates as one primitive: circles (a disk, a
 //! trimer's three lobes, a rounded-cap rectangle with η = 0), a capsule (B: a core
-//! segment swept by a disk) or a convex polygon (C, D). The dispatcher orders the two
-//! bodies (circles < capsule < polygon, then by body id for two of the same kind),
-//! calls one `contact_<a>_<b>` routine (in `circles`, `capsules` or `polygons`, by
-//! the kind of the first body, or in `walls`) and, if it swapped them, negates the
+//! segment swept by a disk), a convex polygon (C, D) or a hull (a user-defined
+//! polygon, whose contacts come from parry's manifolds in `hulls`). The dispatcher
+//! orders the two bodies (circles < capsule < polygon < hull, then by body id for two
+//! of the same kind), calls one `contact_<a>_<b>` routine (in `circles`, `capsules`,
+//! `polygons` or `hulls`, by the kind of the first body — any body against a hull —,
+//! or in `walls`) and, if it swapped them, negates the
 //! normals and swaps the features. So the normal of `(a, b)` is exactly
 //! `−` the normal of `(b, a)`, bit for bit.
 //!
@@ -41,6 +43,7 @@
 
 mod capsules;
 mod circles;
+mod hulls;
 mod polygons;
 mod walls;
 
@@ -229,11 +232,13 @@ impl Poly {
 }
 
 /// A shape placed in the world.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub(crate) enum Prim {
     Circles(Circles),
     Capsule(Capsule),
     Poly(Poly),
+    /// A user-defined polygon: through parry (`hulls`).
+    Hull(hulls::HullPrim),
 }
 
 impl Prim {
@@ -242,6 +247,7 @@ impl Prim {
             Prim::Circles(_) => 0,
             Prim::Capsule(_) => 1,
             Prim::Poly(_) => 2,
+            Prim::Hull(_) => 3,
         }
     }
 }
@@ -250,6 +256,14 @@ impl Prim {
 #[inline]
 pub(crate) fn prim_of(shape: &Shape, pos: Vec2, c: Real, s: Real) -> Prim {
     match *shape.geometry() {
+        Geometry::Rounded(ref poly) => Prim::Hull(hulls::HullPrim {
+            poly: poly.clone(),
+            at: crate::parry::Placement {
+                position: pos,
+                cos: c,
+                sin: s,
+            },
+        }),
         Geometry::Disk { radius } => Prim::Circles(Circles {
             centre: [pos; 3],
             radius,
@@ -474,6 +488,7 @@ pub(crate) fn collide_prims(
         (Prim::Capsule(c1), Prim::Capsule(c2)) => contact_capsule_capsule(c1, c2, &ctx, out),
         (Prim::Capsule(cap), Prim::Poly(poly)) => contact_capsule_polygon(cap, poly, &ctx, out),
         (Prim::Poly(q1), Prim::Poly(q2)) => contact_polygon_polygon(q1, q2, &ctx, out),
+        (p, Prim::Hull(h)) => hulls::contact_any_hull(p, h, &ctx, out),
         _ => unreachable!("primitives are ordered by rank"),
     }
 }
@@ -532,6 +547,7 @@ pub(crate) fn collide_wall_prim(
         Prim::Circles(c) => contact_circles_wall(c, wall, &ctx, out),
         Prim::Capsule(c) => contact_capsule_wall(c, wall, &ctx, out),
         Prim::Poly(p) => contact_polygon_wall(p, wall, &ctx, out),
+        Prim::Hull(h) => hulls::contact_hull_wall(h, wall, &ctx, out),
     }
 }
 
