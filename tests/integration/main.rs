@@ -9,6 +9,7 @@ mod hard_cases;
 mod layering;
 mod md;
 mod methods;
+mod oracle;
 mod packing;
 mod polygon;
 mod render;
