@@ -544,6 +544,33 @@ impl Shape {
         }
     }
 
+    /// The shape as parry sees it, in its body frame: a ball, parry's compound of three
+    /// balls for a trimer (for detection only: a compound's mass properties sum its
+    /// parts), a capsule, a convex polygon, or the user polygon's own hull. The narrow
+    /// phase's hand-written routines do not use it; the oracle test and the benchmarks
+    /// compare them with it.
+    pub fn hull(&self) -> crate::parry::Hull {
+        use crate::parry::Hull;
+        match &self.geometry {
+            Geometry::Disk { radius } => Hull::ball(*radius),
+            Geometry::Trimer {
+                lobe_radius,
+                lobe_offset,
+            } => Hull::compound(
+                &trimer_lobe_centres(*lobe_offset).map(|c| (c, Hull::ball(*lobe_radius))),
+            ),
+            Geometry::RoundedRectangle {
+                half_length,
+                cap_radius,
+            } if *half_length > 0.0 => Hull::capsule_x(*half_length, *cap_radius),
+            Geometry::RoundedRectangle { cap_radius, .. } => Hull::ball(*cap_radius),
+            Geometry::Polygon(p) => {
+                Hull::polygon(p.vertices(), 0.0).unwrap_or_else(|| Hull::ball(self.radius))
+            }
+            Geometry::Rounded(p) => p.hull().clone(),
+        }
+    }
+
     /// Mass for an areal density (mass / length²).
     pub fn mass(&self, density: Real) -> Real {
         density * self.area

@@ -51,30 +51,6 @@ fn etas(f: Family) -> &'static [Real] {
     }
 }
 
-/// The shape as parry sees it (body frame).
-fn hull(s: &Shape) -> Hull {
-    match s.geometry() {
-        Geometry::Disk { radius } => Hull::ball(*radius),
-        Geometry::Trimer {
-            lobe_radius,
-            lobe_offset,
-        } => {
-            let parts: Vec<(Vec2, Hull)> = trimer_lobe_centres(*lobe_offset)
-                .iter()
-                .map(|&c| (c, Hull::ball(*lobe_radius)))
-                .collect();
-            Hull::compound(&parts)
-        }
-        Geometry::RoundedRectangle {
-            half_length,
-            cap_radius,
-        } if *half_length > 0.0 => Hull::capsule_x(*half_length, *cap_radius),
-        Geometry::RoundedRectangle { cap_radius, .. } => Hull::ball(*cap_radius),
-        Geometry::Polygon(p) => Hull::polygon(p.vertices(), 0.0).unwrap(),
-        Geometry::Rounded(_) => unreachable!("not of the η-set"),
-    }
-}
-
 /// The support function `max x·u` over the shape at `pos`, `angle`.
 fn support(s: &Shape, pos: Vec2, angle: Real, u: Vec2) -> Real {
     let at = |p: Vec2| pos + rotate(p, angle);
@@ -241,9 +217,9 @@ fn pair_case(
     let mut ours = Vec::new();
     collide(&sa, pa, aa, &sb, pb, ab, 0, 1, ALERT, &mut ours);
     let theirs = manifolds(
-        &hull(&sa),
+        &sa.hull(),
         Placement::new(pa, aa),
-        &hull(&sb),
+        &sb.hull(),
         Placement::new(pb, ab),
         ALERT,
     );
@@ -287,7 +263,7 @@ fn wall_case(f: Family, e: usize, angle: Real, delta: Real) -> Result<Seen, Stri
                     })
             })
             .collect(),
-        _ => manifolds(&hull(&s), Placement::new(pos, angle), &plane, at, ALERT),
+        _ => manifolds(&s.hull(), Placement::new(pos, angle), &plane, at, ALERT),
     };
     // Our wall features are 1 + vertex or end: one part pair for a convex body.
     let ours: Vec<ContactPoint> = match s.geometry() {
