@@ -22,7 +22,7 @@ use std::path::PathBuf;
 /// Which scene, and the overrides of what it prepares.
 #[derive(Clone, Debug, Default, Args)]
 pub struct SceneArgs {
-    /// A built-in scene: demo, compaction, biaxial (default: demo for `explore`,
+    /// A built-in scene: demo, compaction, biaxial, pentagons (default: demo for `explore`,
     /// biaxial for `run` and `snapshot`).
     #[arg(value_name = "SCENE", conflicts_with = "scene_file")]
     pub scene: Option<String>,
@@ -30,7 +30,8 @@ pub struct SceneArgs {
     #[arg(long = "scene", value_name = "FILE")]
     pub scene_file: Option<PathBuf>,
     /// Family instead of the scene's: disk, A|trimer, B|rounded-rectangle,
-    /// C|truncated-triangle, D|elongated-hexagon; with --family alone, the family's
+    /// C|truncated-triangle, D|elongated-hexagon, or polygon (the scene's
+    /// [packing.polygon]); with --family alone, the family's
     /// usual η if the scene's is a disk scene or its η is not valid for the family.
     #[arg(long, value_parser = family_arg)]
     pub family: Option<Family>,
@@ -101,9 +102,19 @@ impl SceneArgs {
             (None, None) => Scene::builtin(default)?,
         };
         if let Some(f) = self.family {
-            // A disk scene's η (0) says nothing about another family's shape.
-            if self.eta.is_none() && (scene.family == Family::Disk || !f.accepts(scene.eta)) {
+            // A disk scene's η (0) says nothing about another family's shape, nor a
+            // polygon scene's (it has none).
+            if self.eta.is_none()
+                && (scene.family == Family::Disk
+                    || !scene.family.has_eta()
+                    || !f.accepts(scene.eta))
+            {
                 scene.eta = f.default_eta();
+            }
+            if f == Family::Polygon && scene.polygon.is_none() {
+                return Err(CliError::Usage(
+                    "--family polygon needs a scene that defines [packing.polygon] (e.g. the built-in scene pentagons)".into(),
+                ));
             }
             scene.family = f;
         }

@@ -240,7 +240,9 @@ pub enum ShapeError {
     #[error("η '{0}' is not a number (write e.g. 0.3, or eta0 for 1 − √3/2)")]
     NotANumber(String),
     /// A polygon is defined by its vertices, not by a family and η.
-    #[error("a polygon is defined by its vertices (a scene's [packing.polygon]), not by η")]
+    #[error(
+        "a polygon is defined by its vertices (a scene's [packing.polygon]; grains shape --scene FILE), not by a family and η"
+    )]
     PolygonNeedsVertices,
 }
 

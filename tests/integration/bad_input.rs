@@ -85,6 +85,11 @@ const CASES: &[(&str, &str)] = &[
     ("run demo --record full", "already exists and is not empty"),
     ("run demo --family E", "unknown shape family 'E'"),
     (
+        "run demo --family polygon",
+        "--family polygon needs a scene that defines [packing.polygon]",
+    ),
+    ("shape polygon", "a polygon is defined by its vertices"),
+    (
         "run demo --family A --eta 0.7",
         "--eta 0.7 is not allowed: for family trimer (A)",
     ),
