@@ -171,3 +171,32 @@ fn an_upward_import_is_caught() {
     assert_eq!(bad.len(), 1, "{bad:?}");
     assert!(bad[0].contains("`solver` imports `scene`"), "{}", bad[0]);
 }
+
+/// parry2d-f64 (and the glam types it is built on) is named in one adapter only,
+/// `src/parry.rs`, which converts its types to ours: no other source file of the
+/// library may name the crate.
+#[test]
+fn only_the_adapter_names_parry() {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let mut files = Vec::new();
+    sources(&src, &mut files);
+    files.sort();
+    let adapter = src.join("parry.rs");
+    let mut bad = Vec::new();
+    for file in files.iter().filter(|f| **f != adapter) {
+        let text = std::fs::read_to_string(file).unwrap();
+        for (i, line) in text.lines().enumerate() {
+            let code = line.split("//").next().unwrap_or("");
+            if code.contains("parry2d_f64") || code.contains("glam") {
+                bad.push(format!("{}:{}: {}", file.display(), i + 1, line.trim()));
+            }
+        }
+    }
+    assert!(
+        bad.is_empty(),
+        "parry named outside src/parry.rs:\n{}",
+        bad.join("\n")
+    );
+    let text = std::fs::read_to_string(&adapter).unwrap();
+    assert!(text.contains("use parry2d_f64::"), "the adapter uses parry");
+}
