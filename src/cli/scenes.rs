@@ -133,11 +133,15 @@ pub fn run(a: ScenesArgs) -> Result<(), CliError> {
         None => {
             for (name, _) in BUILTIN {
                 let s = Scene::builtin(name)?;
+                // A polygon has no η.
+                let shape = if s.family.has_eta() {
+                    format!("{} {}", s.family.name(), s.eta)
+                } else {
+                    s.family.name().to_string()
+                };
                 println!(
-                    "{name:<11} {} ({} {}, N = {}, {})",
+                    "{name:<11} {} ({shape}, N = {}, {})",
                     s.description,
-                    s.family.name(),
-                    s.eta,
                     s.n,
                     s.method.name().to_uppercase()
                 );

@@ -1,6 +1,7 @@
 //! parry as an oracle for the hand-written narrow phase: every pair kind of the η-set
 //! (the fifteen family pairs and the five families against a wall, each family at
-//! several η) on the same shapes, placed at random near contact, through the
+//! several η) on the same shapes, placed at random near contact (three in ten with
+//! facing sides turned within 2° of parallel), through the
 //! program's pair routines (`narrow::collide`, without history) and through parry's
 //! contact manifolds (the adapter `grains::parry`), 10 000 configurations per kind.
 //!
@@ -82,6 +83,37 @@ fn support(s: &Shape, pos: Vec2, angle: Real, u: Vec2) -> Real {
             .fold(Real::NEG_INFINITY, Real::max),
         Geometry::Rounded(_) => unreachable!(),
     }
+}
+
+/// The outward normals of a shape's flat sides at `angle` (a polygon's edges, a
+/// capsule's flanks; none for circles).
+fn faces(s: &Shape, angle: Real) -> Vec<Vec2> {
+    match s.geometry() {
+        Geometry::Polygon(p) => {
+            let v = p.vertices();
+            (0..v.len())
+                .map(|i| {
+                    let e = v[(i + 1) % v.len()] - v[i];
+                    rotate(Vec2::new(e.y, -e.x).normalize(), angle)
+                })
+                .collect()
+        }
+        Geometry::RoundedRectangle { half_length, .. } if *half_length > 0.0 => {
+            let m = rotate(Vec2::y(), angle);
+            vec![m, -m]
+        }
+        _ => Vec::new(),
+    }
+}
+
+/// The angle (rad) that turns the face of `faces` most along `d` to point along
+/// `target`, if the shape has flat sides.
+fn turn_to(faces: &[Vec2], d: Vec2, target: Vec2) -> Option<Real> {
+    let n = faces
+        .iter()
+        .copied()
+        .max_by(|a, b| a.dot(&d).total_cmp(&b.dot(&d)))?;
+    Some(cross(n, target).atan2(n.dot(&target)))
 }
 
 /// The core segment of a capsule in world coordinates.
@@ -190,7 +222,9 @@ fn compare(
 
 /// One configuration of the pair `(fa, fb)`: the shapes by η index and radius, the
 /// orientations, the direction from the first to the second and the distance beyond
-/// (or within) contact of their support lines along it.
+/// (or within) contact of their support lines along it. With `tilt`, the second body
+/// is turned so that its side facing the first lies `tilt` (rad) off parallel to the
+/// first's side facing it: side-to-side contacts, inside and outside the band.
 #[allow(clippy::too_many_arguments)]
 fn pair_case(
     fa: Family,
@@ -202,10 +236,20 @@ fn pair_case(
     ab: Real,
     dir: Real,
     delta: Real,
+    tilt: Option<Real>,
 ) -> Result<Seen, String> {
     let sa = Shape::new(fa, etas(fa)[ea % etas(fa).len()], 1.0).unwrap();
     let sb = Shape::new(fb, etas(fb)[eb % etas(fb).len()], rb).unwrap();
     let u = rotate(Vec2::x(), dir);
+    let mut ab = ab;
+    if let Some(t) = tilt
+        && let Some(na) = faces(&sa, aa)
+            .into_iter()
+            .max_by(|a, b| a.dot(&u).total_cmp(&b.dot(&u)))
+        && let Some(turn) = turn_to(&faces(&sb, ab), -u, -na)
+    {
+        ab += turn + t;
+    }
     let pa = Vec2::zeros();
     let reach = support(&sa, pa, aa, u) + support(&sb, Vec2::zeros(), ab, -u);
     let pb = u * (reach + delta);
@@ -228,9 +272,23 @@ fn pair_case(
 }
 
 /// One configuration of a family against the floor: the particle's support along
-/// the floor's normal puts it `delta` above it.
-fn wall_case(f: Family, e: usize, angle: Real, delta: Real) -> Result<Seen, String> {
+/// the floor's normal puts it `delta` above it; with `tilt`, its lowest side is turned
+/// to lie `tilt` (rad) off the floor.
+fn wall_case(
+    f: Family,
+    e: usize,
+    angle: Real,
+    delta: Real,
+    tilt: Option<Real>,
+) -> Result<Seen, String> {
     let s = Shape::new(f, etas(f)[e % etas(f).len()], 1.0).unwrap();
+    let down = Vec2::new(0.0, -1.0);
+    let mut angle = angle;
+    if let Some(t) = tilt
+        && let Some(turn) = turn_to(&faces(&s, angle), down, down)
+    {
+        angle += turn + t;
+    }
     let low = support(&s, Vec2::zeros(), angle, Vec2::new(0.0, -1.0));
     let pos = Vec2::new(0.3, low + delta);
     let wall = Wall {
@@ -287,6 +345,10 @@ fn wall_case(f: Family, e: usize, angle: Real, delta: Real) -> Result<Seen, Stri
 /// Configurations per pair kind.
 const CASES: u32 = 10_000;
 
+/// Largest tilt (rad) of the configurations turned near side-to-side: 2°, beyond the
+/// 1.5° that ends a side-to-side contact. Three in ten configurations are so turned.
+const TILT: Real = 0.035;
+
 /// Runs `case` on [`CASES`] random inputs of `strategy` (proptest: a failure is shrunk
 /// to a minimal configuration) and returns what they exercised.
 fn property<S: Strategy>(strategy: S, case: impl Fn(S::Value) -> Result<Seen, String>) -> Seen {
@@ -329,8 +391,11 @@ fn pair_kind(fa: Family, fb: Family) {
         (
             (0..3usize, 0..3usize, 0.5..1.0f64),
             (0.0..tau, 0.0..tau, 0.0..tau, -0.1..0.1f64),
+            prop::option::weighted(0.3, -TILT..TILT),
         ),
-        |((ea, eb, rb), (aa, ab, dir, delta))| pair_case(fa, ea, fb, eb, rb, aa, ab, dir, delta),
+        |((ea, eb, rb), (aa, ab, dir, delta), tilt)| {
+            pair_case(fa, ea, fb, eb, rb, aa, ab, dir, delta, tilt)
+        },
     );
     eprintln!("{fa}–{fb}: {CASES} configurations, {seen:?}");
     assert!(seen.touching >= CASES as usize / 5, "{fa} {fb}: {seen:?}");
@@ -342,8 +407,13 @@ fn pair_kind(fa: Family, fb: Family) {
 /// The property for a family against a wall.
 fn wall_kind(f: Family) {
     let seen = property(
-        (0..3usize, 0.0..std::f64::consts::TAU, -0.1..0.1f64),
-        |(e, angle, delta)| wall_case(f, e, angle, delta),
+        (
+            0..3usize,
+            0.0..std::f64::consts::TAU,
+            -0.1..0.1f64,
+            prop::option::weighted(0.3, -TILT..TILT),
+        ),
+        |(e, angle, delta, tilt)| wall_case(f, e, angle, delta, tilt),
     );
     eprintln!("{f}–wall: {CASES} configurations, {seen:?}");
     assert!(seen.touching >= CASES as usize / 5, "{f}: {seen:?}");
