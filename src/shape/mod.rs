@@ -186,7 +186,7 @@ impl fmt::Display for Family {
 }
 
 /// The names accepted for a family on the command line and in scene files.
-pub const FAMILY_NAMES: &str = "disk, A|trimer, B|rounded-rectangle, C|truncated-triangle, D|elongated-hexagon, polygon (with [packing.polygon] vertices)";
+pub const FAMILY_NAMES: &str = "disk, A|trimer, B|rounded-rectangle, C|truncated-triangle, D|elongated-hexagon, P|polygon (with [packing.polygon] vertices)";
 
 impl FromStr for Family {
     type Err = ShapeError;
