@@ -31,7 +31,15 @@ const KEY_DOCS: &[(&str, &str)] = &[
     ("description", "one line saying what the scene is"),
     (
         "family",
-        "disk, A (trimer), B (rounded-rectangle), C (truncated-triangle), D (elongated-hexagon)",
+        "disk, A (trimer), B (rounded-rectangle), C (truncated-triangle), D (elongated-hexagon), polygon ([packing.polygon])",
+    ),
+    (
+        "vertices",
+        "the polygon's vertices [[x, y], ...]: convex, 3 to 62, either orientation, any unit",
+    ),
+    (
+        "rounding",
+        "the polygon's rounding radius, in the vertices' unit (0: sharp corners)",
     ),
     (
         "eta",
@@ -125,11 +133,15 @@ pub fn run(a: ScenesArgs) -> Result<(), CliError> {
         None => {
             for (name, _) in BUILTIN {
                 let s = Scene::builtin(name)?;
+                // A polygon has no η.
+                let shape = if s.family.has_eta() {
+                    format!("{} {}", s.family.name(), s.eta)
+                } else {
+                    s.family.name().to_string()
+                };
                 println!(
-                    "{name:<11} {} ({} {}, N = {}, {})",
+                    "{name:<11} {} ({shape}, N = {}, {})",
                     s.description,
-                    s.family.name(),
-                    s.eta,
                     s.n,
                     s.method.name().to_uppercase()
                 );
