@@ -136,6 +136,8 @@ pub struct Model {
     pub graphics: bool,
     /// True when the terminal has a graphics protocol to switch to.
     pub graphics_available: bool,
+    /// True when the scene defines a polygon, which the family keys then reach.
+    pub with_polygon: bool,
     /// The message under the status line.
     pub status: Option<Status>,
     /// Why the simulation thread died, if it did.
@@ -195,6 +197,7 @@ impl Model {
             star_window: None,
             graphics: false,
             graphics_available: false,
+            with_polygon: scene.config.polygon.is_some(),
             shear_strain: scene
                 .config
                 .phases

@@ -47,6 +47,13 @@ fn step_eta(m: &mut Model, up: bool) {
         );
         return;
     }
+    if !f.has_eta() {
+        m.say(
+            Level::Warning,
+            format!("{}: press → for another family", f.eta_range_text()),
+        );
+        return;
+    }
     let at_end = if up {
         m.eta >= top - 1e-12
     } else {
@@ -79,10 +86,11 @@ fn step_eta(m: &mut Model, up: bool) {
 }
 
 fn step_family(m: &mut Model, next: bool) {
+    // The η-set, then the scene's polygon if it has one.
     m.family = if next {
-        m.family.next()
+        m.family.next_in(m.with_polygon)
     } else {
-        m.family.previous()
+        m.family.previous_in(m.with_polygon)
     };
     if !m.family.accepts(m.eta) {
         m.eta = m.family.default_eta();

@@ -107,7 +107,7 @@ pub static KEYMAP: &[Binding] = &[
         keys: &[Key::Right, Key::Char('f')],
         label: "→ f",
         message: Message::NextFamily,
-        description: "next family: disk A B C D",
+        description: "next family: disk A B C D P",
     },
     Binding {
         keys: &[Key::Left, Key::Char('F')],

@@ -134,9 +134,9 @@ pub fn inspector_lines(g: &GrainFacts, mean_force: f64, mean_pressure: f64) -> V
         Line::from(vec![
             Span::styled(format!("grain {}", g.index), bold.fg(HIGHLIGHT)),
             Span::raw(format!(
-                " · {} η {:.3} · R {:.3}",
+                " · {} {} · R {:.3}",
                 g.family.letter(),
-                g.eta,
+                super::view::eta_text(g.family, g.eta),
                 g.radius
             )),
         ]),

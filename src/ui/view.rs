@@ -158,8 +158,11 @@ fn packing_panel(m: &Model, f: &mut Frame, area: Rect, graphics: Option<&mut Gra
     };
     let title = fit_words(
         &format!(
-            " {name} · η {:.3} · {} particles{colours} · {source} ",
-            m.latest.as_ref().map(|l| l.snapshot.eta).unwrap_or(m.eta),
+            " {name} · {} · {} particles{colours} · {source} ",
+            eta_text(
+                family,
+                m.latest.as_ref().map(|l| l.snapshot.eta).unwrap_or(m.eta)
+            ),
             m.n,
         ),
         area.width.saturating_sub(2) as usize,
@@ -418,6 +421,15 @@ fn knob_text(method: MethodKind, k: Knob, v: f64) -> String {
     }
 }
 
+/// "η 0.300", or "no η" for a family without one (a user's polygon).
+pub fn eta_text(family: Family, eta: f64) -> String {
+    if family.has_eta() {
+        format!("η {eta:.3}")
+    } else {
+        "no η".into()
+    }
+}
+
 /// `text` cut to at most `width` characters at a word boundary, ending in "…" when
 /// cut (a single word longer than the width is cut inside it, as nothing else fits).
 pub fn fit_words(text: &str, width: usize) -> String {
@@ -466,12 +478,12 @@ fn status_line(m: &Model, f: &mut Frame, area: Rect) {
         .map(|l| (l.snapshot.family, l.snapshot.eta))
         .unwrap_or((m.family, m.eta));
     let mut what = vec![Span::styled(
-        format!("{} η {eta:.3}", family.letter()),
+        format!("{} {}", family.letter(), eta_text(family, eta)),
         bold,
     )];
     if family != m.family || (eta - m.eta).abs() > 1e-9 {
         what.push(Span::styled(
-            format!(" → {} η {:.3}", m.family.letter(), m.eta),
+            format!(" → {} {}", m.family.letter(), eta_text(m.family, m.eta)),
             Style::new().fg(ACCENT),
         ));
     }
@@ -620,11 +632,11 @@ fn replay_status_line(m: &Model, r: &Replay, f: &mut Frame, area: Rect) {
     }
     second.push(Span::styled(
         format!(
-            "{} {} · {} η {:.3}",
+            "{} {} · {} {}",
             s.phase,
             s.method.name().to_uppercase(),
             s.family.letter(),
-            s.eta
+            eta_text(s.family, s.eta)
         ),
         bold,
     ));

@@ -477,3 +477,30 @@ fn the_graphics_view_encodes_again_only_when_the_picture_changed() {
         .unwrap();
     assert_eq!(g.encoded, 3, "a new panel size is");
 }
+
+#[test]
+fn with_a_polygon_scene_the_family_keys_reach_it_and_the_eta_keys_say_it_has_no_eta() {
+    use grains::shape::Family;
+    let scene = Scene::builtin("pentagons").unwrap();
+    let mut m = Model::new(&scene, &WorkerSettings::default());
+    assert_eq!(m.family, Family::Polygon);
+    press(&mut m, KeyCode::Up);
+    let st = m.status.as_ref().unwrap();
+    assert!(st.text.contains("no η"), "{}", st.text);
+    let mut seen = Vec::new();
+    for _ in 0..6 {
+        press(&mut m, KeyCode::Char('f'));
+        seen.push(m.family);
+    }
+    let mut want = Family::ALL.to_vec();
+    want.push(Family::Polygon);
+    assert_eq!(seen, want, "the η-set, then the scene's polygon");
+    press(&mut m, KeyCode::Char('F'));
+    assert_eq!(m.family, Family::ElongatedHexagon);
+    // A scene without a polygon never reaches one.
+    let mut m = Model::new(&Scene::builtin("demo").unwrap(), &WorkerSettings::default());
+    for _ in 0..10 {
+        press(&mut m, KeyCode::Char('f'));
+        assert_ne!(m.family, Family::Polygon);
+    }
+}
