@@ -315,8 +315,12 @@ impl Painter for SkiaPainter {
         pb.move_to(x0, y0);
         pb.line_to(x1, y1);
         let Some(path) = pb.finish() else { return };
+        // Under a pixel wide a line is drawn as an anti-aliased hairline (width 0 in
+        // tiny-skia): the same one-pixel trace, without stroking a round-capped
+        // outline, which costs far more when thousands of chains are drawn small.
+        let px = (width * self.camera.scale) as f32;
         let stroke = Stroke {
-            width: ((width * self.camera.scale) as f32).max(0.8),
+            width: if px < 1.0 { 0.0 } else { px },
             line_cap: LineCap::Round,
             ..Stroke::default()
         };
