@@ -504,3 +504,42 @@ fn with_a_polygon_scene_the_family_keys_reach_it_and_the_eta_keys_say_it_has_no_
         assert_ne!(m.family, Family::Polygon);
     }
 }
+
+#[test]
+fn the_chart_draws_the_walls_curve_beside_the_contacts_and_shades_the_star_window() {
+    use ratatui::style::Color;
+    let mut m = model_with_state();
+    let curve = |f: fn(f64) -> f64| {
+        (0..=60)
+            .map(|k| k as f64 * 0.005)
+            .map(|q| (q, f(q)))
+            .collect()
+    };
+    m.chart = curve(|q| 0.4 * (1.0 - (-q / 0.03).exp()));
+    m.chart_walls = curve(|q| 0.4 * (1.0 - (-q / 0.03).exp()) + 0.05 * (q * 400.0).sin());
+    let colours = |m: &Model| {
+        let t = draw(m, 120, 40);
+        let buf = t.backend().buffer().clone();
+        let chart = areas(m, Rect::new(0, 0, 120, 40)).chart;
+        let mut fg = std::collections::HashSet::new();
+        for y in chart.y + 1..chart.y + chart.height - 1 {
+            for x in chart.x + 1..chart.x + chart.width - 1 {
+                fg.insert(format!("{:?}", buf[(x, y)].fg));
+            }
+        }
+        (fg, rows(&t).join("\n"))
+    };
+    let (before, screen) = colours(&m);
+    assert!(screen.contains("contacts, walls"), "{screen}");
+    let has = |set: &std::collections::HashSet<String>, c: Color| set.contains(&format!("{c:?}"));
+    assert!(has(&before, Color::Rgb(230, 159, 0)), "the contacts' curve");
+    assert!(has(&before, Color::Gray), "the walls' curve");
+    let shade = Color::Rgb(60, 60, 70);
+    assert!(
+        !has(&before, shade),
+        "no window before the strain reaches it"
+    );
+    m.star_window = Some(0.2);
+    let (after, _) = colours(&m);
+    assert!(has(&after, shade), "the sin φ* window shaded");
+}
