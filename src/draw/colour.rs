@@ -79,9 +79,10 @@ pub const CHAIN_POINT: Rgba = Rgba::rgb(25, 25, 30);
 /// [`CHAIN_POINT`] in lightness too, so it stays distinct without colour vision).
 pub const CHAIN_SIDE: Rgba = Rgba::rgb(213, 94, 0);
 
-/// The inspector's highlight of a selected particle and its contacts (Okabe–Ito sky
-/// blue: apart from every family colour, the chains and the rattlers' vermillion).
-pub const HIGHLIGHT: Rgba = Rgba::rgb(86, 180, 233);
+/// The inspector's highlight of a selected particle and its contacts: a saturated
+/// magenta, outside the Okabe–Ito palette of the families and contact counts, the
+/// chains' black and vermillion and the viridis pressure map.
+pub const HIGHLIGHT: Rgba = Rgba::rgb(240, 0, 240);
 
 /// The base colour of a family (colour-blind-safe palette, Okabe–Ito).
 pub fn family_colour(f: Family) -> Rgba {

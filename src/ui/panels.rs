@@ -18,7 +18,7 @@ const ACCENT: Color = Color::Rgb(230, 159, 0);
 // Dimmed rather than grey, so that it reads on light and dark terminals alike.
 const DIM: Style = Style::new().add_modifier(Modifier::DIM);
 /// The inspector's colour: the picture's highlight (`draw::HIGHLIGHT`).
-pub const HIGHLIGHT: Color = Color::Rgb(86, 180, 233);
+pub const HIGHLIGHT: Color = Color::Rgb(240, 0, 240);
 
 /// A gauge's label (what a newcomer reads) and its value as text.
 fn label_and_value(t: Tracked, l: &Latest) -> (&'static str, String) {

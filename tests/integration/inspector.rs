@@ -543,3 +543,28 @@ fn the_chart_draws_the_walls_curve_beside_the_contacts_and_shades_the_star_windo
     let (after, _) = colours(&m);
     assert!(has(&after, shade), "the sin φ* window shaded");
 }
+
+#[test]
+fn the_highlight_colour_is_none_of_the_picture_s_other_colours() {
+    use grains::draw::{
+        CHAIN_POINT, CHAIN_SIDE, CONTACT_COLOURS, HIGHLIGHT, RATTLER, family_colour, viridis,
+    };
+    // A highlight the colour of a family vanishes among its grains (as sky blue did
+    // among disks): every colour the painter uses is far from it.
+    let far = |c: grains::draw::Rgba| {
+        let d = |a: u8, b: u8| (a as i32 - b as i32).pow(2);
+        d(c.r, HIGHLIGHT.r) + d(c.g, HIGHLIGHT.g) + d(c.b, HIGHLIGHT.b) > 80 * 80
+    };
+    for f in grains::shape::Family::cycle(true) {
+        assert!(far(family_colour(f)), "{f:?}");
+    }
+    for c in CONTACT_COLOURS
+        .iter()
+        .chain([CHAIN_POINT, CHAIN_SIDE, RATTLER].iter())
+    {
+        assert!(far(*c), "{c:?}");
+    }
+    for k in 0..=20 {
+        assert!(far(viridis(k as f64 / 20.0)), "viridis {k}");
+    }
+}
