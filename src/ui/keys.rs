@@ -73,6 +73,39 @@ pub struct Binding {
     pub description: &'static str,
 }
 
+/// The view's keys, the same in the live and the replay map: colours, the
+/// inspector, drawing times, half blocks or graphics.
+const COLOURS: Binding = Binding {
+    keys: &[Key::Char('v')],
+    label: "v",
+    message: Message::CycleColour,
+    description: "next colour mode (forces…)",
+};
+const NEXT_GRAIN: Binding = Binding {
+    keys: &[Key::Char('n')],
+    label: "n click",
+    message: Message::NextGrain,
+    description: "inspect next grain / click",
+};
+const PREVIOUS_GRAIN: Binding = Binding {
+    keys: &[Key::Char('N')],
+    label: "N",
+    message: Message::PreviousGrain,
+    description: "inspect previous grain",
+};
+const FRAME_TIMES: Binding = Binding {
+    keys: &[Key::Char('t')],
+    label: "t",
+    message: Message::ToggleFrameTimes,
+    description: "drawing and key times",
+};
+const GRAPHICS: Binding = Binding {
+    keys: &[Key::Char('V')],
+    label: "V",
+    message: Message::ToggleGraphics,
+    description: "half blocks ⇄ graphics",
+};
+
 /// `?`: the help overlay, the same in the live and the replay map.
 const HELP: Binding = Binding {
     keys: &[Key::Char('?')],
@@ -223,36 +256,11 @@ pub static KEYMAP: &[Binding] = &[
         message: Message::JumpToMapPoint,
         description: "η map: go to the point",
     },
-    Binding {
-        keys: &[Key::Char('v')],
-        label: "v",
-        message: Message::CycleColour,
-        description: "next colour mode (forces…)",
-    },
-    Binding {
-        keys: &[Key::Char('n')],
-        label: "n click",
-        message: Message::NextGrain,
-        description: "inspect next grain / click",
-    },
-    Binding {
-        keys: &[Key::Char('N')],
-        label: "N",
-        message: Message::PreviousGrain,
-        description: "inspect previous grain",
-    },
-    Binding {
-        keys: &[Key::Char('t')],
-        label: "t",
-        message: Message::ToggleFrameTimes,
-        description: "drawing and key times",
-    },
-    Binding {
-        keys: &[Key::Char('V')],
-        label: "V",
-        message: Message::ToggleGraphics,
-        description: "half blocks ⇄ graphics",
-    },
+    COLOURS,
+    NEXT_GRAIN,
+    PREVIOUS_GRAIN,
+    FRAME_TIMES,
+    GRAPHICS,
     HELP,
     Binding {
         keys: &[Key::Esc],
@@ -349,36 +357,11 @@ pub static REPLAY_KEYMAP: &[Binding] = &[
         message: Message::SavePng,
         description: "PNG: snapshot-<step>.png",
     },
-    Binding {
-        keys: &[Key::Char('v')],
-        label: "v",
-        message: Message::CycleColour,
-        description: "next colour mode (forces…)",
-    },
-    Binding {
-        keys: &[Key::Char('n')],
-        label: "n click",
-        message: Message::NextGrain,
-        description: "inspect next grain / click",
-    },
-    Binding {
-        keys: &[Key::Char('N')],
-        label: "N",
-        message: Message::PreviousGrain,
-        description: "inspect previous grain",
-    },
-    Binding {
-        keys: &[Key::Char('t')],
-        label: "t",
-        message: Message::ToggleFrameTimes,
-        description: "drawing and key times",
-    },
-    Binding {
-        keys: &[Key::Char('V')],
-        label: "V",
-        message: Message::ToggleGraphics,
-        description: "half blocks ⇄ graphics",
-    },
+    COLOURS,
+    NEXT_GRAIN,
+    PREVIOUS_GRAIN,
+    FRAME_TIMES,
+    GRAPHICS,
     HELP,
     Binding {
         keys: &[Key::Esc],

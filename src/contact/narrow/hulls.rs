@@ -242,8 +242,8 @@ pub(super) fn contact_hull_wall(h: &HullPrim, wall: &Wall, ctx: &Ctx, out: &mut 
 
 #[cfg(test)]
 mod tests {
-    use super::super::tests::{close, floor, pair, shape};
-    use super::super::{History, collide, collide_persistent, collide_wall};
+    use super::super::tests::{close, floor, pair, shape, swapped_pairs_agree};
+    use super::super::{History, collide_persistent, collide_wall};
     use crate::contact::ContactPoint;
     use crate::math::{PI, Real, Vec2, rotate};
     use crate::shape::{ETA0, Family, PolygonDef, Shape};
@@ -356,26 +356,7 @@ mod tests {
         let mut seen = 0;
         for sa in &fams {
             for sb in &fams[4..] {
-                for k in 0..40 {
-                    let pa = Vec2::new(0.0, 0.0);
-                    let pb = rotate(Vec2::new(0.8, 0.0), 0.37 * k as Real);
-                    let (aa, ab) = (0.11 * k as Real, -0.23 * k as Real);
-                    let mut o1: Vec<ContactPoint> = Vec::new();
-                    let mut o2: Vec<ContactPoint> = Vec::new();
-                    collide(sa, pa, aa, sb, pb, ab, 3, 7, 0.1, &mut o1);
-                    collide(sb, pb, ab, sa, pa, aa, 7, 3, 0.1, &mut o2);
-                    assert_eq!(o1.len(), o2.len());
-                    seen += o1.len();
-                    let f = |p: &ContactPoint| (p.key >> 6 & 63, p.key & 63);
-                    o2.sort_by_key(|p| (f(p).1, f(p).0));
-                    o1.sort_by_key(f);
-                    for (p, q) in o1.iter().zip(&o2) {
-                        assert_eq!(p.normal, -q.normal);
-                        assert_eq!(p.gap, q.gap);
-                        assert_eq!(f(p), (f(q).1, f(q).0));
-                        assert!((p.normal.norm() - 1.0).abs() < 1e-12);
-                    }
-                }
+                seen += swapped_pairs_agree(sa, sb, 0.8, 1e-12);
             }
         }
         assert!(seen > 100, "{seen} points: the configurations barely touch");

@@ -559,6 +559,34 @@ mod tests {
     use crate::shape::Family;
     use crate::world::{Drive, Side};
 
+    /// Collides `sa` and `sb` (centres `distance` apart, 40 turns of both) in both
+    /// orders and checks that the swap negates every normal exactly, keeps every gap
+    /// and swaps the feature keys; normals are unit to `tol`. Returns the points seen.
+    pub(super) fn swapped_pairs_agree(sa: &Shape, sb: &Shape, distance: Real, tol: Real) -> usize {
+        let mut seen = 0;
+        for k in 0..40 {
+            let pa = Vec2::new(0.0, 0.0);
+            let pb = rotate(Vec2::new(distance, 0.0), 0.37 * k as Real);
+            let (aa, ab) = (0.11 * k as Real, -0.23 * k as Real);
+            let mut o1 = Vec::new();
+            let mut o2 = Vec::new();
+            collide(sa, pa, aa, sb, pb, ab, 3, 7, 0.1, &mut o1);
+            collide(sb, pb, ab, sa, pa, aa, 7, 3, 0.1, &mut o2);
+            assert_eq!(o1.len(), o2.len());
+            seen += o1.len();
+            let f = |p: &ContactPoint| (p.key >> 6 & 63, p.key & 63);
+            o2.sort_by_key(|p| (f(p).1, f(p).0));
+            o1.sort_by_key(f);
+            for (p, q) in o1.iter().zip(&o2) {
+                assert_eq!(p.normal, -q.normal);
+                assert_eq!(p.gap, q.gap);
+                assert_eq!(f(p), (f(q).1, f(q).0));
+                assert!((p.normal.norm() - 1.0).abs() < tol);
+            }
+        }
+        seen
+    }
+
     pub(super) fn shape(f: Family, eta: Real, r: Real) -> Shape {
         Shape::new(f, eta, r).unwrap()
     }
@@ -618,25 +646,7 @@ mod tests {
         ];
         for sa in &fams {
             for sb in &fams {
-                for k in 0..40 {
-                    let pa = Vec2::new(0.0, 0.0);
-                    let pb = rotate(Vec2::new(0.85, 0.0), 0.37 * k as Real);
-                    let (aa, ab) = (0.11 * k as Real, -0.23 * k as Real);
-                    let mut o1 = Vec::new();
-                    let mut o2 = Vec::new();
-                    collide(sa, pa, aa, sb, pb, ab, 3, 7, 0.1, &mut o1);
-                    collide(sb, pb, ab, sa, pa, aa, 7, 3, 0.1, &mut o2);
-                    assert_eq!(o1.len(), o2.len());
-                    let f = |p: &ContactPoint| (p.key >> 6 & 63, p.key & 63);
-                    o2.sort_by_key(|p| (f(p).1, f(p).0));
-                    o1.sort_by_key(f);
-                    for (p, q) in o1.iter().zip(&o2) {
-                        assert_eq!(p.normal, -q.normal);
-                        assert_eq!(p.gap, q.gap);
-                        assert_eq!(f(p), (f(q).1, f(q).0));
-                        assert!((p.normal.norm() - 1.0).abs() < 1e-15);
-                    }
-                }
+                swapped_pairs_agree(sa, sb, 0.85, 1e-15);
             }
         }
     }
