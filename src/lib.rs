@@ -8,6 +8,7 @@
 #![warn(missing_docs)]
 
 pub mod app;
+pub mod bench;
 pub mod cli;
 pub mod contact;
 pub mod draw;
@@ -18,6 +19,7 @@ pub mod math;
 pub mod measure;
 pub mod packing;
 pub mod parry;
+pub mod peers;
 pub mod render;
 pub mod scene;
 pub mod session;

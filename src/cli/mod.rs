@@ -10,6 +10,7 @@ use crate::shape::{Family, parse_eta};
 use clap::{Parser, Subcommand};
 
 pub mod accuracy;
+pub mod bench;
 pub mod explore;
 pub mod output;
 pub mod pack;
@@ -74,6 +75,9 @@ pub enum Command {
     /// List the built-in scenes, or print one as a complete, commented scene file
     /// (`grains scenes show NAME`)
     Scenes(scenes::ScenesArgs),
+    /// Time a step on standard states (or on a packing file): CD and MD, per contact
+    /// point and sweep, per particle-step, sweeps per step, on one and on all threads
+    Bench(bench::BenchArgs),
     /// Measure what accuracy costs in time: one scene on ladders of each knob (CD tolerance, time step, sweep cap; MD stiffness, time step) against converged references, resumable and shardable like a sweep
     Accuracy(accuracy::AccuracyArgs),
 }
@@ -203,6 +207,9 @@ pub enum CliError {
     /// The terminal app stopped (drawing failed, or the simulation died).
     #[error(transparent)]
     Ui(#[from] crate::ui::RunError),
+    /// A packing file was refused.
+    #[error(transparent)]
+    Peers(#[from] crate::peers::PeersError),
     /// A study could not run or merge.
     #[error(transparent)]
     Study(Box<crate::study::runner::StudyError>),
@@ -251,7 +258,8 @@ impl CliError {
             | CliError::Sim(_)
             | CliError::SessionScene { .. }
             | CliError::Corrupt(_)
-            | CliError::Engine(_) => ErrorKind::Input,
+            | CliError::Engine(_)
+            | CliError::Peers(_) => ErrorKind::Input,
             CliError::Session(e) | CliError::Record(e) => input(e.is_bad_input()),
             CliError::Replay(crate::app::ReplayError::Session(e)) => input(e.is_bad_input()),
             CliError::Replay(_) => ErrorKind::Input,
@@ -293,6 +301,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             .build_global()
             .map_err(|e| CliError::Usage(format!("--threads {k}: {e}")))?;
     }
+    let threads = cli.threads;
     match cli.command.unwrap_or(Command::Explore(cli.explore)) {
         Command::Shape(a) => shape::run(a),
         Command::Pack(a) => pack::run(a),
@@ -302,6 +311,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Snapshot(a) => snapshot::run(a),
         Command::Sweep(a) => sweep::run(a),
         Command::Accuracy(a) => accuracy::run(a),
+        Command::Bench(a) => bench::run(a, threads),
         Command::Scenes(a) => scenes::run(a),
     }
 }

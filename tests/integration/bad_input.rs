@@ -237,6 +237,44 @@ const CASES: &[(&str, &str)] = &[
         "snapshot --scene mu.toml --png y.png",
         "friction.particle = -1",
     ),
+    // bench
+    (
+        "bench --packing missing.txt",
+        "cannot read packing 'missing.txt'",
+    ),
+    (
+        "bench --packing count.txt",
+        "the header says N = 3 but the file holds 2 disks",
+    ),
+    (
+        "bench --packing overlap.txt",
+        "lines 2 and 3 overlap by 10.00 % of the smaller radius; at most 1 %",
+    ),
+    (
+        "bench --packing radius.txt",
+        "line 3: radius -1 is not allowed",
+    ),
+    (
+        "bench --states disk-7",
+        "--states disk-7 is not allowed: the standard states are disk-1000, disk-5000",
+    ),
+    (
+        "bench --cache existing.png",
+        "--cache 'existing.png' is not allowed: it is a file",
+    ),
+    ("bench --steps 0", "'0'"),
+    (
+        "bench --packing count.txt --states disk-1000",
+        "cannot be used with",
+    ),
+];
+
+/// Packing files for `grains bench --packing`: (name, text). Two unit disks in a 4 × 2
+/// box cover φ = π / 4.
+const PACKINGS: &[(&str, &str)] = &[
+    ("count.txt", "3 4 0.785398 2\n1 1 1\n3 1 1\n"),
+    ("overlap.txt", "2 4 0.785398 2\n1 1 1\n2.9 1 1\n"),
+    ("radius.txt", "2 4 0.785398 2\n1 1 1\n3 1 -1\n"),
 ];
 
 /// Scene files: (name, text replaced in the built-in biaxial scene, replacement).
@@ -339,6 +377,9 @@ fn every_bad_input_exits_2_with_one_message_naming_it() {
             "{name}: the biaxial scene lacks {old:?}"
         );
         std::fs::write(dir.join(name), base.replacen(old, new, 1)).unwrap();
+    }
+    for (name, text) in PACKINGS {
+        std::fs::write(dir.join(name), text).unwrap();
     }
     std::fs::write(
         dir.join("stiff.toml"),

@@ -1,6 +1,7 @@
 mod accuracy;
 mod app;
 mod bad_input;
+mod bench;
 mod cd;
 mod cli;
 mod common;
