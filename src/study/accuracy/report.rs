@@ -166,9 +166,95 @@ pub fn text_table(rows: &[AccuracyRow]) -> String {
     out
 }
 
-/// What the table supports, in sentences: per shape and ladder, which values keep
-/// sin φ* within [`GOAL`] of the reference and at what cost against the default;
-/// whether the default itself does; and any reference that did not converge.
+/// The goal on each of the first [`COMPARED`] quantities a recommendation judges:
+/// sin φ* and its peak to 0.01, ρ_iso and ρ* to 0.001 (Z* and M* are shown, not
+/// judged).
+pub const GOALS: [Real; 4] = [GOAL, GOAL, 1e-3, 1e-3];
+
+/// Two-sided 95 % quantile of Student's t with `df` degrees of freedom (the normal
+/// quantile beyond 30): a mean over k seeds lies within t·se of the true bias.
+pub fn t95(df: usize) -> Real {
+    const T: [Real; 30] = [
+        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160,
+        2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056,
+        2.052, 2.048, 2.045, 2.042,
+    ];
+    match df {
+        0 => Real::INFINITY,
+        1..=30 => T[df - 1],
+        _ => 1.960,
+    }
+}
+
+/// Half-width of the 95 % confidence interval of a bias (infinite with one seed).
+fn half_width(b: &Bias) -> Real {
+    if b.se.is_finite() {
+        t95(b.seeds.saturating_sub(1)) * b.se
+    } else {
+        Real::INFINITY
+    }
+}
+
+/// The judged quantities of a row whose bias the study resolves: its confidence
+/// interval excludes zero.
+fn resolved(q: &AccuracyRow) -> Vec<(usize, Bias)> {
+    q.bias
+        .iter()
+        .take(GOALS.len())
+        .enumerate()
+        .filter_map(|(i, b)| b.map(|b| (i, b)))
+        .filter(|(_, b)| b.mean.abs() > half_width(b))
+        .collect()
+}
+
+/// True if every judged quantity's confidence interval lies within its goal.
+fn within_goals(q: &AccuracyRow) -> bool {
+    GOALS.iter().enumerate().all(|(i, g)| {
+        q.bias
+            .get(i)
+            .copied()
+            .flatten()
+            .is_some_and(|b| b.mean.abs() + half_width(&b) <= *g)
+    })
+}
+
+/// True if every judged quantity's mean difference lies within its goal.
+fn means_within_goals(q: &AccuracyRow) -> bool {
+    GOALS.iter().enumerate().all(|(i, g)| {
+        q.bias
+            .get(i)
+            .copied()
+            .flatten()
+            .is_some_and(|b| b.mean.abs() <= *g)
+    })
+}
+
+/// True if the row is its reference's own run (the tightest value of a ladder whose
+/// reference raises nothing): every difference exactly zero over every seed.
+fn is_reference_run(q: &AccuracyRow) -> bool {
+    q.bias
+        .iter()
+        .all(|b| b.is_some_and(|b| b.mean == 0.0 && b.se == 0.0))
+}
+
+/// Resolved biases in words: "peak −0.0730 ± 0.0120, ρ_iso …".
+fn biases_text(list: &[(usize, Bias)]) -> String {
+    list.iter()
+        .map(|(i, b)| format!("{} {:+.4} ± {:.4}", COMPARED[*i].1, b.mean, b.se))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// What the table supports, in sentences, per shape and ladder. A bias is *resolved*
+/// when its 95 % confidence interval over the seeds (Student's t) excludes zero. The
+/// recommended value is the cheapest whose intervals on sin φ*, the peak, ρ_iso and ρ*
+/// all lie within [`GOALS`]; failing that, the cheapest whose mean differences lie
+/// within them with none resolved, with the study's resolution said (the interval's
+/// half-width on sin φ*), since a bias smaller than that cannot be told from the
+/// sample's noise. Only values with at most [`REFERENCE_CAP_SHARE`] of their steps at
+/// the sweep cap are recommended (the share a reference may have), never a cut-short
+/// row, a reference or the reference's own run. Then: the default's resolved biases, each setting's, and any
+/// reference that did not converge.
 pub fn recommendation(rows: &[AccuracyRow]) -> Vec<String> {
     let mut out = Vec::new();
     let mut seen: Vec<(ShapeSpec, Ladder)> = Vec::new();
@@ -182,48 +268,75 @@ pub fn recommendation(rows: &[AccuracyRow]) -> Vec<String> {
             .filter(|q| q.shape == r.shape && q.ladder == r.ladder && q.refused.is_none())
             .collect();
         let default = ladder.iter().find(|q| q.default);
-        let within = |q: &&&AccuracyRow| {
-            q.bias
-                .first()
+        let cheapest_of = |keep: &dyn Fn(&AccuracyRow) -> bool| {
+            ladder
+                .iter()
+                .filter(|q| {
+                    !q.reference
+                        && q.cut == 0
+                        && !is_reference_run(q)
+                        && q.cap_share.is_some_and(|c| c <= REFERENCE_CAP_SHARE)
+                        && keep(q)
+                })
+                .min_by(|a, b| {
+                    a.cost
+                        .unwrap_or(Real::INFINITY)
+                        .total_cmp(&b.cost.unwrap_or(Real::INFINITY))
+                })
                 .copied()
-                .flatten()
-                .is_some_and(|b| b.mean.abs() + b.se.max(0.0) <= GOAL)
         };
-        let cheapest = ladder
-            .iter()
-            .filter(|q| !q.reference && q.cut == 0)
-            .filter(within)
-            .min_by(|a, b| {
-                a.cost
-                    .unwrap_or(Real::INFINITY)
-                    .total_cmp(&b.cost.unwrap_or(Real::INFINITY))
-            });
         let name = format!("{} {}", shape_name(r.shape), r.ladder.label());
         let ratio = |q: &AccuracyRow| match (q.cost, default.and_then(|d| d.cost)) {
             (Some(c), Some(d)) if d > 0.0 => format!("{:.2}× the default's time", c / d),
             _ => "cost unknown".into(),
         };
-        match cheapest {
-            Some(q) => out.push(format!(
-                "{name}: {} is the cheapest value with |Δ sin φ*| + its standard error ≤ {GOAL} ({})",
+        let sin_width = |q: &AccuracyRow| {
+            q.bias
+                .first()
+                .copied()
+                .flatten()
+                .map_or(Real::INFINITY, |b| half_width(&b))
+        };
+        if let Some(q) = cheapest_of(&within_goals) {
+            out.push(format!(
+                "{name}: {} is the cheapest value whose 95 % intervals stay within the goals (sin φ* and peak ±{GOAL}, ρ ±0.001) ({})",
                 r.ladder.show(q.value),
                 ratio(q)
-            )),
-            None => out.push(format!(
-                "{name}: no value keeps |Δ sin φ*| + its standard error within {GOAL} of the reference"
-            )),
-        }
-        if let Some(d) = default {
-            let b = d.bias.first().copied().flatten();
+            ));
+        } else if let Some(q) = cheapest_of(&|q| resolved(q).is_empty() && means_within_goals(q)) {
             out.push(format!(
-                "{name}: the default {} {} (Δ sin φ* = {})",
+                "{name}: {} is the cheapest value whose mean differences on sin φ*, peak, ρ_iso and ρ* lie within the goals, none resolved ({}); at {} seed(s) the study resolves a bias on sin φ* only beyond ±{:.3}, so a bias of {GOAL} is not ruled out",
+                r.ladder.show(q.value),
+                ratio(q),
+                q.bias.first().copied().flatten().map_or(0, |b| b.seeds),
+                sin_width(q)
+            ));
+        } else {
+            out.push(format!(
+                "{name}: no value but the reference keeps its mean differences within the goals (sin φ* and peak ±{GOAL}, ρ ±0.001) with at most {:.0} % of its steps at the sweep cap",
+                100.0 * REFERENCE_CAP_SHARE
+            ));
+        }
+        for q in ladder.iter().filter(|q| !q.reference && q.cut == 0) {
+            let list = resolved(q);
+            if !list.is_empty() {
+                out.push(format!(
+                    "{name}: {}{}: resolved bias {}",
+                    r.ladder.show(q.value),
+                    if q.default { " (default)" } else { "" },
+                    biases_text(&list)
+                ));
+            }
+        }
+        if let Some(d) = default.filter(|d| resolved(d).is_empty()) {
+            out.push(format!(
+                "{name}: the default {} shows no resolved bias (Δ sin φ* = {})",
                 r.ladder.show(d.value),
-                if within(&d) {
-                    "holds up"
-                } else {
-                    "does not hold up"
-                },
-                b.map_or("—".into(), |b| format!("{:+.4} ± {:.4}", b.mean, b.se))
+                d.bias
+                    .first()
+                    .copied()
+                    .flatten()
+                    .map_or("—".into(), |b| format!("{:+.4} ± {:.4}", b.mean, b.se))
             ));
         }
         for q in ladder.iter().filter(|q| q.cut > 0) {
@@ -337,5 +450,94 @@ pub fn pareto_figure(rows: &[AccuracyRow], head: &str) -> Figure {
         panels,
         columns: shapes.len().max(1),
         x_log: true,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::shape::Family;
+
+    /// A tolerance-ladder row over three seeds with the given (mean, se) on the four
+    /// judged quantities, a cost and a share of steps at the cap.
+    fn row(value: Real, bias: [(Real, Real); 4], cost: Real, cap: Real) -> AccuracyRow {
+        AccuracyRow {
+            shape: (Family::Disk, 0.0),
+            ladder: Ladder::CdTolerance,
+            value,
+            reference: false,
+            default: value == 1.666e-4,
+            refused: None,
+            values: vec![Some(0.0); COMPARED.len()],
+            bias: bias
+                .iter()
+                .map(|&(mean, se)| Some(Bias { mean, se, seeds: 3 }))
+                .chain([None, None])
+                .collect(),
+            max_overlap: None,
+            stress_balance: None,
+            impulse_error: None,
+            cost: Some(cost),
+            sweeps_per_step: None,
+            cap_share: Some(cap),
+            reference_cap_share: None,
+            wall_seconds: None,
+            cut: 0,
+        }
+    }
+
+    const NONE: (Real, Real) = (0.0, 1e-4);
+
+    #[test]
+    fn student_t_is_wider_for_fewer_seeds_and_tends_to_the_normal() {
+        assert_eq!(t95(2), 4.303);
+        assert!(t95(1) > t95(2) && t95(2) > t95(30) && t95(30) > t95(31));
+        assert_eq!(t95(1000), 1.96);
+        assert!(t95(0).is_infinite());
+    }
+
+    #[test]
+    fn the_recommendation_takes_the_cheapest_value_the_figures_clear() {
+        // 1e-3: tight intervals within the goals; 1e-2 cheaper but biased on the peak
+        // (resolved: 0.05 ± 0.005); 1e-4 dearer.
+        let rows = vec![
+            row(1e-2, [NONE, (0.05, 0.005), NONE, NONE], 10.0, 0.0),
+            row(1e-3, [(0.001, 0.0005), NONE, NONE, NONE], 20.0, 0.0),
+            row(1.666e-4, [NONE; 4], 40.0, 0.0),
+            row(1e-4, [NONE; 4], 60.0, 0.0),
+        ];
+        let text = recommendation(&rows).join("\n");
+        assert!(
+            text.contains("1e-3 is the cheapest value whose 95 % intervals"),
+            "{text}"
+        );
+        assert!(text.contains("0.50× the default's time"), "{text}");
+        assert!(
+            text.contains("1e-2: resolved bias peak +0.0500 ± 0.0050"),
+            "{text}"
+        );
+    }
+
+    #[test]
+    fn a_value_at_the_cap_or_with_a_large_unresolved_mean_is_not_recommended() {
+        // 1e-2: nothing resolved but its mean peak difference (0.05) is beyond the
+        // goal; 1e-3 clean but 30 % of its steps at the cap; the default is noisy
+        // (intervals wider than the goals) with means within them.
+        let rows = vec![
+            row(1e-2, [NONE, (0.05, 0.03), NONE, NONE], 10.0, 0.0),
+            row(1e-3, [NONE; 4], 20.0, 0.3),
+            row(1.666e-4, [(0.004, 0.01), NONE, NONE, NONE], 40.0, 0.0),
+        ];
+        let text = recommendation(&rows).join("\n");
+        assert!(
+            text.contains("1.666e-4 is the cheapest value whose mean differences"),
+            "{text}"
+        );
+        assert!(text.contains("only beyond ±0.043"), "{text}");
+        assert!(!text.contains(": resolved bias"), "{text}");
+        // Nothing clears: every value biased.
+        let rows = vec![row(1e-3, [(0.05, 0.001), NONE, NONE, NONE], 20.0, 0.0)];
+        let text = recommendation(&rows).join("\n");
+        assert!(text.contains("no value but the reference"), "{text}");
     }
 }
