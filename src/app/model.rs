@@ -158,6 +158,8 @@ pub struct Model {
     pub colour: ColourMode,
     /// The grain the inspector shows, if one is selected.
     pub selected: Option<usize>,
+    /// Whether the worker was last asked to send the overlay (`Command::Overlay`).
+    pub overlay_asked: bool,
     /// Recent values of the gauges, for their sparklines.
     pub history: super::history::History,
     /// The last frame's drawing time and the longest recent one (ms), shown by `t`.
@@ -219,6 +221,7 @@ impl Model {
             eta_map: super::EtaMap::new(),
             colour: ColourMode::Family,
             selected: None,
+            overlay_asked: false,
             history: super::history::History::default(),
             frame_times: None,
         }
@@ -292,6 +295,22 @@ impl Model {
     /// The value of a knob as the model knows it.
     pub fn knob(&self, k: Knob) -> Option<Real> {
         self.knobs.iter().find(|(q, _)| *q == k).map(|(_, v)| *v)
+    }
+
+    /// True if what is shown needs the overlay: a colour mode other than the family's,
+    /// or a selected grain.
+    pub fn needs_overlay(&self) -> bool {
+        self.colour != ColourMode::Family || self.selected.is_some()
+    }
+
+    /// Asks the worker for the overlay, or tells it to stop sending it, when the need
+    /// changed since it was last told.
+    pub(super) fn ask_overlay(&mut self) {
+        let need = self.needs_overlay();
+        if need != self.overlay_asked {
+            self.overlay_asked = need;
+            self.send(Command::Overlay(need));
+        }
     }
 
     pub(super) fn send(&mut self, c: Command) {

@@ -371,6 +371,12 @@ fn jump_to_point(m: &mut Model) {
 
 /// Changes the model for one message; effects go to [`Model::outbox`].
 pub fn update(m: &mut Model, msg: Message) {
+    handle(m, msg);
+    m.ask_overlay();
+}
+
+/// [`update`] but for the overlay request.
+fn handle(m: &mut Model, msg: Message) {
     let msg = if m.replay.is_some() {
         match replay_update(m, msg) {
             Some(msg) => msg,

@@ -43,6 +43,10 @@ pub enum Command {
     Seek(usize),
     /// Bring the recorded session up to date on disk ([`Engine::save`]).
     SaveSession,
+    /// Compute the overlay ([`Engine::overlay`]) with every update (`true`), or not:
+    /// only the colour modes other than the family's and the inspector need it, and at
+    /// thousands of grains it costs milliseconds per update.
+    Overlay(bool),
     /// Stop the thread.
     Quit,
 }
@@ -249,6 +253,8 @@ struct Loop<E> {
     last_phase: Option<PhaseName>,
     /// The batches of the last second: (start, steps, steps at the iteration cap).
     recent: VecDeque<(Instant, u32, u32)>,
+    /// Whether updates carry the overlay ([`Command::Overlay`]).
+    overlay: bool,
 }
 
 impl<E: Engine> Loop<E> {
@@ -271,6 +277,7 @@ impl<E: Engine> Loop<E> {
             chart_reset: true,
             last_phase: None,
             recent: VecDeque::new(),
+            overlay: false,
         }
     }
 
@@ -291,6 +298,7 @@ impl<E: Engine> Loop<E> {
                     self.notes.push(Note::Trouble(why));
                 }
             }
+            Command::Overlay(on) => self.overlay = on,
             Command::SaveSession => {
                 let r = self.engine.save();
                 self.notes.push(Note::Saved(r));
@@ -353,7 +361,11 @@ impl<E: Engine> Loop<E> {
             chart_walls.push((snapshot.strains.q, gauges.sin_phi_walls));
         }
         let position = self.engine.position();
-        let overlay = self.engine.overlay();
+        let overlay = if self.overlay {
+            self.engine.overlay()
+        } else {
+            None
+        };
         let (steps, capped) = self.recent.iter().fold((0u64, 0u64), |(a, b), &(_, s, u)| {
             (a + u64::from(s), b + u64::from(u))
         });
