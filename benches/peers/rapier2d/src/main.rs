@@ -1,7 +1,9 @@
 //! rapier2d (f64) stepping a jammed disk packing at rest, timed per step: the peer that
 //! grains' contact dynamics is compared with. Reads a packing in the plain-text format
-//! of the shared peer packings, builds one rigid ball per disk inside four fixed walls
-//! at the box edges, steps it without gravity and prints one JSON object.
+//! of the shared peer packings, builds one rigid ball per disk inside four walls at the
+//! box edges (left and bottom fixed, right and top pushed inwards at the confining
+//! pressure p0 = 1, as grains confines the same packing), steps it without gravity and
+//! prints one JSON object.
 //!
 //! Usage: `rapier2d-peer PACKING [options]` (`--help` lists them).
 
@@ -32,6 +34,11 @@ options:
   --no-recycling       contact_recycling off (rapier's default is on: a pair that
                        moved less than 0.05 length units keeps its contact points
                        without running the narrow phase)
+  --pressure P         push the right and top walls inwards at P per unit length
+                       (default 1, the p0 of the packings; the walls have mass
+                       sqrt(N) <m> and slide along their normal, as grains' force-
+                       driven walls); the left and bottom walls are fixed
+  --fixed-walls        all four walls fixed on the box edges instead
   --sleep              let bodies fall asleep (rapier's default for a body; off here,
                        because a sleeping packing is not stepped at all)
   -h, --help           this text
@@ -50,6 +57,7 @@ struct Options {
     stabilization: Option<usize>,
     recycling: bool,
     sleep: bool,
+    pressure: Option<f64>,
 }
 
 fn parse_args(args: &[String]) -> Result<Option<Options>, String> {
@@ -65,6 +73,7 @@ fn parse_args(args: &[String]) -> Result<Option<Options>, String> {
         stabilization: None,
         recycling: true,
         sleep: false,
+        pressure: Some(1.0),
     };
     let mut path = None;
     let mut it = args.iter();
@@ -86,6 +95,8 @@ fn parse_args(args: &[String]) -> Result<Option<Options>, String> {
             "--stabilization" => o.stabilization = Some(count(&value(a)?, a)?),
             "--no-recycling" => o.recycling = false,
             "--sleep" => o.sleep = true,
+            "--pressure" => o.pressure = Some(number(&value(a)?, a)?),
+            "--fixed-walls" => o.pressure = None,
             s if s.starts_with('-') => return Err(format!("unknown option {s} (see --help)")),
             s => {
                 if path.replace(s.to_string()).is_some() {
@@ -108,6 +119,11 @@ fn parse_args(args: &[String]) -> Result<Option<Options>, String> {
     }
     if !(o.wall_friction >= 0.0 && o.wall_friction.is_finite()) {
         return Err(format!("--wall-friction must be a finite number >= 0, not {}", o.wall_friction));
+    }
+    if let Some(p) = o.pressure
+        && !(p > 0.0 && p.is_finite())
+    {
+        return Err(format!("--pressure must be a finite number > 0, not {p}"));
     }
     if let Some(dt) = o.dt
         && !(dt > 0.0 && dt.is_finite())
@@ -267,9 +283,9 @@ fn run(o: &Options, packing: &Packing, mu: f64) -> ExitCode {
     p.contact_recycling = o.recycling;
     let params = *p;
 
-    // Four fixed walls, their inner faces on the box edges, overlapping at the corners
-    // (fixed–fixed pairs make no contacts). The `Min` rule makes a particle–wall
-    // contact's friction min(mu, wall friction).
+    // Four walls, their inner faces on the box edges, overlapping at the corners (walls
+    // never collide with walls). The `Min` rule makes a particle–wall contact's
+    // friction min(mu, wall friction).
     let (lx, ly) = (packing.lx, packing.ly);
     let rmax = packing.disks.iter().map(|d| d[2]).fold(0.0, f64::max);
     let h = 2.0 * rmax; // half thickness
@@ -280,16 +296,44 @@ fn run(o: &Options, packing: &Packing, mu: f64) -> ExitCode {
         ([0.5 * lx, -h], [0.5 * lx + 2.0 * h, h], lx),
         ([0.5 * lx, ly + h], [0.5 * lx + 2.0 * h, h], lx),
     ];
+    // With --pressure, the right and top walls are dynamic: pushed inwards by P times
+    // their length, sliding along their normal only, of mass sqrt(N) <m> as grains'
+    // force-driven walls. Walls never collide with walls (collision groups).
+    let n = packing.disks.len();
+    let mean_mass = packing.disks.iter().map(|d| PI * d[2] * d[2]).sum::<f64>() / n as f64;
+    let wall_mass = (n as f64).sqrt() * mean_mass;
+    let wall_groups = InteractionGroups::new(Group::GROUP_1, Group::GROUP_2, InteractionTestMode::And);
+    let disk_groups = InteractionGroups::new(Group::GROUP_2, Group::ALL, InteractionTestMode::And);
     let mut wall_colliders = Vec::new();
-    for (c, e, _) in &walls {
-        let (_, ch) = world.insert(
-            RigidBodyBuilder::fixed().translation(Vector::new(c[0], c[1])),
-            ColliderBuilder::cuboid(e[0], e[1])
-                .friction(o.wall_friction)
-                .friction_combine_rule(CoefficientCombineRule::Min),
-        );
+    let mut wall_bodies = Vec::new();
+    for (k, (c, e, len)) in walls.iter().enumerate() {
+        // 0 left, 1 right, 2 bottom, 3 top.
+        let driven = o.pressure.is_some() && (k == 1 || k == 3);
+        let body = if driven {
+            RigidBodyBuilder::dynamic()
+                .enabled_translations(k == 1, k == 3)
+                .lock_rotations()
+                .can_sleep(false)
+        } else {
+            RigidBodyBuilder::fixed()
+        };
+        let mut collider = ColliderBuilder::cuboid(e[0], e[1])
+            .friction(o.wall_friction)
+            .friction_combine_rule(CoefficientCombineRule::Min)
+            .collision_groups(wall_groups);
+        if driven {
+            collider = collider.mass_properties(MassProperties::new(Vector::ZERO, wall_mass, wall_mass));
+        }
+        let (bh, ch) = world.insert(body.translation(Vector::new(c[0], c[1])), collider);
+        if driven {
+            let p0 = o.pressure.unwrap_or(0.0);
+            let f = if k == 1 { Vector::new(-p0 * len, 0.0) } else { Vector::new(0.0, -p0 * len) };
+            world.bodies[bh].add_force(f, true);
+        }
         wall_colliders.push(ch);
+        wall_bodies.push(bh);
     }
+    let wall_start: Vec<Vector> = wall_bodies.iter().map(|b| world.bodies[*b].translation()).collect();
 
     // The disks: mass and inertia set explicitly (rapier's density-based 2D values are
     // the same, pi r^2 and m r^2 / 2 at density 1, but the setting then does not rest
@@ -305,7 +349,8 @@ fn run(o: &Options, packing: &Packing, mu: f64) -> ExitCode {
             ColliderBuilder::ball(r)
                 .mass_properties(MassProperties::new(Vector::ZERO, m, 0.5 * m * r * r))
                 .friction(mu)
-                .restitution(0.0),
+                .restitution(0.0)
+                .collision_groups(disk_groups),
         );
         bodies.push(bh);
         disk_colliders.push(ch);
@@ -354,7 +399,8 @@ fn run(o: &Options, packing: &Packing, mu: f64) -> ExitCode {
             }
             (Part::Disk(i), Part::Wall(k)) | (Part::Wall(k), Part::Disk(i)) => {
                 let (x, y, r) = position(i);
-                [x, lx - x, y, ly - y][k] - r
+                let w = world.bodies[wall_bodies[k]].translation();
+                [x - (w.x + h), (w.x - h) - x, y - (w.y + h), (w.y - h) - y][k] - r
             }
             (Part::Wall(_), Part::Wall(_)) => f64::INFINITY,
         }
@@ -412,16 +458,21 @@ fn run(o: &Options, packing: &Packing, mu: f64) -> ExitCode {
         let (m, r) = (PI * d[2] * d[2], d[2]);
         ke += 0.5 * m * b.linvel().length_squared() + 0.25 * m * r * r * b.angvel().powi(2);
     }
-    let n = packing.disks.len();
+    // How far the driven walls moved (0 with fixed walls).
+    let wall_move = wall_bodies
+        .iter()
+        .zip(&wall_start)
+        .map(|(b, x0)| (world.bodies[*b].translation() - *x0).length())
+        .fold(0.0, f64::max);
     let mean_d = 2.0 * packing.disks.iter().map(|d| d[2]).sum::<f64>() / n as f64;
 
     println!(
         "{{\"program\":\"rapier2d-f64\",\"version\":\"{}\",\"packing\":\"{}\",\"n\":{},\"friction\":{},\
 \"wall_friction\":{},\"contacts\":{},\"contact_points\":{},\"wall_contacts\":{},\
 \"touching_contacts\":{},\"touching_wall_contacts\":{},\"ms_per_step_median\":{:.4},\
-\"ms_per_step_min\":{:.4},\"steps\":{},\"warmup\":{},\"dt\":{},\"solver_iterations\":{},\
+\"ms_per_step_min\":{:.4},\"ns_per_contact_point_substep\":{:.1},\"steps\":{},\"warmup\":{},\"dt\":{},\"solver_iterations\":{},\
 \"substeps\":{},\"pgs_iterations\":{},\"stabilization_iterations\":{},\
-\"contact_recycling\":{},\"sleep\":{},\"threads\":1,\"max_displacement\":{:.4e},\
+\"contact_recycling\":{},\"sleep\":{},\"walls\":\"{}\",\"pressure\":{},\"wall_displacement\":{:.4e},\"threads\":1,\"max_displacement\":{:.4e},\
 \"rms_displacement\":{:.4e},\"max_displacement_per_diameter\":{:.4e},\"max_overlap\":{:.4e},\
 \"wall_stress\":{:.4e},\"kinetic_energy_per_particle\":{:.4e}}}",
         rapier2d_f64::VERSION,
@@ -436,6 +487,7 @@ fn run(o: &Options, packing: &Packing, mu: f64) -> ExitCode {
         touching_walls,
         ms_median,
         ms_min,
+        ms_median * 1e6 / (points.max(1) * params.num_solver_iterations) as f64,
         o.steps,
         o.warmup,
         params.dt,
@@ -445,6 +497,9 @@ fn run(o: &Options, packing: &Packing, mu: f64) -> ExitCode {
         params.num_internal_stabilization_iterations,
         params.contact_recycling,
         o.sleep,
+        if o.pressure.is_some() { "pressure" } else { "fixed" },
+        o.pressure.map_or("null".to_string(), |p| p.to_string()),
+        wall_move,
         max_disp,
         (sum_d2 / n as f64).sqrt(),
         max_disp / mean_d,
