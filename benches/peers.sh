@@ -1,0 +1,152 @@
+#!/usr/bin/env bash
+# Side by side on one disk packing at rest: grains' CD step against rapier2d's, in one
+# sitting, the two programs run in turn (grains, rapier, grains, rapier, ...) so that a
+# machine whose load changes affects both alike.
+#
+#   benches/peers.sh [--runs R] [--grains BIN] [--rapier BIN] PACKING [-- RAPIER-OPTIONS]
+#
+# PACKING is a file in the format of the shared peer packings (`N Lx phi Ly`, then
+# `x y r` per disk). Runs (a) `BIN bench --packing PACKING --json` (default BIN
+# target/release/grains; skipped with a message if that binary has no `bench`
+# subcommand), (b) the rapier2d peer of benches/peers/rapier2d (built in release if
+# missing; options after `--` are passed to it, see its --help), each R times
+# (default 3), and prints for each the median over the runs of its ms per step, its
+# contacts and contact points, and the ratio. Uses jq if present, grep and sed if not.
+#
+# The ms per step each program prints is its own median over its timed steps; the
+# table gives the median of those over the runs (and the smallest, a quieter
+# machine's figure).
+set -euo pipefail
+
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+root="$(cd "$here/.." && pwd)"
+runs=3
+grains="$root/target/release/grains"
+rapier_dir="$here/peers/rapier2d"
+rapier="$rapier_dir/target/release/rapier2d-peer"
+packing=""
+rapier_args=()
+
+usage() { sed -n '2,17p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
+
+while [ $# -gt 0 ]; do
+  case "$1" in
+    -h|--help) usage; exit 0 ;;
+    --runs) runs="${2:?--runs needs a value}"; shift 2 ;;
+    --grains) grains="${2:?--grains needs a value}"; shift 2 ;;
+    --rapier) rapier="${2:?--rapier needs a value}"; shift 2 ;;
+    --) shift; rapier_args=("$@"); break ;;
+    -*) echo "peers.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
+    *) [ -z "$packing" ] || { echo "peers.sh: one packing file only" >&2; exit 2; }
+       packing="$1"; shift ;;
+  esac
+done
+[ -n "$packing" ] || { echo "peers.sh: no packing file given (see --help)" >&2; exit 2; }
+[ -r "$packing" ] || { echo "peers.sh: $packing: cannot read" >&2; exit 2; }
+case "$runs" in ''|*[!0-9]*|0) echo "peers.sh: --runs takes a whole number >= 1" >&2; exit 2 ;; esac
+
+# The first value of KEY (at any depth) in a JSON object on stdin; empty if absent.
+field() {
+  local key="$1"
+  if command -v jq >/dev/null 2>&1; then
+    jq -r --arg k "$key" 'first(.. | objects | select(has($k)) | .[$k]) // empty' 2>/dev/null || true
+  else
+    grep -o "\"$key\" *: *\(\"[^\"]*\"\|[-0-9.eE+a-z]*\)" | head -n 1 |
+      sed 's/^[^:]*: *//; s/^"//; s/"$//' || true
+  fi
+}
+# The first of several keys present.
+first_field() {
+  local json="$1" k v; shift
+  for k in "$@"; do
+    v="$(printf '%s' "$json" | field "$k")"
+    if [ -n "$v" ]; then printf '%s' "$v"; return; fi
+  done
+}
+# Median and minimum of numbers, one per line.
+median() { sort -g | awk '{v[NR]=$1} END {if (NR==0) exit; if (NR%2) print v[(NR+1)/2]; else print (v[NR/2]+v[NR/2+1])/2}'; }
+minimum() { sort -g | head -n 1; }
+
+# (a) grains, if it has a `bench` subcommand.
+have_grains=0
+if [ ! -x "$grains" ]; then
+  echo "peers.sh: $grains not found (cargo build --release): grains skipped" >&2
+elif ! "$grains" bench --help >/dev/null 2>&1; then
+  echo "peers.sh: $grains has no \`bench\` subcommand (grains bench --packing FILE): grains skipped" >&2
+else
+  have_grains=1
+fi
+
+# (b) the rapier peer, built if missing.
+if [ ! -x "$rapier" ]; then
+  echo "peers.sh: building the rapier2d peer (a few minutes) ..." >&2
+  cargo build --release --quiet --manifest-path "$rapier_dir/Cargo.toml"
+  rapier="$rapier_dir/target/release/rapier2d-peer"
+fi
+
+# grains' figures for one situation (rest-frictionless or rest-friction), CD on one
+# thread: from its JSON (`rows[].situation`, `rows[].cd[]` with `threads`) with jq,
+# from the lines it writes on stderr (`... SITUATION CD 1 thread(s): P points,
+# S sweeps/step (...), X ms/step ...`) without.
+grains_fig() {
+  local json="$1" err="$2" sit="$3" key="$4" line
+  if command -v jq >/dev/null 2>&1; then
+    printf '%s' "$json" | jq -r --arg s "$sit" --arg k "$key" \
+      'first(.rows[]? | select(.situation == $s) | .cd[]? | select(.threads == 1) | .[$k]) // empty' 2>/dev/null || true
+  else
+    line="$(printf '%s\n' "$err" | grep -F " $sit CD 1 thread(s):" | head -n 1)" || true
+    case "$key" in
+      ms_per_step) printf '%s' "$line" | sed -n 's/.* \([0-9.eE+-]*\) ms\/step.*/\1/p' ;;
+      contact_points) printf '%s' "$line" | sed -n 's/.*: \([0-9.]*\) points.*/\1/p' ;;
+      sweeps_per_step) printf '%s' "$line" | sed -n 's/.* \([0-9.]*\) sweeps\/step.*/\1/p' ;;
+    esac
+  fi
+}
+
+tmp="$(mktemp -d)"
+trap 'rm -rf "$tmp"' EXIT
+r_ms=(); r_json=""
+for ((k = 1; k <= runs; k++)); do
+  if [ "$have_grains" = 1 ]; then
+    "$grains" bench --packing "$packing" --threads 1 --json >"$tmp/g$k.json" 2>"$tmp/g$k.err" || {
+      echo "peers.sh: grains bench failed:" >&2; cat "$tmp/g$k.err" >&2; exit 1; }
+  fi
+  r_json="$("$rapier" "$packing" ${rapier_args[@]+"${rapier_args[@]}"})"
+  r_ms+=("$(first_field "$r_json" ms_per_step_median)")
+  echo "peers.sh: run $k of $runs done" >&2
+done
+
+# grains is compared in the situation of rapier's friction: frictionless, or with the
+# friction of grains' frictional situation (0.5 between particles, none with walls).
+mu="$(first_field "$r_json" friction)"
+if awk -v m="$mu" 'BEGIN { exit !(m == 0) }'; then sit=rest-frictionless; else sit=rest-friction; fi
+if [ "$have_grains" = 1 ] && [ "$sit" = rest-friction ] && ! awk -v m="$mu" 'BEGIN { exit !(m == 0.5) }'; then
+  echo "peers.sh: rapier ran at friction $mu, grains' frictional situation is at 0.5" >&2
+fi
+
+printf '%s\n' "packing: $packing ($runs runs each, alternating; friction $mu)"
+printf '%-36s %9s %10s %9s %14s\n' program "ms/step" "(fastest)" contacts "solver passes"
+g_med=""
+if [ "$have_grains" = 1 ]; then
+  g_ms=()
+  for ((k = 1; k <= runs; k++)); do
+    g_ms+=("$(grains_fig "$(cat "$tmp/g$k.json")" "$(cat "$tmp/g$k.err")" "$sit" ms_per_step)")
+  done
+  g_med="$(printf '%s\n' "${g_ms[@]}" | median)"
+  g_min="$(printf '%s\n' "${g_ms[@]}" | minimum)"
+  g_json="$(cat "$tmp/g$runs.json")"; g_err="$(cat "$tmp/g$runs.err")"
+  printf '%-36s %9.3f %10.3f %9.0f %14s\n' "grains $(first_field "$g_json" version) CD $sit" \
+    "$g_med" "$g_min" "$(grains_fig "$g_json" "$g_err" "$sit" contact_points)" \
+    "$(printf '%.0f sweeps' "$(grains_fig "$g_json" "$g_err" "$sit" sweeps_per_step)")"
+fi
+r_med="$(printf '%s\n' "${r_ms[@]}" | median)"
+r_min="$(printf '%s\n' "${r_ms[@]}" | minimum)"
+printf '%-36s %9.3f %10.3f %9s %14s\n' "rapier2d-f64 $(first_field "$r_json" version)" \
+  "$r_med" "$r_min" "$(first_field "$r_json" contacts)" "$(first_field "$r_json" substeps) substeps"
+if [ -n "$g_med" ] && [ -n "$r_med" ]; then
+  awk -v g="$g_med" -v r="$r_med" 'BEGIN { if (g > 0) printf "ratio grains / rapier (ms per step): %.2f\n", g / r }'
+fi
+printf 'rapier: %s touching of its %s contacts, walls %s, wall stress %s, max displacement %s (length units of the file)\n' \
+  "$(first_field "$r_json" touching_contacts)" "$(first_field "$r_json" contacts)" \
+  "$(first_field "$r_json" walls)" "$(first_field "$r_json" wall_stress)" \
+  "$(first_field "$r_json" max_displacement)"
