@@ -228,6 +228,14 @@ fn json_escape(s: &str) -> String {
     out
 }
 
+/// This thread's CPU time in milliseconds.
+fn thread_cpu_ms() -> f64 {
+    let mut t = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: `t` is a valid timespec for clock_gettime to write into.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) };
+    t.tv_sec as f64 * 1e3 + t.tv_nsec as f64 * 1e-6
+}
+
 fn median(v: &mut [f64]) -> f64 {
     v.sort_by(f64::total_cmp);
     let m = v.len() / 2;
@@ -367,11 +375,14 @@ fn run(o: &Options, packing: &Packing, mu: f64) -> ExitCode {
         world.step();
     }
     let mut ms = Vec::with_capacity(o.steps);
+    let mut cpu = Vec::with_capacity(o.steps);
     for _ in 0..o.steps {
-        let t = Instant::now();
+        let (t, c) = (Instant::now(), thread_cpu_ms());
         world.step();
+        cpu.push(thread_cpu_ms() - c);
         ms.push(t.elapsed().as_secs_f64() * 1e3);
     }
+    let cpu_median = median(&mut cpu);
     let ms_min = ms.iter().copied().fold(f64::INFINITY, f64::min);
     let ms_median = median(&mut ms);
 
@@ -470,7 +481,7 @@ fn run(o: &Options, packing: &Packing, mu: f64) -> ExitCode {
         "{{\"program\":\"rapier2d-f64\",\"version\":\"{}\",\"packing\":\"{}\",\"n\":{},\"friction\":{},\
 \"wall_friction\":{},\"contacts\":{},\"contact_points\":{},\"wall_contacts\":{},\
 \"touching_contacts\":{},\"touching_wall_contacts\":{},\"ms_per_step_median\":{:.4},\
-\"ms_per_step_min\":{:.4},\"ns_per_contact_point_substep\":{:.1},\"steps\":{},\"warmup\":{},\"dt\":{},\"solver_iterations\":{},\
+\"ms_per_step_min\":{:.4},\"cpu_ms_per_step_median\":{:.4},\"ns_per_contact_point_substep\":{:.1},\"steps\":{},\"warmup\":{},\"dt\":{},\"solver_iterations\":{},\
 \"substeps\":{},\"pgs_iterations\":{},\"stabilization_iterations\":{},\
 \"contact_recycling\":{},\"sleep\":{},\"walls\":\"{}\",\"pressure\":{},\"wall_displacement\":{:.4e},\"threads\":1,\"max_displacement\":{:.4e},\
 \"rms_displacement\":{:.4e},\"max_displacement_per_diameter\":{:.4e},\"max_overlap\":{:.4e},\
@@ -487,6 +498,7 @@ fn run(o: &Options, packing: &Packing, mu: f64) -> ExitCode {
         touching_walls,
         ms_median,
         ms_min,
+        cpu_median,
         ms_median * 1e6 / (points.max(1) * params.num_solver_iterations) as f64,
         o.steps,
         o.warmup,
