@@ -146,7 +146,9 @@ printf '%-36s %9.3f %10.3f %9s %14s\n' "rapier2d-f64 $(first_field "$r_json" ver
 if [ -n "$g_med" ] && [ -n "$r_med" ]; then
   awk -v g="$g_med" -v r="$r_med" 'BEGIN { if (g > 0) printf "ratio grains / rapier (ms per step): %.2f\n", g / r }'
 fi
-printf 'rapier: %s touching of its %s contacts, walls %s, wall stress %s, max displacement %s (length units of the file)\n' \
+printf 'rapier: CPU %s ms per step (wall %s), %s of its %s contacts touching, walls %s,\n' \
+  "$(first_field "$r_json" cpu_ms_per_step_median)" "$(first_field "$r_json" ms_per_step_median)" \
   "$(first_field "$r_json" touching_contacts)" "$(first_field "$r_json" contacts)" \
-  "$(first_field "$r_json" walls)" "$(first_field "$r_json" wall_stress)" \
-  "$(first_field "$r_json" max_displacement)"
+  "$(first_field "$r_json" walls)"
+printf '        wall stress %s p0, max displacement %s (length units of the file)\n' \
+  "$(first_field "$r_json" wall_stress)" "$(first_field "$r_json" max_displacement)"
