@@ -118,7 +118,10 @@ fn parse_args(args: &[String]) -> Result<Option<Options>, String> {
         return Err(format!("--friction must be a finite number >= 0, not {mu}"));
     }
     if !(o.wall_friction >= 0.0 && o.wall_friction.is_finite()) {
-        return Err(format!("--wall-friction must be a finite number >= 0, not {}", o.wall_friction));
+        return Err(format!(
+            "--wall-friction must be a finite number >= 0, not {}",
+            o.wall_friction
+        ));
     }
     if let Some(p) = o.pressure
         && !(p > 0.0 && p.is_finite())
@@ -134,11 +137,13 @@ fn parse_args(args: &[String]) -> Result<Option<Options>, String> {
 }
 
 fn number(s: &str, name: &str) -> Result<f64, String> {
-    s.parse().map_err(|_| format!("{name} takes a number, not {s:?}"))
+    s.parse()
+        .map_err(|_| format!("{name} takes a number, not {s:?}"))
 }
 
 fn count(s: &str, name: &str) -> Result<usize, String> {
-    s.parse().map_err(|_| format!("{name} takes a whole number, not {s:?}"))
+    s.parse()
+        .map_err(|_| format!("{name} takes a whole number, not {s:?}"))
 }
 
 /// The friction coefficient in a packing's file name: `..._mu0.5.txt` gives 0.5.
@@ -175,7 +180,9 @@ fn read_packing(path: &str) -> Result<Packing, String> {
     let (_, header) = lines.next().ok_or_else(|| format!("{path}: empty file"))?;
     let h: Vec<&str> = header.split_whitespace().collect();
     let bad_header = || {
-        format!("{path}:1: bad header {header:?}: expected `N Lx phi Ly` (a count, then the box width, packing fraction and box height, all positive)")
+        format!(
+            "{path}:1: bad header {header:?}: expected `N Lx phi Ly` (a count, then the box width, packing fraction and box height, all positive)"
+        )
     };
     if h.len() != 4 {
         return Err(bad_header());
@@ -198,7 +205,10 @@ fn read_packing(path: &str) -> Result<Packing, String> {
             .collect::<Result<_, _>>()
             .map_err(|_| format!("{path}:{}: expected `x y r`, got {line:?}", i + 1))?;
         if v.len() != 3 || !v.iter().all(|x| x.is_finite()) {
-            return Err(format!("{path}:{}: expected three finite numbers `x y r`, got {line:?}", i + 1));
+            return Err(format!(
+                "{path}:{}: expected three finite numbers `x y r`, got {line:?}",
+                i + 1
+            ));
         }
         if v[2] <= 0.0 {
             return Err(format!("{path}:{}: radius {} must be > 0", i + 1, v[2]));
@@ -230,7 +240,10 @@ fn json_escape(s: &str) -> String {
 
 /// This thread's CPU time in milliseconds.
 fn thread_cpu_ms() -> f64 {
-    let mut t = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    let mut t = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
     // SAFETY: `t` is a valid timespec for clock_gettime to write into.
     unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) };
     t.tv_sec as f64 * 1e3 + t.tv_nsec as f64 * 1e-6
@@ -239,7 +252,11 @@ fn thread_cpu_ms() -> f64 {
 fn median(v: &mut [f64]) -> f64 {
     v.sort_by(f64::total_cmp);
     let m = v.len() / 2;
-    if v.len() % 2 == 1 { v[m] } else { 0.5 * (v[m - 1] + v[m]) }
+    if v.len() % 2 == 1 {
+        v[m]
+    } else {
+        0.5 * (v[m - 1] + v[m])
+    }
 }
 
 fn main() -> ExitCode {
@@ -304,13 +321,14 @@ fn run(o: &Options, packing: &Packing, mu: f64) -> ExitCode {
         ([0.5 * lx, -h], [0.5 * lx + 2.0 * h, h], lx),
         ([0.5 * lx, ly + h], [0.5 * lx + 2.0 * h, h], lx),
     ];
-    // With --pressure, the right and top walls are dynamic: pushed inwards by P times
-    // their length, sliding along their normal only, of mass sqrt(N) <m> as grains'
-    // force-driven walls. Walls never collide with walls (collision groups).
+    // Unless --fixed-walls, the right and top walls are dynamic: pushed inwards by p0
+    // times their length, sliding along their normal only, of mass sqrt(N) <m> as
+    // grains' force-driven walls. Walls never collide with walls (collision groups).
     let n = packing.disks.len();
     let mean_mass = packing.disks.iter().map(|d| PI * d[2] * d[2]).sum::<f64>() / n as f64;
     let wall_mass = (n as f64).sqrt() * mean_mass;
-    let wall_groups = InteractionGroups::new(Group::GROUP_1, Group::GROUP_2, InteractionTestMode::And);
+    let wall_groups =
+        InteractionGroups::new(Group::GROUP_1, Group::GROUP_2, InteractionTestMode::And);
     let disk_groups = InteractionGroups::new(Group::GROUP_2, Group::ALL, InteractionTestMode::And);
     let mut wall_colliders = Vec::new();
     let mut wall_bodies = Vec::new();
@@ -330,18 +348,26 @@ fn run(o: &Options, packing: &Packing, mu: f64) -> ExitCode {
             .friction_combine_rule(CoefficientCombineRule::Min)
             .collision_groups(wall_groups);
         if driven {
-            collider = collider.mass_properties(MassProperties::new(Vector::ZERO, wall_mass, wall_mass));
+            collider =
+                collider.mass_properties(MassProperties::new(Vector::ZERO, wall_mass, wall_mass));
         }
         let (bh, ch) = world.insert(body.translation(Vector::new(c[0], c[1])), collider);
         if driven {
             let p0 = o.pressure.unwrap_or(0.0);
-            let f = if k == 1 { Vector::new(-p0 * len, 0.0) } else { Vector::new(0.0, -p0 * len) };
+            let f = if k == 1 {
+                Vector::new(-p0 * len, 0.0)
+            } else {
+                Vector::new(0.0, -p0 * len)
+            };
             world.bodies[bh].add_force(f, true);
         }
         wall_colliders.push(ch);
         wall_bodies.push(bh);
     }
-    let wall_start: Vec<Vector> = wall_bodies.iter().map(|b| world.bodies[*b].translation()).collect();
+    let wall_start: Vec<Vector> = wall_bodies
+        .iter()
+        .map(|b| world.bodies[*b].translation())
+        .collect();
 
     // The disks: mass and inertia set explicitly (rapier's density-based 2D values are
     // the same, pi r^2 and m r^2 / 2 at density 1, but the setting then does not rest
@@ -509,7 +535,11 @@ fn run(o: &Options, packing: &Packing, mu: f64) -> ExitCode {
         params.num_internal_stabilization_iterations,
         params.contact_recycling,
         o.sleep,
-        if o.pressure.is_some() { "pressure" } else { "fixed" },
+        if o.pressure.is_some() {
+            "pressure"
+        } else {
+            "fixed"
+        },
         o.pressure.map_or("null".to_string(), |p| p.to_string()),
         wall_move,
         max_disp,
