@@ -120,7 +120,7 @@ pub fn pool(threads: usize) -> rayon::ThreadPool {
 
 /// The states of `n` particles of `family` at `eta` (see the module docs): read from
 /// `cache` if there, or built (minutes for 5 000 disks or polygons) and written there.
-/// `log` hears one line per state built.
+/// `log` hears the compaction's progress every 1 000 steps and one line when done.
 pub fn standard_states(
     family: Family,
     eta: Real,
@@ -151,11 +151,19 @@ pub fn standard_states(
     let t0 = Instant::now();
     let mut steps = 0;
     let max_steps = COMPACTION_MAX_STEPS[(family != Family::Disk) as usize];
+    let name = standard_name(family, eta, n);
     while steps < max_steps {
         solver.step(&mut world, &mut contacts, &mut detector, &damped);
         steps += 1;
-        if steps >= 1000 && kinetic_energy(&world) < COMPACTION_KE * n as Real {
+        let ke = kinetic_energy(&world) / n as Real;
+        if steps >= 1000 && ke < COMPACTION_KE {
             break;
+        }
+        if steps % 1000 == 0 {
+            log(format!(
+                "compacting {name}: step {steps} of at most {max_steps}, kinetic energy per particle {ke:.1e} (to {COMPACTION_KE:.0e}), {:.0} s",
+                t0.elapsed().as_secs_f64()
+            ));
         }
     }
     log(format!(
@@ -417,9 +425,10 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("grains-bench-test-{}", std::process::id()));
         let mut lines = Vec::new();
         let a = standard_states(Family::Disk, 0.0, 30, &dir, &mut |l| lines.push(l)).unwrap();
-        assert_eq!(lines.len(), 1, "built once");
+        let built = lines.len();
+        assert!(lines[built - 1].starts_with("compacted 30 disk"), "{lines:?}");
         let b = standard_states(Family::Disk, 0.0, 30, &dir, &mut |l| lines.push(l)).unwrap();
-        assert_eq!(lines.len(), 1, "read from the cache the second time");
+        assert_eq!(lines.len(), built, "read from the cache the second time");
         for (x, y) in a.iter().zip(&b) {
             assert_eq!(x.0.bodies.position, y.0.bodies.position);
             assert_eq!(x.1.len(), y.1.len());
