@@ -426,7 +426,10 @@ mod tests {
         let mut lines = Vec::new();
         let a = standard_states(Family::Disk, 0.0, 30, &dir, &mut |l| lines.push(l)).unwrap();
         let built = lines.len();
-        assert!(lines[built - 1].starts_with("compacted 30 disk"), "{lines:?}");
+        assert!(
+            lines[built - 1].starts_with("compacted 30 disk"),
+            "{lines:?}"
+        );
         let b = standard_states(Family::Disk, 0.0, 30, &dir, &mut |l| lines.push(l)).unwrap();
         assert_eq!(lines.len(), built, "read from the cache the second time");
         for (x, y) in a.iter().zip(&b) {

@@ -6,17 +6,28 @@
 //! the half-block view ([`super::packing`]) is used; [`choose`] decides, and `V`
 //! switches between the two where graphics work.
 //!
+//! Painting and encoding a picture of thousands of grains (sixel above all) takes far
+//! longer than a frame, so in the explorer both run on a thread of their own: a frame
+//! shows the last picture encoded (the half-block view until the first one, and after
+//! the panel changed size) and asks for the new one, and the event loop redraws when it
+//! arrives; keys are answered meanwhile. [`Graphics::with`] encodes in the frame
+//! instead, which tests use.
+//!
 //! The terminal is asked what it supports once, before the event reader starts (its
 //! answer comes on standard input). This module holds the protocol's state for the
 //! event loop; the model only says which view is wanted.
 
 use super::packing::PackingWidget;
+use crate::draw::{ColourMode, ForceSegment};
 use crate::render::RgbaImage;
+use crate::render::overlay::StateOverlay;
+use crate::sim::Snapshot;
 use ratatui::Frame;
 use ratatui::layout::{Rect, Size};
 use ratatui_image::picker::{Picker, ProtocolType};
 use ratatui_image::protocol::Protocol;
 use ratatui_image::{FontSize, Image, Resize};
+use std::sync::mpsc::{Receiver, Sender, TryRecvError, channel};
 
 /// Which view the packing panel uses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum)]
@@ -61,8 +72,91 @@ pub fn panel_picture(widget: &PackingWidget, area: Rect, font: FontSize) -> Opti
 pub struct DrawKey {
     /// The state's step and time (bits), family, η (bits) and particle count.
     pub state: (u64, u64, u8, u64, usize),
-    /// Colour mode (index), selection and panel.
-    pub view: (usize, Option<usize>, Rect),
+    /// Colour mode (index), selection, panel, and whether the overlay (the colours'
+    /// data) had arrived.
+    pub view: (usize, Option<usize>, Rect, bool),
+}
+
+/// What a [`PackingWidget`] draws, owned, to be painted on the encoder's thread.
+struct OwnedWidget {
+    snapshot: Snapshot,
+    overlay: Option<StateOverlay>,
+    colour: ColourMode,
+    highlight: Option<(usize, Vec<ForceSegment>)>,
+}
+
+impl OwnedWidget {
+    fn of(w: &PackingWidget) -> OwnedWidget {
+        OwnedWidget {
+            snapshot: w.snapshot.clone(),
+            overlay: w.overlay.cloned(),
+            colour: w.colour,
+            highlight: w.highlight.map(|(i, s)| (i, s.to_vec())),
+        }
+    }
+
+    fn widget(&self) -> PackingWidget<'_> {
+        PackingWidget {
+            snapshot: &self.snapshot,
+            overlay: self.overlay.as_ref(),
+            colour: self.colour,
+            highlight: self.highlight.as_ref().map(|(i, s)| (*i, s.as_slice())),
+        }
+    }
+}
+
+/// A picture to paint and encode, for a panel.
+struct Job {
+    key: DrawKey,
+    widget: OwnedWidget,
+    area: Rect,
+}
+
+/// The encoder's thread: jobs in, encoded pictures out (`None` if the panel was too
+/// small to paint or the protocol refused the picture).
+struct Encoder {
+    jobs: Sender<Job>,
+    done: Receiver<(DrawKey, Option<Protocol>, f64)>,
+    /// The picture being encoded.
+    in_flight: Option<DrawKey>,
+}
+
+impl Encoder {
+    fn start(picker: Picker) -> Option<Encoder> {
+        let (jobs, rx) = channel::<Job>();
+        let (tx, done) = channel();
+        std::thread::Builder::new()
+            .name("grains-graphics".into())
+            .spawn(move || {
+                while let Ok(job) = rx.recv() {
+                    let t = std::time::Instant::now();
+                    let p = encode(&picker, &job.widget.widget(), job.area);
+                    let ms = 1e3 * t.elapsed().as_secs_f64();
+                    if tx.send((job.key, p, ms)).is_err() {
+                        return;
+                    }
+                }
+            })
+            .ok()?;
+        Some(Encoder {
+            jobs,
+            done,
+            in_flight: None,
+        })
+    }
+}
+
+/// The widget's picture for `area`, painted and encoded for the picker's protocol.
+fn encode(picker: &Picker, widget: &PackingWidget, area: Rect) -> Option<Protocol> {
+    let img = panel_picture(widget, area, picker.font_size())?;
+    let buffer = image::RgbaImage::from_raw(img.width, img.height, img.data)?;
+    picker
+        .new_protocol(
+            image::DynamicImage::ImageRgba8(buffer),
+            Size::new(area.width, area.height),
+            Resize::Fit(None),
+        )
+        .ok()
 }
 
 /// The graphics protocol and the last picture encoded for it.
@@ -71,6 +165,10 @@ pub struct Graphics {
     last: Option<(DrawKey, Protocol)>,
     /// Pictures encoded so far (each change of state, colours or size).
     pub encoded: u64,
+    /// The thread that encodes, if pictures are encoded off the frame.
+    encoder: Option<Encoder>,
+    /// The last picture's painting and encoding time on the encoder's thread (ms).
+    pub picture_ms: Option<f64>,
 }
 
 impl std::fmt::Debug for Graphics {
@@ -91,16 +189,63 @@ impl Graphics {
         choose(ViewChoice::Auto, Some(picker.protocol_type()))
             .ok()
             .filter(|&g| g)
-            .map(|_| Graphics::with(picker))
+            .map(|_| Graphics::encoding_aside(picker))
     }
 
-    /// The graphics of a given picker (tests build one for a protocol).
+    /// The graphics of a given picker, encoding in the frame that asks (tests build
+    /// one for a protocol).
     pub fn with(picker: Picker) -> Graphics {
         Graphics {
             picker,
             last: None,
             encoded: 0,
+            encoder: None,
+            picture_ms: None,
         }
+    }
+
+    /// The graphics of a given picker, encoding on a thread of their own (the
+    /// explorer's; in the frame if the thread cannot start).
+    pub fn encoding_aside(picker: Picker) -> Graphics {
+        let encoder = Encoder::start(picker.clone());
+        Graphics {
+            encoder,
+            ..Graphics::with(picker)
+        }
+    }
+
+    /// Takes a picture the encoder finished, if any: true if there is a new one to
+    /// show (the event loop then draws again).
+    pub fn poll(&mut self) -> bool {
+        let Some(enc) = &mut self.encoder else {
+            return false;
+        };
+        let mut fresh = false;
+        loop {
+            match enc.done.try_recv() {
+                Ok((key, p, ms)) => {
+                    enc.in_flight = None;
+                    self.picture_ms = Some(ms);
+                    if let Some(p) = p {
+                        self.last = Some((key, p));
+                        self.encoded += 1;
+                        fresh = true;
+                    }
+                }
+                Err(TryRecvError::Empty) => break,
+                Err(TryRecvError::Disconnected) => {
+                    // The thread is gone: encode in the frame from now on.
+                    self.encoder = None;
+                    break;
+                }
+            }
+        }
+        fresh
+    }
+
+    /// True while a picture is being encoded.
+    pub fn busy(&self) -> bool {
+        self.encoder.as_ref().is_some_and(|e| e.in_flight.is_some())
     }
 
     /// The protocol in use.
@@ -108,31 +253,36 @@ impl Graphics {
         self.picker.protocol_type()
     }
 
-    /// Draws the widget's picture into `area`, encoding it only if `key` changed.
+    /// Draws the widget's picture into `area`, encoding it only if `key` changed: in
+    /// the frame, or on the encoder's thread, showing meanwhile the last picture (or,
+    /// if it was for another panel size or there is none yet, the half-block view).
     pub fn draw(&mut self, f: &mut Frame, widget: &PackingWidget, key: DrawKey, area: Rect) {
+        self.poll();
         let fresh = self.last.as_ref().is_some_and(|(k, _)| *k == key);
-        if !fresh {
-            let Some(img) = panel_picture(widget, area, self.picker.font_size()) else {
-                return;
-            };
-            let Some(buffer) = image::RgbaImage::from_raw(img.width, img.height, img.data) else {
-                return;
-            };
-            let protocol = self.picker.new_protocol(
-                image::DynamicImage::ImageRgba8(buffer),
-                Size::new(area.width, area.height),
-                Resize::Fit(None),
-            );
-            match protocol {
-                Ok(p) => {
+        match &mut self.encoder {
+            Some(enc) => {
+                if !fresh && enc.in_flight.is_none() {
+                    let job = Job {
+                        key,
+                        widget: OwnedWidget::of(widget),
+                        area,
+                    };
+                    if enc.jobs.send(job).is_ok() {
+                        enc.in_flight = Some(key);
+                    }
+                }
+            }
+            None if !fresh => {
+                if let Some(p) = encode(&self.picker, widget, area) {
                     self.last = Some((key, p));
                     self.encoded += 1;
                 }
-                Err(_) => return,
             }
+            None => {}
         }
-        if let Some((_, p)) = &self.last {
-            f.render_widget(Image::new(p), area);
+        match &self.last {
+            Some((k, p)) if k.view.2 == area => f.render_widget(Image::new(p), area),
+            _ => f.render_widget(*widget, area),
         }
     }
 }

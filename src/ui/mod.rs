@@ -206,6 +206,15 @@ pub fn run_with<B: Backend>(
             app::perform(model, worker, &opts.dir);
         }
         dirty |= app::poll(model, worker);
+        // A picture the graphics encoder finished is drawn at once.
+        if let Some(g) = graphics.as_mut()
+            && g.poll()
+        {
+            dirty = true;
+            if let Some(t) = &mut model.frame_times {
+                t.picture_ms = g.picture_ms.filter(|_| model.graphics);
+            }
+        }
         if dirty {
             let t = Instant::now();
             terminal

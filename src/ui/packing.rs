@@ -21,6 +21,7 @@ use ratatui::style::Color;
 use ratatui::widgets::Widget;
 
 /// The widget: a snapshot's particles and walls with their true shapes.
+#[derive(Clone, Copy)]
 pub struct PackingWidget<'a> {
     /// What to draw.
     pub snapshot: &'a Snapshot,

@@ -200,6 +200,7 @@ fn packing_panel(m: &Model, f: &mut Frame, area: Rect, graphics: Option<&mut Gra
                                 .unwrap_or(0),
                             m.selected,
                             inner,
+                            l.overlay.is_some(),
                         ),
                     };
                     g.draw(f, &widget, key, inner);
@@ -520,8 +521,11 @@ fn status_line(m: &Model, f: &mut Frame, area: Rect) {
             if let Some(t) = m.frame_times {
                 second.push(Span::styled(
                     format!(
-                        "draw {:.1} ms, max {:.1}, key {:.0} ms",
-                        t.last_ms, t.max_ms, t.key_ms
+                        "draw {:.1} ms, max {:.1}, key {:.0} ms{}",
+                        t.last_ms,
+                        t.max_ms,
+                        t.key_ms,
+                        picture_text(&t)
                     ),
                     Style::new().fg(ACCENT),
                 ));
@@ -643,7 +647,12 @@ fn replay_status_line(m: &Model, r: &Replay, f: &mut Frame, area: Rect) {
     second.push(Span::raw(fps_text(r.fps)));
     if let Some(t) = m.frame_times {
         second.push(Span::styled(
-            format!("draw {:.1} ms, max {:.1}", t.last_ms, t.max_ms),
+            format!(
+                "draw {:.1} ms, max {:.1}{}",
+                t.last_ms,
+                t.max_ms,
+                picture_text(&t)
+            ),
             Style::new().fg(ACCENT),
         ));
     }
@@ -651,6 +660,12 @@ fn replay_status_line(m: &Model, r: &Replay, f: &mut Frame, area: Rect) {
         Layout::vertical([Constraint::Length(1), Constraint::Length(1)]).areas(area);
     f.render_widget(Paragraph::new(fit_items(first, top.width)), top);
     f.render_widget(Paragraph::new(fit_items(second, bottom.width)), bottom);
+}
+
+/// The graphics picture's time, painted and encoded off the frame: ", picture 250 ms".
+fn picture_text(t: &crate::app::history::FrameTimes) -> String {
+    t.picture_ms
+        .map_or(String::new(), |ms| format!(", picture {ms:.0} ms"))
 }
 
 fn message_line(m: &Model, f: &mut Frame, area: Rect) {

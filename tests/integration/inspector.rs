@@ -479,6 +479,44 @@ fn the_graphics_view_encodes_again_only_when_the_picture_changed() {
 }
 
 #[test]
+fn the_explorer_s_graphics_encode_aside_and_show_the_last_picture_meanwhile() {
+    use grains::ui::graphics::Graphics;
+    use ratatui_image::picker::{Picker, ProtocolType};
+    let mut m = model_with_state();
+    m.graphics = true;
+    let mut picker = Picker::halfblocks();
+    picker.set_protocol_type(ProtocolType::Kitty);
+    let mut g = Graphics::encoding_aside(picker);
+    let mut t = Terminal::new(TestBackend::new(100, 30)).unwrap();
+    let wait = |g: &mut Graphics| {
+        let start = std::time::Instant::now();
+        while !g.poll() {
+            assert!(start.elapsed().as_secs() < 20, "the encoder never answered");
+            std::thread::sleep(std::time::Duration::from_millis(5));
+        }
+    };
+    t.draw(|f| grains::ui::view_with(&m, f, Some(&mut g)))
+        .unwrap();
+    // Nothing encoded yet: the frame did not wait, and asked for the picture.
+    assert_eq!(g.encoded, 0);
+    assert!(g.busy());
+    wait(&mut g);
+    assert_eq!(g.encoded, 1);
+    assert!(g.picture_ms.is_some_and(|ms| ms > 0.0));
+    for _ in 0..3 {
+        t.draw(|f| grains::ui::view_with(&m, f, Some(&mut g)))
+            .unwrap();
+        assert!(!g.busy(), "an unchanged state is not encoded again");
+    }
+    m.colour = ColourMode::ForceChains;
+    t.draw(|f| grains::ui::view_with(&m, f, Some(&mut g)))
+        .unwrap();
+    assert!(g.busy(), "new colours are");
+    wait(&mut g);
+    assert_eq!(g.encoded, 2);
+}
+
+#[test]
 fn with_a_polygon_scene_the_family_keys_reach_it_and_the_eta_keys_say_it_has_no_eta() {
     use grains::shape::Family;
     let scene = Scene::builtin("pentagons").unwrap();
