@@ -260,25 +260,26 @@ impl Graphics {
         self.poll();
         let fresh = self.last.as_ref().is_some_and(|(k, _)| *k == key);
         match &mut self.encoder {
-            Some(enc) => {
-                if !fresh && enc.in_flight.is_none() {
-                    let job = Job {
-                        key,
-                        widget: OwnedWidget::of(widget),
-                        area,
-                    };
-                    if enc.jobs.send(job).is_ok() {
-                        enc.in_flight = Some(key);
-                    }
+            _ if fresh => {}
+            Some(enc) if enc.in_flight.is_none() => {
+                let job = Job {
+                    key,
+                    widget: OwnedWidget::of(widget),
+                    area,
+                };
+                if enc.jobs.send(job).is_ok() {
+                    enc.in_flight = Some(key);
                 }
             }
-            None if !fresh => {
+            // The picture being encoded is shown when it comes; the next frame asks
+            // for this one.
+            Some(_) => {}
+            None => {
                 if let Some(p) = encode(&self.picker, widget, area) {
                     self.last = Some((key, p));
                     self.encoded += 1;
                 }
             }
-            None => {}
         }
         match &self.last {
             Some((k, p)) if k.view.2 == area => f.render_widget(Image::new(p), area),
