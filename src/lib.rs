@@ -3,7 +3,7 @@
 //! The library behind the `grains` program. Layers, each importing only those before
 //! it: [`math`] ← [`shape`] ← [`packing`]; [`shape`] ← [`world`] ← [`contact`] ← [`law`] ←
 //! [`effect`] ← [`solver`]; [`math`] ← [`limits`] ← [`solver`] (the ranges of every setting); [`shape`] ← [`draw`] ← [`render`]; [`sim`], [`render`] ←
-//! [`app`] (the explorer's model, no terminal types) ← [`ui`] (ratatui); [`cli`] on top.
+//! [`app`] (the explorer's model, no terminal types) ← [`ui`] (ratatui); [`sim`] ← [`export`] (other programs' inputs); [`cli`] on top.
 
 #![warn(missing_docs)]
 
@@ -13,6 +13,7 @@ pub mod cli;
 pub mod contact;
 pub mod draw;
 pub mod effect;
+pub mod export;
 pub mod law;
 pub mod limits;
 pub mod math;

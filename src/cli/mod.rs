@@ -12,6 +12,7 @@ use clap::{Parser, Subcommand};
 pub mod accuracy;
 pub mod bench;
 pub mod explore;
+pub mod export;
 pub mod output;
 pub mod pack;
 pub mod progress;
@@ -80,6 +81,9 @@ pub enum Command {
     Bench(bench::BenchArgs),
     /// Measure what accuracy costs in time: one scene on ladders of each knob (CD tolerance, time step, sweep cap; MD stiffness, time step) against converged references, resumable and shardable like a sweep
     Accuracy(accuracy::AccuracyArgs),
+    /// Write a scene for another program: `grains export lammps SCENE --out DIR` (disk
+    /// scenes; LAMMPS data file and input script)
+    Export(export::ExportArgs),
 }
 
 /// Why a command failed: the typed error of the layer that failed, or a check of the
@@ -313,6 +317,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Accuracy(a) => accuracy::run(a),
         Command::Bench(a) => bench::run(a, threads),
         Command::Scenes(a) => scenes::run(a),
+        Command::Export(a) => export::run(a),
     }
 }
 

@@ -31,7 +31,8 @@ const LAYERS: &[(&str, &[&str])] = &[
     ("study", &["session", "render"]),
     ("app", &["study"]),
     ("ui", &["app"]),
-    ("cli", &["ui"]),
+    ("export", &["sim"]),
+    ("cli", &["ui", "export"]),
 ];
 
 /// The modules `module` may name: itself and everything below it.

@@ -6,6 +6,7 @@ mod cd;
 mod cli;
 mod common;
 mod contact;
+mod export;
 mod hard_cases;
 mod inspector;
 mod layering;
