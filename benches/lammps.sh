@@ -5,7 +5,11 @@
 # their ratio, and the figures both print (rho, Z, mean stress) with their relative
 # differences. Skips (exit 0) when `lmp` is not on PATH.
 #
-#   benches/lammps.sh [N] [STEPS]        defaults: 1000 disks, 20000 steps
+#   benches/lammps.sh [N] [STEPS] [SCENE OPTIONS…]
+#
+# Defaults: 1000 disks, 20000 steps, the built-in scene compaction compacted with MD;
+# scene options given after STEPS replace `compaction` (e.g. `--scene my.toml`, or
+# `biaxial --seed 2`; `--method md` is always added).
 #
 # Environment: GRAINS (the grains binary; default target/release/grains, built if
 # missing), LMP (default lmp), OUT (the export folder; default a temporary one, removed
@@ -14,6 +18,11 @@ set -euo pipefail
 
 n=${1:-1000}
 steps=${2:-20000}
+shift $(($# < 2 ? $# : 2))
+scene=("$@")
+if [[ ${#scene[@]} -eq 0 ]]; then
+    scene=(compaction)
+fi
 lmp=${LMP:-lmp}
 
 if ! command -v "$lmp" >/dev/null 2>&1; then
@@ -35,8 +44,8 @@ else
     trap 'rm -rf "$out"' EXIT
 fi
 
-echo "grains: compacting $n disks (scene compaction, MD) and relaxing $steps steps, walls held"
-"$grains" export lammps compaction -n "$n" --method md --steps "$steps" --compare \
+echo "grains: compacting $n disks (${scene[*]}, MD) and relaxing $steps steps, walls held"
+"$grains" export lammps "${scene[@]}" -n "$n" --method md --steps "$steps" --compare \
     --threads 1 --force --out "$out" | tee "$out/grains.txt"
 g=$(grep '^grains relaxed:' "$out/grains.txt")
 
@@ -54,17 +63,23 @@ echo "$loop"
 # field NAME LINE: the number after the word NAME.
 field() { awk -v k="$1" '{ for (i = 1; i < NF; i++) if ($i == k) { print $(i + 1); exit } }' <<<"$2"; }
 
+# Wall time per step, and CPU time per step (the machine may be shared: LAMMPS gives
+# its CPU share beside its loop time, grains its process CPU time).
 g_ms=$(field ms_per_step "$g")
+g_cpu=$(field cpu_ms_per_step "$g")
 l_s=$(awk '{ print $4 }' <<<"$loop")
+l_pct=$(grep -m1 'CPU use with' "$out/lammps.txt" | awk '{ sub("%", "", $1); print $1 }')
 l_ms=$(awk -v s="$l_s" -v n="$steps" 'BEGIN { printf "%.6f", 1e3 * s / n }')
+l_cpu=$(awk -v s="$l_s" -v n="$steps" -v c="$l_pct" 'BEGIN { printf "%.6f", 1e3 * s * c / 100 / n }')
 echo
-printf '%-10s %12s %12s %12s %12s %14s\n' "" rho Z p p_walls "ms per step"
-printf '%-10s %12s %12s %12s %12s %14s\n' grains "$(field rho "$g")" "$(field Z "$g")" \
-    "$(field p "$g")" "$(field p_walls "$g")" "$g_ms"
-printf '%-10s %12s %12s %12s %12s %14s\n' LAMMPS "$(field rho "$l")" "$(field Z "$l")" \
-    "$(field p "$l")" "$(field p_walls "$l")" "$l_ms"
+printf '%-8s %10s %10s %10s %10s %12s %12s\n' "" rho Z p p_walls "ms/step" "CPU ms/step"
+printf '%-8s %10s %10s %10s %10s %12s %12s\n' grains "$(field rho "$g")" "$(field Z "$g")" \
+    "$(field p "$g")" "$(field p_walls "$g")" "$g_ms" "$g_cpu"
+printf '%-8s %10s %10s %10s %10s %12s %12s\n' LAMMPS "$(field rho "$l")" "$(field Z "$l")" \
+    "$(field p "$l")" "$(field p_walls "$l")" "$l_ms" "$l_cpu"
 for k in rho Z p p_walls; do
     awk -v k="$k" -v a="$(field "$k" "$g")" -v b="$(field "$k" "$l")" \
         'BEGIN { printf "%-8s LAMMPS / grains - 1 = %+.2e\n", k, b / a - 1 }'
 done
-awk -v a="$g_ms" -v b="$l_ms" 'BEGIN { printf "time per step, LAMMPS / grains: %.2f\n", b / a }'
+awk -v a="$g_ms" -v b="$l_ms" -v c="$g_cpu" -v d="$l_cpu" \
+    'BEGIN { printf "time per step, LAMMPS / grains: %.2f (wall), %.2f (CPU)\n", b / a, d / c }'

@@ -141,9 +141,13 @@ fn lammps_run(a: LammpsArgs) -> Result<(), CliError> {
         } else {
             ""
         },
-        match scene.method {
-            Method::Md(_) => "compacted with MD",
-            Method::Cd(_) => "compacted with CD, exported with grains' MD defaults",
+        match (a.state, scene.method) {
+            (State::Compacted, Method::Md(_)) => "compacted with MD",
+            (State::Compacted, Method::Cd(_)) => {
+                "compacted with CD, exported with grains' MD defaults"
+            }
+            (State::Initial, Method::Md(_)) => "the scene's MD parameters",
+            (State::Initial, Method::Cd(_)) => "a CD scene, exported with grains' MD defaults",
         }
     );
     let export =
@@ -192,25 +196,50 @@ fn compare(sim: &mut Simulation, held: &crate::sim::Phase, steps: u64) -> Result
         s.tangent_spring = 0.0;
     }
     sim.restore(sim.world().clone(), contacts, sim.phase().copied());
-    let start = Instant::now();
+    let (start, cpu_start) = (Instant::now(), cpu_seconds());
     run_steps(sim, Until::steps(steps), "relaxation")?;
     let seconds = start.elapsed().as_secs_f64();
+    let cpu = cpu_start.zip(cpu_seconds()).map(|(a, b)| b - a);
     let f = {
         let forces = sim.contact_forces().to_vec();
         Figures::of(sim.world(), sim.contacts(), &forces)
     };
     let g = sim.gauges();
     println!(
-        "grains relaxed: steps {steps} rho {:.6} Z {:.6} p {:.6} p_walls {:.6} ms_per_step {:.6} (threads {}; grains' own gauges: Z {:.4} without rattlers)",
+        "grains relaxed: steps {steps} rho {:.6} Z {:.6} p {:.6} p_walls {:.6} ms_per_step {:.6} cpu_ms_per_step {} (threads {}; grains' own gauges: Z {:.4} without rattlers)",
         f.packing_fraction,
         f.coordination,
         f.mean_stress,
         f.wall_stress,
         1e3 * seconds / steps as f64,
+        cpu.map_or("—".to_string(), |c| format!(
+            "{:.6}",
+            1e3 * c / steps as f64
+        )),
         rayon::current_num_threads(),
         g.z
     );
     Ok(())
+}
+
+/// CPU time of this process so far (s), where the platform says it: on a loaded
+/// machine the wall time of a step also counts the other processes' share of the
+/// cores, and LAMMPS reports its CPU share beside its loop time.
+#[cfg(unix)]
+fn cpu_seconds() -> Option<f64> {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `ts` is a valid, writable timespec and the clock id a constant of libc.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut ts) };
+    (rc == 0).then_some(ts.tv_sec as f64 + 1e-9 * ts.tv_nsec as f64)
+}
+
+/// No process CPU clock off Unix.
+#[cfg(not(unix))]
+fn cpu_seconds() -> Option<f64> {
+    None
 }
 
 /// Drives `sim` until `until` with a spinner on a terminal.
