@@ -45,8 +45,17 @@ else
 fi
 
 echo "grains: compacting $n disks (${scene[*]}, MD) and relaxing $steps steps, walls held"
+# Exit code 3: the compaction stopped at its cap; the files are written and the
+# comparison goes on from that state.
+status=0
 "$grains" export lammps "${scene[@]}" -n "$n" --method md --steps "$steps" --compare \
-    --threads 1 --force --out "$out" | tee "$out/grains.txt"
+    --threads 1 --force --out "$out" >"$out/grains.txt" || status=$?
+cat "$out/grains.txt"
+if [[ $status -eq 3 ]]; then
+    echo "note: the compaction stopped at its cap (exit 3); comparing from that state"
+elif [[ $status -ne 0 ]]; then
+    exit "$status"
+fi
 g=$(grep '^grains relaxed:' "$out/grains.txt")
 
 echo "LAMMPS: the same state and steps ($lmp -in in.grains)"

@@ -124,7 +124,8 @@ fn lammps_run(a: LammpsArgs) -> Result<(), CliError> {
         run_steps(&mut sim, Until::phase_end(), "compaction")?;
         cut = sim.phase().is_some_and(|p| p.capped || !p.done);
     }
-    let world = sim.world();
+    let probe = lammps::probe(&sim, &md, &held).map_err(bad)?;
+    let world = &probe.world;
     let title = format!(
         "scene {}, {} disks, seed {}, {} state at step {} (t = {:.4} t0{}), {}",
         scene.name,
@@ -178,7 +179,7 @@ fn lammps_run(a: LammpsArgs) -> Result<(), CliError> {
         lammps::SCRIPT_FILE
     );
     if a.compare {
-        compare(&mut sim, &held, a.steps)?;
+        compare(&mut sim, &md, &held, a.steps)?;
     }
     if cut {
         return Err(CliError::RunCapped(vec!["compaction".into()]));
@@ -186,9 +187,15 @@ fn lammps_run(a: LammpsArgs) -> Result<(), CliError> {
     Ok(())
 }
 
-/// Relaxes `sim` as the exported script does and prints the same figures: MD (the
-/// scene's, or the defaults after a CD compaction), the held phase, springs from zero.
-fn compare(sim: &mut Simulation, held: &crate::sim::Phase, steps: u64) -> Result<(), CliError> {
+/// Relaxes `sim` as the exported script does and prints the same figures, at the
+/// positions the last step reached (`lammps::probe`): MD (the scene's, or the defaults
+/// after a CD compaction), the held phase, springs from zero.
+fn compare(
+    sim: &mut Simulation,
+    md: &MdParams,
+    held: &crate::sim::Phase,
+    steps: u64,
+) -> Result<(), CliError> {
     sim.apply(Action::SetMethod(MethodKind::Md))?;
     sim.apply(Action::StartPhase(*held))?;
     let mut contacts = sim.contacts().clone();
@@ -200,10 +207,7 @@ fn compare(sim: &mut Simulation, held: &crate::sim::Phase, steps: u64) -> Result
     run_steps(sim, Until::steps(steps), "relaxation")?;
     let seconds = start.elapsed().as_secs_f64();
     let cpu = cpu_start.zip(cpu_seconds()).map(|(a, b)| b - a);
-    let f = {
-        let forces = sim.contact_forces().to_vec();
-        Figures::of(sim.world(), sim.contacts(), &forces)
-    };
+    let f: Figures = lammps::probe(sim, md, held).map_err(bad)?.figures;
     let g = sim.gauges();
     println!(
         "grains relaxed: steps {steps} rho {:.6} Z {:.6} p {:.6} p_walls {:.6} ms_per_step {:.6} cpu_ms_per_step {} (threads {}; grains' own gauges: Z {:.4} without rattlers)",

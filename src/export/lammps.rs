@@ -22,9 +22,13 @@
 //! `μ |f_n|` and rescales spring and tangential dashpot together. Both differ only
 //! while a contact slides or pulls. (3) The tangential spring history is not in a
 //! LAMMPS data file: LAMMPS starts with every spring at zero (grains' comparison run
-//! zeroes its springs too). (4) Integration: grains' symplectic Euler (kick, drift)
-//! and LAMMPS' velocity Verlet give the same positions but evaluate the dashpots at
-//! velocities half a step apart. (5) Viscous damping `−c m v` (a scene's `damping`
+//! zeroes its springs too). (4) Velocities: grains' leapfrog (kick, then drift) and
+//! LAMMPS' velocity Verlet are one scheme — both evaluate the forces at `x(n+1)` with
+//! `v(n+½)` — but grains keeps its velocities half a step behind the positions, and
+//! velocity Verlet reads them at the positions' time. [`probe`] synchronises them,
+//! `v(n) = (v(n−½) + v(n+½)) / 2`, from one step of a copy of the simulation, which
+//! also gives the contact forces at the positions themselves (grains' contact set is
+//! that of the positions the last step started from). (5) Viscous damping `−c m v` (a scene's `damping`
 //! effect) becomes `fix langevin` at zero temperature with `damp = 1/c` (exact in
 //! translation); its drag torque uses the sphere's `2/5 m r²`, so spins decay at
 //! `0.8 c` instead of `c`. (6) **Walls.** grains' walls are servo-driven by the
@@ -39,7 +43,9 @@
 //! overlapping particle pairs per particle, every particle counted: `compute
 //! contact/atom`), the mean contact stress (Love–Weber: the pair virial plus each wall
 //! contact's force times the distance from the centre to the wall, over the box
-//! area) and the walls' mean stress (their spring forces over their lengths).
+//! area) and the walls' mean stress (their forces over their lengths); the wall
+//! forces, dashpot and friction included, are `fix wall/gran`'s own (its per-atom
+//! `contacts` output), each given to the nearer of the two walls of its fix.
 //! [`Figures::of`] computes the same four from grains' state, so the two runs compare
 //! like with like; Z here is not grains' gauge Z, which drops rattlers and weak
 //! contacts.
@@ -52,7 +58,8 @@ use crate::effect::Effects;
 use crate::math::{PI, Real, Vec2};
 use crate::measure::{packing_fraction, stress_tensor, wall_stress};
 use crate::shape::Family;
-use crate::sim::{Config, EndCriteria, Phase, PhaseKind};
+use crate::sim::{Action, Config, EndCriteria, Phase, PhaseKind, Simulation};
+use crate::solver::Method;
 use crate::solver::md::{MdParams, MdSolver};
 use crate::world::{Side, World, is_wall};
 use std::fmt::Write;
@@ -116,6 +123,46 @@ pub fn held_phase(config: &Config) -> Phase {
             ..EndCriteria::default()
         },
     }
+}
+
+/// A state as velocity Verlet reads it, and the figures of its positions.
+#[derive(Clone, Debug)]
+pub struct Probe {
+    /// The simulation's world with its velocities and spins synchronised to its
+    /// positions and the walls' reactions of its positions: what to export.
+    pub world: World,
+    /// The figures of its positions (contacts and forces of a force pass there).
+    pub figures: Figures,
+}
+
+/// What LAMMPS will start from, and grains' figures at the same positions: one MD step
+/// (`md`, in the `held` phase, springs from zero, as the script runs) of a copy of
+/// `sim`, which is left untouched. The velocities and spins are the means of those
+/// before and after that step; the contacts, forces and wall reactions are its force
+/// pass's, at the positions of `sim`.
+pub fn probe(sim: &Simulation, md: &MdParams, held: &Phase) -> Result<Probe, ExportError> {
+    let solver = |e: crate::sim::SimError| ExportError::Solver(e.to_string());
+    let mut copy = sim.fork(&Method::Md(*md)).map_err(solver)?;
+    copy.apply(Action::StartPhase(*held)).map_err(solver)?;
+    let mut contacts = copy.contacts().clone();
+    for s in &mut contacts.state {
+        s.tangent_spring = 0.0;
+    }
+    copy.restore(copy.world().clone(), contacts, copy.phase().copied());
+    let mut world = copy.world().clone();
+    copy.step();
+    let after = copy.world();
+    let b = &mut world.bodies;
+    for i in 0..b.len() {
+        b.velocity[i] = 0.5 * (b.velocity[i] + after.bodies.velocity[i]);
+        b.spin[i] = 0.5 * (b.spin[i] + after.bodies.spin[i]);
+    }
+    for (w, a) in world.walls.iter_mut().zip(&after.walls) {
+        w.reaction = a.reaction;
+    }
+    let forces = copy.contact_forces().to_vec();
+    let figures = Figures::of(&world, copy.contacts(), &forces);
+    Ok(Probe { world, figures })
 }
 
 /// grains' MD parameters for one state, as LAMMPS' granular styles take them.
@@ -349,6 +396,18 @@ fn script(m: &Mapping, steps: u64, title: &str) -> String {
         w,
         "#   the friction coefficients, the time step, gravity, the skin."
     );
+    let _ = writeln!(
+        w,
+        "#   The time scheme too: velocity Verlet and grains' leapfrog both evaluate"
+    );
+    let _ = writeln!(
+        w,
+        "#   forces at x(n+1) with v(n+1/2); the data file's velocities are grains'"
+    );
+    let _ = writeln!(
+        w,
+        "#   synchronised to the positions, (v(n-1/2) + v(n+1/2)) / 2."
+    );
     let _ = writeln!(w, "# Does not map exactly:");
     let _ = writeln!(
         w,
@@ -385,11 +444,6 @@ fn script(m: &Mapping, steps: u64, title: &str) -> String {
         w,
         "#   - tangential springs start at zero (a data file cannot carry them)."
     );
-    let _ = writeln!(
-        w,
-        "#   - velocity Verlet here, symplectic Euler in grains (same positions,"
-    );
-    let _ = writeln!(w, "#     dashpots evaluated half a step apart).");
     let _ = writeln!(
         w,
         "#   - walls: grains drives them by the pressure p0 (a servo); LAMMPS has no"
@@ -443,7 +497,7 @@ fn script(m: &Mapping, steps: u64, title: &str) -> String {
     ] {
         let _ = writeln!(
             w,
-            "fix             {id} all wall/gran hooke/history ${{kn}} ${{kt}} ${{gamma_n}} ${{gamma_t}} ${{mu_wall}} 1 {axis} {lo:e} {hi:e}"
+            "fix             {id} all wall/gran hooke/history ${{kn}} ${{kt}} ${{gamma_n}} ${{gamma_t}} ${{mu_wall}} 1 {axis} {lo:e} {hi:e} contacts"
         );
     }
     if let Some(c) = m.damping_rate {
@@ -481,7 +535,7 @@ fn script(m: &Mapping, steps: u64, title: &str) -> String {
     let _ = writeln!(w, "compute         pair_stress all pressure NULL pair");
     let _ = writeln!(
         w,
-        "# Overlaps with the four walls, their spring forces and Love-Weber terms."
+        "# The walls' forces on each particle (fix wall/gran's contacts output: column 2 or 3\n# is the force along x or y), given to the nearer wall, and their Love-Weber terms."
     );
     for (name, gap) in [
         ("left", format!("x-({xlo:e})")),
@@ -490,9 +544,17 @@ fn script(m: &Mapping, steps: u64, title: &str) -> String {
         ("top", format!("({yhi:e})-y")),
     ] {
         let _ = writeln!(w, "variable        gap_{name} atom {gap}");
+    }
+    for (name, sign, fix, col, other) in [
+        ("left", "", "walls_x", 2, "right"),
+        ("right", "-", "walls_x", 2, "left"),
+        ("bottom", "", "walls_y", 3, "top"),
+        ("top", "-", "walls_y", 3, "bottom"),
+    ] {
+        let nearer = if sign.is_empty() { "<" } else { "<=" };
         let _ = writeln!(
             w,
-            "variable        f_{name} atom ${{kn}}*(c_radius-v_gap_{name})*(c_radius>v_gap_{name})"
+            "variable        f_{name} atom {sign}f_{fix}[{col}]*(v_gap_{name}{nearer}v_gap_{other})"
         );
     }
     let _ = writeln!(
