@@ -792,6 +792,32 @@ mod tests {
     }
 
     #[test]
+    fn the_probe_synchronises_velocities_and_leaves_the_simulation_untouched() {
+        let mut scene = crate::scene::Scene::builtin("compaction").unwrap();
+        scene.config.n = 40;
+        scene.config.method = Method::Md(MdParams::default());
+        let mut sim = Simulation::new(&scene).unwrap();
+        sim.start_compaction();
+        for _ in 0..300 {
+            sim.step();
+        }
+        let held = held_phase(&scene);
+        let before = sim.world().clone();
+        let p = probe(&sim, &MdParams::default(), &held).unwrap();
+        assert_eq!(sim.world(), &before, "the probe steps a copy");
+        assert_eq!(p.world.bodies.position, before.bodies.position);
+        // The next step of the copy, by hand: v(n+½) = 2 v(n) − v(n−½).
+        let mut copy = sim.fork(&Method::Md(MdParams::default())).unwrap();
+        copy.apply(Action::StartPhase(held)).unwrap();
+        copy.step();
+        for i in 0..before.bodies.len() {
+            let mean = 0.5 * (before.bodies.velocity[i] + copy.world().bodies.velocity[i]);
+            assert!((p.world.bodies.velocity[i] - mean).norm() < 1e-15);
+        }
+        assert!(p.figures.packing_fraction > 0.0 && p.figures.coordination > 0.0);
+    }
+
+    #[test]
     fn the_held_phase_keeps_the_compaction_effects_without_wall_drives() {
         let mut config = crate::scene::Scene::builtin("compaction").unwrap().config;
         config.phases[0].effects.friction = Some(Friction {
