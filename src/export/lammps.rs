@@ -10,7 +10,13 @@
 //! `2/5 m r²`); `kn = (kn/p0) p0` and `kt = (kt/kn) kn`; the friction coefficients
 //! between grains and against the walls (`xmu` of the pair style and of each
 //! `fix wall/gran`); the time step; the Verlet skin; gravity (`fix gravity`, a force
-//! `m g`).
+//! `m g`). The time scheme too: grains' leapfrog (kick, then drift) and LAMMPS'
+//! velocity Verlet both evaluate the forces at `x(n+1)` with `v(n+½)`, but grains keeps
+//! its velocities half a step behind the positions, and velocity Verlet reads them at
+//! the positions' time: [`probe`] synchronises them, `v(n) = (v(n−½) + v(n+½)) / 2`,
+//! from one step of a copy of the simulation, which also gives the contact forces at
+//! the positions themselves (grains' contact set is that of the positions the last
+//! step started from).
 //!
 //! **What does not.** (1) The dashpots: grains sets `cn = 2ζ√(m* kn)` per pair (a
 //! fixed fraction ζ of critical damping for every pair), LAMMPS `meff γn` with one
@@ -22,22 +28,18 @@
 //! `μ |f_n|` and rescales spring and tangential dashpot together. Both differ only
 //! while a contact slides or pulls. (3) The tangential spring history is not in a
 //! LAMMPS data file: LAMMPS starts with every spring at zero (grains' comparison run
-//! zeroes its springs too). (4) Velocities: grains' leapfrog (kick, then drift) and
-//! LAMMPS' velocity Verlet are one scheme — both evaluate the forces at `x(n+1)` with
-//! `v(n+½)` — but grains keeps its velocities half a step behind the positions, and
-//! velocity Verlet reads them at the positions' time. [`probe`] synchronises them,
-//! `v(n) = (v(n−½) + v(n+½)) / 2`, from one step of a copy of the simulation, which
-//! also gives the contact forces at the positions themselves (grains' contact set is
-//! that of the positions the last step started from). (5) Viscous damping `−c m v` (a scene's `damping`
+//! zeroes its springs too). (4) Viscous damping `−c m v` (a scene's `damping`
 //! effect) becomes `fix langevin` at zero temperature with `damp = 1/c` (exact in
 //! translation); its drag torque uses the sphere's `2/5 m r²`, so spins decay at
-//! `0.8 c` instead of `c`. (6) **Walls.** grains' walls are servo-driven by the
+//! `0.8 c` instead of `c`. (5) **Walls.** grains' walls are servo-driven by the
 //! pressure; LAMMPS has no counterpart (`fix wall/gran` planes are fixed or moved by
 //! a prescribed motion). **(choice)** The export holds every wall where it is in the
 //! exported state (`fix wall/gran … xplane`, `yplane` at the frame, which is also the
 //! box): the relaxation of a compacted packing at constant volume, which grains runs
 //! the same way with the wall drives off ([`held_phase`]). An exported initial
 //! (uncompacted) state is therefore held loose: nothing in the script compacts it.
+//! So the two programs run the same model at or near rest; in a collisional flow the
+//! damping differs pair by pair and trajectories part (`benches/README.md`).
 //!
 //! **Gauges.** The script prints ρ (Σ π r² over the box area), Z (twice the
 //! overlapping particle pairs per particle, every particle counted: `compute
@@ -50,8 +52,9 @@
 //! like with like; Z here is not grains' gauge Z, which drops rattlers and weak
 //! contacts.
 //!
-//! This module builds text only and checks that the scene is made of disks; it writes
-//! no files and runs nothing.
+//! This module builds text, checks that the scene is made of disks and, in [`probe`],
+//! steps a copy of the simulation once (the caller's is never touched); it writes no
+//! files and runs no phase.
 
 use crate::contact::{ContactForce, ContactSet};
 use crate::effect::Effects;

@@ -5,8 +5,9 @@
 //! (`gran/hooke/history`), with the gauges the script prints worked out the same way
 //! on grains' side so that the two runs can be compared.
 //!
-//! This module builds text only: it writes no files (the command line does, atomically)
-//! and runs no simulation (the caller brings the state, compacted or not, through the
-//! one run loop of `sim::run`).
+//! This module builds text: it writes no files (the command line does, atomically)
+//! and runs no phase (the caller brings the state, compacted or not, through the one
+//! run loop of `sim::run`; the LAMMPS export steps a copy of it once, to read its
+//! velocities at the positions' time).
 
 pub mod lammps;
