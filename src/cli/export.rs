@@ -42,12 +42,15 @@ pub struct ExportArgs {
 /// The programs `grains export` writes for.
 #[derive(Debug, Subcommand)]
 pub enum ExportTo {
-    /// A disk scene as a LAMMPS data file and input script (pair_style
-    /// gran/hooke/history with grains' stiffnesses, damping and friction; fix
-    /// nve/sphere disc; fix enforce2d). Walls: grains drives them by the pressure,
-    /// which LAMMPS cannot; the script holds every wall (fix wall/gran planes) where it
-    /// is in the exported state and relaxes the packing there. Run it with `lmp -in
-    /// in.grains` or `mpirun -np K lmp -in in.grains` in DIR.
+    /// A disk scene as a LAMMPS data file and input script: pair_style
+    /// gran/hooke/history with grains' stiffnesses, friction and time step, its
+    /// dashpot exact for a pair of grains of mean mass (one gamma_n for all pairs in
+    /// LAMMPS: the script's header gives each pair's damping range); grains' masses
+    /// (through the density column) and the disk's inertia m r²/2 (fix nve/sphere
+    /// disc). Walls: grains drives them by the pressure, which LAMMPS cannot; the
+    /// script holds every wall (fix wall/gran planes) where it is in the exported
+    /// state and relaxes the packing there. Run it with `lmp -in in.grains` or
+    /// `mpirun -np K lmp -in in.grains` in DIR.
     Lammps(LammpsArgs),
 }
 

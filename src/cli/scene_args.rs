@@ -23,7 +23,7 @@ use std::path::PathBuf;
 #[derive(Clone, Debug, Default, Args)]
 pub struct SceneArgs {
     /// A built-in scene: demo, compaction, biaxial, pentagons (default: demo for `explore`,
-    /// biaxial for `run` and `snapshot`).
+    /// biaxial for `run` and `snapshot`, compaction for `export lammps`).
     #[arg(value_name = "SCENE", conflicts_with = "scene_file")]
     pub scene: Option<String>,
     /// A scene file (TOML) instead of a built-in scene.
