@@ -181,6 +181,13 @@ fn lammps_run(a: LammpsArgs) -> Result<(), CliError> {
         lammps::SCRIPT_FILE,
         lammps::SCRIPT_FILE
     );
+    if a.state == State::Compacted && matches!(scene.method, Method::Cd(_)) {
+        // Rigid CD grains overlap far less than MD's p0 / kn: held at the same walls,
+        // the soft packing carries only a small part of the load.
+        println!(
+            "note: compacted with CD, whose overlaps are far below MD's p0/kn: in MD (LAMMPS or grains) this packing bears only a small part of p0; give --method md to export a packing that carries it"
+        );
+    }
     if a.compare {
         compare(&mut sim, &md, &held, a.steps)?;
     }
