@@ -32,7 +32,9 @@ const LAYERS: &[(&str, &[&str])] = &[
     ("app", &["study"]),
     ("ui", &["app"]),
     ("export", &["sim"]),
-    ("cli", &["ui", "export"]),
+    ("bench", &["sim"]),
+    ("peers", &["session"]),
+    ("cli", &["ui", "export", "bench", "peers"]),
 ];
 
 /// The modules `module` may name: itself and everything below it.
