@@ -31,7 +31,10 @@ const LAYERS: &[(&str, &[&str])] = &[
     ("study", &["session", "render"]),
     ("app", &["study"]),
     ("ui", &["app"]),
-    ("cli", &["ui"]),
+    ("export", &["sim"]),
+    ("bench", &["sim"]),
+    ("peers", &["session"]),
+    ("cli", &["ui", "export", "bench", "peers"]),
 ];
 
 /// The modules `module` may name: itself and everything below it.
