@@ -76,6 +76,12 @@ pub struct LammpsArgs {
     /// The state to export.
     #[arg(long, value_enum, default_value = "compacted")]
     pub state: State,
+    /// Export this packing of disks as it is instead of the scene's (the format
+    /// `grains bench --packing` reads: first line `N Lx phi Ly`, then `x y r` per disk;
+    /// rescaled to ⟨d⟩ = 1, at rest); the scene gives the MD parameters (a packing made
+    /// at kn/p0 = 1e3 wants `--method md --stiffness 1e3`).
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["state", "compare"])]
+    pub packing: Option<PathBuf>,
     /// MD steps the script relaxes the packing for (and `--compare` in grains).
     #[arg(long, default_value_t = 10_000, value_parser = clap::value_parser!(u64).range(1..=100_000_000))]
     pub steps: u64,
@@ -115,8 +121,11 @@ fn lammps_run(a: LammpsArgs) -> Result<(), CliError> {
         Method::Md(p) => p,
         Method::Cd(_) => MdParams::default(),
     };
-    let mut sim = Simulation::new(&scene)?;
     let held = lammps::held_phase(&scene);
+    if let Some(file) = &a.packing {
+        return packing_run(&a, file, &scene, &md, &held);
+    }
+    let mut sim = Simulation::new(&scene)?;
     // The MD mapping of the prepared state: a time step the solver refuses is bad input,
     // found before the compaction runs.
     lammps::Mapping::of(sim.world(), &md, scene.pressure, &held.effects).map_err(bad)?;
@@ -156,6 +165,55 @@ fn lammps_run(a: LammpsArgs) -> Result<(), CliError> {
     );
     let export =
         lammps::export(world, &md, scene.pressure, &held.effects, a.steps, &title).map_err(bad)?;
+    write_export(&a, &export, &title, t0)?;
+    if a.state == State::Compacted && matches!(scene.method, Method::Cd(_)) {
+        // Rigid CD grains overlap far less than MD's p0 / kn: held at the same walls,
+        // the soft packing carries only a small part of the load.
+        println!(
+            "note: compacted with CD, whose overlaps are far below MD's p0/kn: in MD (LAMMPS or grains) this packing bears only a small part of p0; give --method md to export a packing that carries it"
+        );
+    }
+    if a.compare {
+        compare(&mut sim, &md, &held, a.steps)?;
+    }
+    if cut {
+        return Err(CliError::RunCapped(vec!["compaction".into()]));
+    }
+    Ok(())
+}
+
+/// `--packing FILE`: the file's disks at rest, rescaled to ⟨d⟩ = 1, with the scene's
+/// MD parameters.
+fn packing_run(
+    a: &LammpsArgs,
+    file: &std::path::Path,
+    scene: &crate::scene::Scene,
+    md: &MdParams,
+    held: &crate::sim::Phase,
+) -> Result<(), CliError> {
+    let t0 = Instant::now();
+    let p = crate::peers::read(file)?;
+    let world = p.world(scene.seed);
+    lammps::Mapping::of(&world, md, scene.pressure, &held.effects).map_err(bad)?;
+    let title = format!(
+        "packing {} ({} disks, lengths over its mean diameter {:.6}), at rest, MD parameters of scene {}",
+        file.display(),
+        p.len(),
+        p.mean_diameter(),
+        scene.name
+    );
+    let export =
+        lammps::export(&world, md, scene.pressure, &held.effects, a.steps, &title).map_err(bad)?;
+    write_export(a, &export, &title, t0)
+}
+
+/// Writes the export's files and says what was written and how to run it.
+fn write_export(
+    a: &LammpsArgs,
+    export: &lammps::Export,
+    title: &str,
+    t0: Instant,
+) -> Result<(), CliError> {
     for (name, text) in export.files() {
         crate::study::runner::write_atomically(&a.out.join(name), text)
             .map_err(|e| CliError::Study(Box::new(e)))?;
@@ -181,19 +239,6 @@ fn lammps_run(a: LammpsArgs) -> Result<(), CliError> {
         lammps::SCRIPT_FILE,
         lammps::SCRIPT_FILE
     );
-    if a.state == State::Compacted && matches!(scene.method, Method::Cd(_)) {
-        // Rigid CD grains overlap far less than MD's p0 / kn: held at the same walls,
-        // the soft packing carries only a small part of the load.
-        println!(
-            "note: compacted with CD, whose overlaps are far below MD's p0/kn: in MD (LAMMPS or grains) this packing bears only a small part of p0; give --method md to export a packing that carries it"
-        );
-    }
-    if a.compare {
-        compare(&mut sim, &md, &held, a.steps)?;
-    }
-    if cut {
-        return Err(CliError::RunCapped(vec!["compaction".into()]));
-    }
     Ok(())
 }
 

@@ -123,3 +123,72 @@ fn a_bad_output_folder_is_refused_before_the_compaction() {
     assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
     assert!(text(&out.stderr).contains("--out"));
 }
+
+#[test]
+fn a_packing_file_is_exported_as_it_is_rescaled_to_unit_mean_diameter() {
+    let dir = scratch("packing");
+    std::fs::create_dir_all(&dir).unwrap();
+    // Two touching disks of radius 1 and 2 side by side in a 6 × 4 box: ⟨d⟩ = 3.
+    let file = dir.join("pair.txt");
+    let phi = 5.0 * std::f64::consts::PI / 24.0;
+    std::fs::write(&file, format!("2 6 {phi} 4\n1 2 1\n4 2 2\n")).unwrap();
+    let out_dir = dir.join("out");
+    let o = grains(&[
+        "export",
+        "lammps",
+        "--packing",
+        file.to_str().unwrap(),
+        "--method",
+        "md",
+        "--out",
+        out_dir.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    let data = std::fs::read_to_string(out_dir.join("data.grains")).unwrap();
+    assert!(data.contains("2 atoms"), "{data}");
+    // Diameters 2/3 and 4/3 of the mean, at x = 1/3 and 4/3 of it.
+    let atoms: Vec<Vec<f64>> = data
+        .split("Atoms")
+        .nth(1)
+        .unwrap()
+        .lines()
+        .filter_map(|l| {
+            let v: Vec<f64> = l
+                .split_whitespace()
+                .filter_map(|w| w.parse().ok())
+                .collect();
+            (v.len() >= 7).then_some(v)
+        })
+        .take(2)
+        .collect();
+    assert_eq!(atoms.len(), 2, "{data}");
+    // atom_style sphere: id type diameter density x y z.
+    for (a, (d, x)) in atoms
+        .iter()
+        .zip([(2.0 / 3.0, 1.0 / 3.0), (4.0 / 3.0, 4.0 / 3.0)])
+    {
+        assert!(
+            (a[2] - d).abs() < 1e-12 && (a[4] - x).abs() < 1e-12,
+            "{a:?}"
+        );
+    }
+    // A bad file: one line, exit 2, nothing written.
+    std::fs::write(&file, "3 6 0.6 4\n1 2 1\n").unwrap();
+    let bad_dir = dir.join("bad");
+    let o = grains(&[
+        "export",
+        "lammps",
+        "--packing",
+        file.to_str().unwrap(),
+        "--out",
+        bad_dir.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        text(&o.stderr).contains("N = 3 but the file holds 1"),
+        "{}",
+        text(&o.stderr)
+    );
+    assert!(!bad_dir.join("data.grains").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
