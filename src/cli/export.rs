@@ -79,7 +79,8 @@ pub struct LammpsArgs {
     /// Export this packing of disks as it is instead of the scene's (the format
     /// `grains bench --packing` reads: first line `N Lx phi Ly`, then `x y r` per disk;
     /// rescaled to ⟨d⟩ = 1, at rest); the scene gives the MD parameters (a packing made
-    /// at kn/p0 = 1e3 wants `--method md --stiffness 1e3`).
+    /// at kn/p0 = 1e3 wants `--method md --stiffness 1e3`) and `--friction` the friction
+    /// between grains (none with the walls).
     #[arg(long, value_name = "FILE", conflicts_with_all = ["state", "compare"])]
     pub packing: Option<PathBuf>,
     /// MD steps the script relaxes the packing for (and `--compare` in grains).
@@ -121,8 +122,19 @@ fn lammps_run(a: LammpsArgs) -> Result<(), CliError> {
         Method::Md(p) => p,
         Method::Cd(_) => MdParams::default(),
     };
-    let held = lammps::held_phase(&scene);
+    let mut held = lammps::held_phase(&scene);
     if let Some(file) = &a.packing {
+        // A packing file has no compaction of its own: `--friction` is its friction
+        // between grains (none with the walls, as in the shear phases).
+        if let Some(mu) = a.scene.friction {
+            crate::limits::FRICTION
+                .check(mu)
+                .map_err(|e| super::out_of_range("--friction", e))?;
+            held.effects.friction = Some(crate::effect::Friction {
+                particle: mu,
+                wall: 0.0,
+            });
+        }
         return packing_run(&a, file, &scene, &md, &held);
     }
     let mut sim = Simulation::new(&scene)?;

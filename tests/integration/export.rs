@@ -172,6 +172,42 @@ fn a_packing_file_is_exported_as_it_is_rescaled_to_unit_mean_diameter() {
             "{a:?}"
         );
     }
+    // Friction between grains from --friction, in its range.
+    let o = grains(&[
+        "export",
+        "lammps",
+        "--packing",
+        file.to_str().unwrap(),
+        "--method",
+        "md",
+        "--friction",
+        "0.4",
+        "--force",
+        "--out",
+        out_dir.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    assert!(
+        text(&o.stdout).contains("mu 0.4 (walls 0)"),
+        "{}",
+        text(&o.stdout)
+    );
+    let o = grains(&[
+        "export",
+        "lammps",
+        "--packing",
+        file.to_str().unwrap(),
+        "--friction",
+        "3",
+        "--out",
+        dir.join("mu").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        text(&o.stderr).contains("--friction 3 is not allowed"),
+        "{}",
+        text(&o.stderr)
+    );
     // A bad file: one line, exit 2, nothing written.
     std::fs::write(&file, "3 6 0.6 4\n1 2 1\n").unwrap();
     let bad_dir = dir.join("bad");
