@@ -375,10 +375,11 @@ pub struct MdFigures {
     pub steps: usize,
 }
 
-/// Times MD on `state` with friction μ = [`FRICTION`] at the default MD parameters:
-/// 2 000 steps that load the tangential springs, then `repeats` blocks of `steps`.
+/// Times MD on `state` with friction μ = [`FRICTION`] at `params`: 2 000 steps that
+/// load the tangential springs, then `repeats` blocks of `steps`.
 pub fn md_figures(
     state: &State,
+    params: MdParams,
     threads: usize,
     steps: usize,
     repeats: usize,
@@ -386,7 +387,6 @@ pub fn md_figures(
     let pool = pool(threads);
     pool.install(|| {
         let (mut w, mut cs) = state.clone();
-        let params = MdParams::default();
         let mut s = MdSolver::new(params, &w, 1.0).map_err(|e| BenchError::Md(e.to_string()))?;
         let mut det = Detector::new();
         let effects = frictional();
@@ -449,7 +449,7 @@ mod tests {
         assert!(f.contact_points > 40.0, "a compacted packing has contacts");
         assert!(f.sweeps_per_step >= 1.0 && f.ms_per_step > 0.0 && f.ns_per_contact_sweep > 0.0);
         assert!((0.0..=1.0).contains(&f.cap_share));
-        let m = md_figures(&s[0], 1, 5, 2).unwrap();
+        let m = md_figures(&s[0], MdParams::default(), 1, 5, 2).unwrap();
         assert!(m.ns_per_particle_step > 0.0 && m.contact_points > 0);
         let _ = std::fs::remove_dir_all(&dir);
     }

@@ -34,6 +34,11 @@ pub struct BenchArgs {
     /// `$XDG_CACHE_HOME/grains/bench` or `~/.cache/grains/bench`).
     #[arg(long, value_name = "DIR")]
     pub cache: Option<PathBuf>,
+    /// MD's normal stiffness kn / p0 for the MD rows (default: MD's default, 1e5); a
+    /// packing file made at another stiffness wants its own (the shared peer packings:
+    /// 1e3), or its overlaps push it apart.
+    #[arg(long, value_name = "K", value_parser = super::positive_arg)]
+    pub stiffness: Option<f64>,
     /// CD steps timed per repeat (three repeats from the same start, median).
     #[arg(long, value_name = "K", default_value_t = 30, value_parser = clap::value_parser!(u32).range(1..=10_000))]
     pub steps: u32,
@@ -57,6 +62,13 @@ pub fn run(a: BenchArgs, threads: Option<usize>) -> Result<(), CliError> {
         threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let counts: Vec<usize> = if all > 1 { vec![1, all] } else { vec![1] };
     let cache = a.cache.clone().unwrap_or_else(bench::default_cache);
+    let mut md_params = crate::solver::md::MdParams::default();
+    if let Some(k) = a.stiffness {
+        crate::limits::MD_STIFFNESS
+            .check(k)
+            .map_err(|e| super::out_of_range("--stiffness", e))?;
+        md_params.stiffness_ratio = k;
+    }
     if cache.exists() && !cache.is_dir() {
         return Err(CliError::Usage(format!(
             "--cache '{}' is not allowed: it is a file; give a folder (made if missing)",
@@ -140,7 +152,7 @@ pub fn run(a: BenchArgs, threads: Option<usize>) -> Result<(), CliError> {
                 counts
                     .iter()
                     .map(|&t| {
-                        let f = bench::md_figures(state, t, steps, 3)
+                        let f = bench::md_figures(state, md_params, t, steps, 3)
                             .map_err(|e| CliError::Usage(e.to_string()))?;
                         eprintln!(
                             "bench: {name} {situation} MD {t} thread(s): {} points, {:.1} ns per particle-step, {:.3} ms/step",

@@ -80,7 +80,7 @@ pub struct LammpsArgs {
     /// `grains bench --packing` reads: first line `N Lx phi Ly`, then `x y r` per disk;
     /// rescaled to ⟨d⟩ = 1, at rest); the scene gives the MD parameters (a packing made
     /// at kn/p0 = 1e3 wants `--method md --stiffness 1e3`) and `--friction` the friction
-    /// between grains (none with the walls).
+    /// between grains (none with the walls); no viscous damping.
     #[arg(long, value_name = "FILE", conflicts_with_all = ["state", "compare"])]
     pub packing: Option<PathBuf>,
     /// MD steps the script relaxes the packing for (and `--compare` in grains).
@@ -125,7 +125,10 @@ fn lammps_run(a: LammpsArgs) -> Result<(), CliError> {
     let mut held = lammps::held_phase(&scene);
     if let Some(file) = &a.packing {
         // A packing file has no compaction of its own: `--friction` is its friction
-        // between grains (none with the walls, as in the shear phases).
+        // between grains (none with the walls, as in the shear phases), and the
+        // compaction's viscous damping is not applied (the contacts' dashpots damp it;
+        // LAMMPS would time a Langevin fix for it).
+        held.effects.damping = None;
         if let Some(mu) = a.scene.friction {
             crate::limits::FRICTION
                 .check(mu)

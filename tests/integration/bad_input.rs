@@ -263,6 +263,7 @@ const CASES: &[(&str, &str)] = &[
         "--cache 'existing.png' is not allowed: it is a file",
     ),
     ("bench --steps 0", "'0'"),
+    ("bench --stiffness 1e9", "--stiffness 1e9 is not allowed"),
     (
         "bench --packing count.txt --states disk-1000",
         "cannot be used with",
