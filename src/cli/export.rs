@@ -321,14 +321,7 @@ fn run_steps(sim: &mut Simulation, until: Until, label: &str) -> Result<(), CliE
     let phase = sim
         .phase()
         .map_or(PhaseName::Idle, |p| PhaseName::of(p.kind));
-    let mut progress = Steps(Progress::new(
-        true,
-        indicatif::ProgressBar::new_spinner,
-        "{spinner} {prefix} [{elapsed_precise}] {msg}",
-        indicatif::ProgressStyle::default_spinner(),
-        Some(label.to_string()),
-    ));
-    progress.0.set_prefix(label.to_string());
+    let mut progress = Steps(Progress::spinner(label));
     drive(sim, until, &mut [&mut progress])
         .map_err(|e| e.with(|source| CliError::Stopped { phase, source }))?;
     Ok(())

@@ -44,6 +44,20 @@ impl Progress {
         }
     }
 
+    /// A spinner prefixed with `label` on a terminal, plain lines `"{label}: …"`
+    /// otherwise (a phase of `snapshot` or `export`).
+    pub fn spinner(label: &str) -> Progress {
+        let p = Progress::new(
+            true,
+            ProgressBar::new_spinner,
+            "{spinner} {prefix} [{elapsed_precise}] {msg}",
+            ProgressStyle::default_spinner(),
+            Some(label.to_string()),
+        );
+        p.set_prefix(label.to_string());
+        p
+    }
+
     /// True when shown as a bar or spinner.
     pub fn is_bar(&self) -> bool {
         self.bar.is_some()

@@ -119,14 +119,7 @@ fn run_phase(sim: &mut Simulation, strain: Option<f64>) -> Result<(), CliError> 
     let phase = sim
         .phase()
         .map_or(PhaseName::Idle, |p| PhaseName::of(p.kind));
-    let mut progress = SnapshotProgress(Progress::new(
-        true,
-        indicatif::ProgressBar::new_spinner,
-        "{spinner} {prefix} [{elapsed_precise}] {msg}",
-        indicatif::ProgressStyle::default_spinner(),
-        Some(phase.name().to_string()),
-    ));
-    progress.0.set_prefix(phase.name().to_string());
+    let mut progress = SnapshotProgress(Progress::spinner(phase.name()));
     let mut target = strain.map(StrainReached);
     let mut observers: Vec<&mut dyn Observer<Simulation, CliError>> = Vec::new();
     if let Some(t) = target.as_mut() {
