@@ -100,6 +100,9 @@ pub struct FrameTimes {
     pub frames: u64,
     /// The longest time a key waited for its answer to be drawn (ms).
     pub key_ms: f64,
+    /// Frames drawn per second over the last whole second (the explorer draws only
+    /// when something changed, so an idle screen reads 0).
+    pub fps: f64,
     /// The graphics view: the last picture's painting and encoding time (ms), spent
     /// off the frame, on the encoder's thread; `None` in the half-block view.
     pub picture_ms: Option<f64>,

@@ -26,6 +26,7 @@ use ratatui::Frame;
 use ratatui::layout::{Rect, Size};
 use ratatui_image::picker::{Picker, ProtocolType};
 use ratatui_image::protocol::Protocol;
+use ratatui_image::protocol::sixel::Sixel;
 use ratatui_image::{FontSize, Image, Resize};
 use std::sync::mpsc::{Receiver, Sender, TryRecvError, channel};
 
@@ -149,6 +150,9 @@ impl Encoder {
 /// The widget's picture for `area`, painted and encoded for the picker's protocol.
 fn encode(picker: &Picker, widget: &PackingWidget, area: Rect) -> Option<Protocol> {
     let img = panel_picture(widget, area, picker.font_size())?;
+    if bare_sixel(picker) {
+        return sixel(&img, picker.font_size(), area);
+    }
     let buffer = image::RgbaImage::from_raw(img.width, img.height, img.data)?;
     picker
         .new_protocol(
@@ -157,6 +161,45 @@ fn encode(picker: &Picker, widget: &PackingWidget, area: Rect) -> Option<Protoco
             Resize::Fit(None),
         )
         .ok()
+}
+
+/// True if the picker speaks sixel straight to the terminal (not through tmux's
+/// passthrough, which ratatui-image wraps and which is left to it).
+fn bare_sixel(picker: &Picker) -> bool {
+    if picker.protocol_type() != ProtocolType::Sixel {
+        return false;
+    }
+    let dot = image::DynamicImage::ImageRgba8(image::RgbaImage::new(1, 1));
+    matches!(
+        picker.new_protocol(dot, Size::new(1, 1), Resize::Fit(None)),
+        Ok(Protocol::Sixel(s)) if !s.is_tmux
+    )
+}
+
+/// The panel's picture as a sixel sequence, encoded here rather than by ratatui-image,
+/// for two reasons. The picture is flat colours with antialiased edges, so it is
+/// quantised without dithering: the default error diffusion sprinkles noise that
+/// multiplies the colour runs of every six-pixel band, the size of the sequence and
+/// the terminal's time to parse it. And it is opaque and covers its cells, so it is
+/// sent without the erase ratatui-image puts before a sixel picture, which blanks the
+/// panel until the terminal has parsed the new one (flicker at N = 5 000).
+fn sixel(img: &RgbaImage, font: FontSize, area: Rect) -> Option<Protocol> {
+    let opts = icy_sixel::EncodeOptions {
+        diffusion: 0.0,
+        ..icy_sixel::EncodeOptions::default()
+    };
+    let data =
+        icy_sixel::sixel_encode(&img.data, img.width as usize, img.height as usize, &opts).ok()?;
+    let cells = |px: u32, cell: u16| px.div_ceil(u32::from(cell.max(1))) as u16;
+    let size = Size::new(
+        cells(img.width, font.width).min(area.width),
+        cells(img.height, font.height).min(area.height),
+    );
+    Some(Protocol::Sixel(Sixel {
+        data,
+        size,
+        is_tmux: false,
+    }))
 }
 
 /// The graphics protocol and the last picture encoded for it.

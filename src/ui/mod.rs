@@ -199,6 +199,8 @@ pub fn run_with<B: Backend>(
     let mut next_tick = Instant::now();
     // When the last key or click came, until its answer is drawn (for `t`).
     let mut pending_key: Option<Instant> = None;
+    // Frames drawn since `window` began, for the frame rate `t` shows.
+    let mut window = (Instant::now(), 0u32);
     loop {
         // A SIGTERM or SIGHUP quits as `q` does (see `signals`).
         if signals::take_quit_signal().is_some() {
@@ -225,12 +227,20 @@ pub fn run_with<B: Backend>(
             stats.draw_seconds += d;
             stats.max_draw_seconds = stats.max_draw_seconds.max(d);
             dirty = false;
+            window.1 += 1;
             if let Some(times) = &mut model.frame_times {
                 times.record(1e3 * d);
                 if let Some(k) = pending_key.take() {
                     times.key_ms = times.key_ms.max(1e3 * k.elapsed().as_secs_f64());
                 }
             }
+        }
+        let span = window.0.elapsed().as_secs_f64();
+        if span >= 1.0 {
+            if let Some(times) = &mut model.frame_times {
+                times.fps = f64::from(window.1) / span;
+            }
+            window = (Instant::now(), 0);
         }
         if model.quit {
             return Ok(stats);

@@ -521,10 +521,11 @@ fn status_line(m: &Model, f: &mut Frame, area: Rect) {
             if let Some(t) = m.frame_times {
                 second.push(Span::styled(
                     format!(
-                        "draw {:.1} ms, max {:.1}, key {:.0} ms{}",
+                        "draw {:.1} ms, max {:.1}, key {:.0} ms, {:.0} fps{}",
                         t.last_ms,
                         t.max_ms,
                         t.key_ms,
+                        t.fps,
                         picture_text(&t)
                     ),
                     Style::new().fg(ACCENT),

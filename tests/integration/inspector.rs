@@ -479,6 +479,37 @@ fn the_graphics_view_encodes_again_only_when_the_picture_changed() {
 }
 
 #[test]
+fn a_sixel_picture_is_written_without_blanking_the_panel_first() {
+    // ratatui-image erases the cells under a sixel picture before sending it; the
+    // terminal then shows a blank panel until it has parsed the new picture, which
+    // flickers at N = 5 000. The panel's picture is opaque, so it goes without.
+    use grains::ui::graphics::Graphics;
+    use ratatui_image::picker::{Picker, ProtocolType};
+    let mut m = model_with_state();
+    m.graphics = true;
+    let mut picker = Picker::halfblocks();
+    picker.set_protocol_type(ProtocolType::Sixel);
+    let mut g = Graphics::with(picker);
+    let mut t = Terminal::new(TestBackend::new(100, 30)).unwrap();
+    t.draw(|f| grains::ui::view_with(&m, f, Some(&mut g)))
+        .unwrap();
+    assert_eq!(g.encoded, 1);
+    let buf = t.backend().buffer();
+    let sixels: Vec<&str> = buf
+        .content()
+        .iter()
+        .map(|c| c.symbol())
+        .filter(|s| s.contains("\x1bP"))
+        .collect();
+    assert_eq!(sixels.len(), 1, "one cell carries the picture");
+    assert!(
+        sixels[0].starts_with("\x1bP") && sixels[0].ends_with("\x1b\\"),
+        "the picture is a bare sixel sequence, with nothing before it: {:?}",
+        &sixels[0][..40.min(sixels[0].len())]
+    );
+}
+
+#[test]
 fn the_explorer_s_graphics_encode_aside_and_show_the_last_picture_meanwhile() {
     use grains::ui::graphics::Graphics;
     use ratatui_image::picker::{Picker, ProtocolType};
