@@ -1,5 +1,6 @@
 //! MD cost per particle-step: compacted packings of N = 1 000 and 5 000 disks and
-//! trimers (A, η = 0.3), on one thread and on all cores. The reported "time" is the time
+//! trimers (A, η = 0.3), and of 1 000 polygons (C, η = 0.3; D, η = 0.5), on one thread
+//! and on all cores. The reported "time" is the time
 //! of one step divided by N, i.e. **ns per particle-step** (the unit; LAMMPS
 //! `gran/hooke/history` serial takes ≈ 240 ns per particle-step on this kind of machine).
 //!
@@ -150,11 +151,14 @@ fn bench(c: &mut Criterion) {
     let all = std::thread::available_parallelism().map_or(1, |n| n.get());
     let with_cpu = cpu_time().is_some();
     let mut states = Vec::new();
-    for (family, eta, name) in [
-        (Family::Disk, 0.0, "disks"),
-        (Family::Trimer, 0.3, "trimers"),
+    for (family, eta, name, sizes) in [
+        (Family::Disk, 0.0, "disks", &[1000, 5000][..]),
+        (Family::Trimer, 0.3, "trimers", &[1000, 5000]),
+        // Polygons: 1 000 only (their compaction is the slow part of a first run).
+        (Family::TruncatedTriangle, 0.3, "hexagons-C0.3", &[1000]),
+        (Family::ElongatedHexagon, 0.5, "hexagons-D0.5", &[1000]),
     ] {
-        for n in [1000, 5000] {
+        for &n in sizes {
             states.push((name, n, compacted(n, family, eta, name)));
         }
     }

@@ -4,7 +4,8 @@
 //! For each pair in order: its exact contact points (gap < 0, alert 0) — disk–disk and
 //! disk–wall on positions and radii read directly, trimer lobes on circles placed once
 //! per step (`circles`: the same points, features and arithmetic as `contact::narrow`),
-//! any other shape through the narrow-phase dispatcher; each point's state (tangential
+//! any other shape through the narrow-phase dispatcher, on the bodies placed once per
+//! step; each point's state (tangential
 //! spring, age) taken from the previous contact set by an aligned walk (both are in key
 //! order, so a cursor that only moves forward finds it: no search, no sort, no merge);
 //! its force; the force and torques added to the two bodies. The new contact set holds
@@ -31,7 +32,7 @@ use super::MdSolver;
 use super::circles::circle_point;
 use super::neighbours::Neighbour;
 use super::update::INTEGRATION_CHUNK;
-use crate::contact::narrow::Circles;
+use crate::contact::narrow::{Circles, History, Prim};
 use crate::contact::{ContactPoint, ContactSet, PointState, narrow};
 use crate::effect::{Effects, FreeMotion};
 use crate::law::md::{Tangential, normal_force, tangential_force};
@@ -91,14 +92,23 @@ impl MdSolver {
         let n = b.len();
         if !ws.all_disks {
             ws.circles.resize(n, Circles::NONE);
+            ws.placed.resize(n, Prim::Circles(Circles::NONE));
             ws.circles
                 .par_chunks_mut(INTEGRATION_CHUNK)
+                .zip(ws.placed.par_chunks_mut(INTEGRATION_CHUNK))
                 .enumerate()
-                .for_each(|(c, out)| {
+                .for_each(|(c, (out, placed))| {
                     let base = c * INTEGRATION_CHUNK;
-                    for (k, o) in out.iter_mut().enumerate() {
+                    for (k, (o, q)) in out.iter_mut().zip(placed.iter_mut()).enumerate() {
                         let i = base + k;
                         *o = Circles::of(&b.shape[i], b.position[i], b.angle[i]);
+                        // The same primitive `narrow::collide` places for each pair.
+                        *q = if o.count > 0 {
+                            Prim::Circles(*o)
+                        } else {
+                            let (sn, cs) = b.angle[i].sin_cos();
+                            narrow::prim_of(&b.shape[i], b.position[i], cs, sn)
+                        };
                     }
                 });
         }
@@ -111,6 +121,7 @@ impl MdSolver {
             walls: &world.walls,
             disk_radius: &ws.disk_radius,
             circles: &ws.circles,
+            placed: &ws.placed,
             old_points: &contacts.points,
             old_state: &contacts.state,
             coefs: *coefs,
@@ -291,6 +302,9 @@ struct Pass<'a> {
     walls: &'a [Wall; 4],
     disk_radius: &'a [Real],
     circles: &'a [Circles],
+    /// Unless all are disks: each body placed in the world this step, once for all
+    /// its pairs (the shapes other than circles go through the narrow phase).
+    placed: &'a [Prim],
     /// The previous step's contact set (sorted by key): the springs to carry over.
     old_points: &'a [ContactPoint],
     old_state: &'a [PointState],
@@ -391,8 +405,14 @@ fn run_chunk<const DISKS: bool, const FRICTION: bool, const ROTATE: bool>(
             let ca = &pass.circles[a];
             if ca.count == 0 {
                 acc.sink.scratch.clear();
-                let s = &b.shape[a];
-                narrow::collide_wall(s, b.position[a], b.angle[a], wall, i, 0.0, acc.sink.scratch);
+                narrow::collide_wall_prim(
+                    &pass.placed[a],
+                    wall,
+                    i,
+                    0.0,
+                    History::none(),
+                    acc.sink.scratch,
+                );
                 acc.emit_scratch(pass, nb.cn);
                 continue;
             }
@@ -434,16 +454,13 @@ fn run_chunk<const DISKS: bool, const FRICTION: bool, const ROTATE: bool>(
             }
         } else {
             acc.sink.scratch.clear();
-            narrow::collide(
-                &b.shape[a],
-                b.position[a],
-                b.angle[a],
-                &b.shape[c],
-                b.position[c],
-                b.angle[c],
+            narrow::collide_prims(
+                &pass.placed[a],
+                &pass.placed[c],
                 i,
                 j,
                 0.0,
+                History::none(),
                 acc.sink.scratch,
             );
             acc.emit_scratch(pass, nb.cn);

@@ -45,7 +45,7 @@ pub use params::{
     DEFAULT_TIME_STEP_FRACTION, MdParams,
 };
 
-use crate::contact::narrow::Circles;
+use crate::contact::narrow::{Circles, Prim};
 use crate::contact::{ContactPoint, ContactSet, Detector, PointState, broad};
 use crate::effect::{Effects, FreeMotion};
 use crate::law::md::contact_time;
@@ -119,6 +119,9 @@ struct Workspace {
     all_disks: bool,
     /// Each body's circles this step (disks and trimer lobes), unless all are disks.
     circles: Vec<Circles>,
+    /// Each body placed in the world this step (`narrow::prim_of`), unless all are
+    /// disks: polygons, capsules and hulls are placed once per step, not once per pair.
+    placed: Vec<Prim>,
     /// Unless all are disks: for each listed pair of circle-based bodies, bit `3k + l`
     /// (particle pair) or `k` (wall) says circle `k` of `a` and circle `l` of `b` were
     /// within the skin at the rebuild.
