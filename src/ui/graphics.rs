@@ -183,7 +183,7 @@ fn bare_sixel(picker: &Picker) -> bool {
 /// the terminal's time to parse it. And it is opaque and covers its cells, so it is
 /// sent without the erase ratatui-image puts before a sixel picture, which blanks the
 /// panel until the terminal has parsed the new one (flicker at N = 5 000).
-fn sixel(img: &RgbaImage, font: FontSize, area: Rect) -> Option<Protocol> {
+pub fn sixel(img: &RgbaImage, font: FontSize, area: Rect) -> Option<Protocol> {
     let opts = icy_sixel::EncodeOptions {
         diffusion: 0.0,
         ..icy_sixel::EncodeOptions::default()
