@@ -278,6 +278,8 @@ pub struct CdFigures {
     pub ns_per_contact_sweep: f64,
     /// Steps measured (per repeat).
     pub steps: usize,
+    /// The largest ω of the sweeps' adaptive over-relaxation (1: none).
+    pub relaxation: f64,
 }
 
 /// Median of a non-empty list.
@@ -291,11 +293,12 @@ fn median(mut v: Vec<f64>) -> f64 {
     }
 }
 
-/// Times `steps` CD steps from `state` (after 10 unmeasured ones), `repeats` times from
-/// the same start, and a full sweep (see the module docs).
+/// Times `steps` CD steps with `params` from `state` (after 10 unmeasured ones),
+/// `repeats` times from the same start, and a full sweep (see the module docs).
 pub fn cd_figures(
     state: &State,
     effects: &Effects,
+    params: CdParams,
     threads: usize,
     steps: usize,
     repeats: usize,
@@ -303,7 +306,7 @@ pub fn cd_figures(
     let pool = pool(threads);
     pool.install(|| {
         let (mut w, mut cs) = state.clone();
-        let (mut s, mut det) = (CdSolver::new(cd_params()), Detector::new());
+        let (mut s, mut det) = (CdSolver::new(params), Detector::new());
         for _ in 0..10 {
             s.step(&mut w, &mut cs, &mut det, effects);
         }
@@ -311,7 +314,7 @@ pub fn cd_figures(
         let (mut times, mut sweeps, mut capped, mut points) = (Vec::new(), 0u64, 0usize, 0usize);
         for r in 0..repeats.max(1) {
             let (mut w, mut cs) = start.clone();
-            let (mut s, mut det) = (CdSolver::new(cd_params()), Detector::new());
+            let (mut s, mut det) = (CdSolver::new(params), Detector::new());
             let t = Instant::now();
             for _ in 0..steps {
                 let rep = s.step(&mut w, &mut cs, &mut det, effects);
@@ -326,7 +329,7 @@ pub fn cd_figures(
         // One full sweep: from the last state, `solve` with a zero tolerance and full
         // sweeps only, a fixed number of sweeps, so that two threads work as in a step.
         let (mut w, mut cs) = start.clone();
-        let mut s = CdSolver::new(cd_params());
+        let mut s = CdSolver::new(params);
         let mut det = Detector::new();
         s.step(&mut w, &mut cs, &mut det, effects);
         det.detect(&w, s.params.alert, &mut cs);
@@ -352,6 +355,7 @@ pub fn cd_figures(
             ms_per_step: median(times),
             ns_per_contact_sweep: median(sweep_ns),
             steps,
+            relaxation: params.relaxation,
         }
     })
 }
@@ -445,7 +449,7 @@ mod tests {
     fn the_figures_count_what_the_steps_did() {
         let dir = std::env::temp_dir().join(format!("grains-bench-fig-{}", std::process::id()));
         let s = standard_states(Family::Disk, 0.0, 40, &dir, &mut |_| {}).unwrap();
-        let f = cd_figures(&s[1], &frictional(), 1, 5, 2);
+        let f = cd_figures(&s[1], &frictional(), cd_params(), 1, 5, 2);
         assert!(f.contact_points > 40.0, "a compacted packing has contacts");
         assert!(f.sweeps_per_step >= 1.0 && f.ms_per_step > 0.0 && f.ns_per_contact_sweep > 0.0);
         assert!((0.0..=1.0).contains(&f.cap_share));

@@ -343,6 +343,18 @@ pub const CD_THETA: Limit = closed(
     "0.5 the benchmark's; below 0.5 the scheme is unstable",
 );
 
+/// CD: largest over-relaxation factor of the adaptive sweeps.
+pub const CD_RELAXATION: Limit = Limit {
+    max_open: true,
+    ..closed(
+        "relaxation",
+        1.0,
+        2.0,
+        "",
+        "1 sweeps without over-relaxation; at 2 and beyond Gauss–Seidel diverges",
+    )
+};
+
 /// CD: share of an overlap removed per step.
 pub const CD_OVERLAP_CORRECTION: Limit = closed(
     "overlap_correction",
@@ -420,7 +432,7 @@ pub const MD_SKIN: Limit = above(
 );
 
 /// Every limit, in the order of the scene reference.
-pub const ALL: [&Limit; 29] = [
+pub const ALL: [&Limit; 30] = [
     &PARTICLES,
     &RMIN,
     &RADIUS,
@@ -444,6 +456,7 @@ pub const ALL: [&Limit; 29] = [
     &CD_OVERLAP_CORRECTION,
     &CD_OVERLAP_SLOP,
     &CD_OVERLAP_BUDGET,
+    &CD_RELAXATION,
     &MD_STIFFNESS,
     &MD_DAMPING,
     &MD_TANGENTIAL_RATIO,
@@ -462,7 +475,7 @@ pub const THREADS: Limit = closed(
 );
 
 /// Where each limit's setting is given: scene key(s) and command-line option(s).
-const SET_BY: [(&str, &str); 29] = [
+const SET_BY: [(&str, &str); 30] = [
     ("n", "`packing.n`, `-n`"),
     ("rmin", "`packing.rmin`, `pack --rmin`"),
     ("radius", "`shape --radius`"),
@@ -513,6 +526,7 @@ const SET_BY: [(&str, &str); 29] = [
         "not a scene key: the solver's, recorded in session manifests",
     ),
     ("overlap_budget", "`method.cd.overlap_budget`"),
+    ("relaxation", "`method.cd.relaxation`, `--relaxation`"),
     (
         "stiffness",
         "`method.md.stiffness`, `--stiffness`, the explorer's stiffness keys, `replay --branch --stiffness`",

@@ -39,6 +39,10 @@ pub struct BenchArgs {
     /// 1e3), or its overlaps push it apart.
     #[arg(long, value_name = "K", value_parser = super::positive_arg)]
     pub stiffness: Option<f64>,
+    /// CD: the largest ω of the sweeps' adaptive over-relaxation for the CD rows
+    /// (1 ≤ ω < 2; default 1, none), to measure what it saves.
+    #[arg(long, value_name = "W", value_parser = super::positive_arg)]
+    pub relaxation: Option<f64>,
     /// CD steps timed per repeat (three repeats from the same start, median).
     #[arg(long, value_name = "K", default_value_t = 30, value_parser = clap::value_parser!(u32).range(1..=10_000))]
     pub steps: u32,
@@ -68,6 +72,13 @@ pub fn run(a: BenchArgs, threads: Option<usize>) -> Result<(), CliError> {
             .check(k)
             .map_err(|e| super::out_of_range("--stiffness", e))?;
         md_params.stiffness_ratio = k;
+    }
+    let mut cd_params = bench::cd_params();
+    if let Some(w) = a.relaxation {
+        crate::limits::CD_RELAXATION
+            .check(w)
+            .map_err(|e| super::out_of_range("--relaxation", e))?;
+        cd_params.relaxation = w;
     }
     if cache.exists() && !cache.is_dir() {
         return Err(CliError::Usage(format!(
@@ -132,7 +143,7 @@ pub fn run(a: BenchArgs, threads: Option<usize>) -> Result<(), CliError> {
             let cd: Vec<CdFigures> = counts
                 .iter()
                 .map(|&t| {
-                    let f = bench::cd_figures(state, &effects, t, a.steps as usize, 3);
+                    let f = bench::cd_figures(state, &effects, cd_params, t, a.steps as usize, 3);
                     eprintln!(
                         "bench: {name} {situation} CD {t} thread(s): {:.0} points, {:.1} sweeps/step ({:.0} % at the cap), {:.2} ms/step, {:.1} ns per point and sweep",
                         f.contact_points,

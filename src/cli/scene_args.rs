@@ -52,6 +52,11 @@ pub struct SceneArgs {
     /// default 1.666e-4 is LMGC90's). Tighter costs sweeps: see the StepReport.
     #[arg(long, value_parser = positive_arg)]
     pub tolerance: Option<f64>,
+    /// CD: largest ω of the adaptive over-relaxation of the NLGS sweeps instead of the
+    /// scene's (1 ≤ ω < 2; 1, the default, is none). Fewer sweeps per step in shear and
+    /// without friction, the same at rest with friction: see benches/README.md.
+    #[arg(long, value_parser = positive_arg)]
+    pub relaxation: Option<f64>,
     /// Time step instead of the scene's: CD in t0 = ⟨d⟩ √(ρ_s / p0); MD as a fraction
     /// of the contact time π √(m_c / kn) of the most mobile contact (refused beyond the stability limit).
     #[arg(long, value_parser = positive_arg)]
@@ -176,6 +181,9 @@ impl SceneArgs {
                 if let Some(t) = self.tolerance {
                     s.tolerance = t;
                 }
+                if let Some(w) = self.relaxation {
+                    s.relaxation = w;
+                }
                 if let Some(dt) = self.dt {
                     s.dt = dt;
                 }
@@ -183,6 +191,9 @@ impl SceneArgs {
             Method::Md(s) => {
                 if self.tolerance.is_some() {
                     return Err(cd_only("--tolerance"));
+                }
+                if self.relaxation.is_some() {
+                    return Err(cd_only("--relaxation"));
                 }
                 if let Some(dt) = self.dt {
                     s.time_step_fraction = dt;
@@ -207,6 +218,7 @@ impl SceneArgs {
                     Some("--dt")
                 }
                 "method.cd.tolerance" if self.tolerance.is_some() => Some("--tolerance"),
+                "method.cd.relaxation" if self.relaxation.is_some() => Some("--relaxation"),
                 "method.md.stiffness" if self.stiffness.is_some() => Some("--stiffness"),
                 "method.md.damping" if self.damping.is_some() => Some("--damping"),
                 "material.pressure" if self.pressure.is_some() => Some("--pressure"),

@@ -107,6 +107,8 @@ pub struct CdSpec {
     pub warm_start: Option<bool>,
     /// Step control: the largest overlap a point may gain before the solve (⟨d⟩).
     pub overlap_budget: Option<Real>,
+    /// Largest ω of the adaptive over-relaxation of the sweeps (1 = none).
+    pub relaxation: Option<Real>,
 }
 
 /// `[method.md]`.
@@ -218,6 +220,9 @@ impl Scene {
                     max_iterations: Some(p.max_iterations as i64),
                     warm_start: Some(p.warm_start),
                     overlap_budget: p.overlap_budget,
+                    // Written only when on, so that the canonical text (a study
+                    // case's name) of a scene without it is what it was.
+                    relaxation: (p.relaxation != 1.0).then_some(p.relaxation),
                 }),
                 None,
             ),

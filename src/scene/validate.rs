@@ -167,6 +167,7 @@ impl MethodSpec {
                     max_iterations: max_iterations as u32,
                     warm_start: s.warm_start.unwrap_or(d.warm_start),
                     overlap_budget: s.overlap_budget,
+                    relaxation: s.relaxation.unwrap_or(d.relaxation),
                     ..d
                 };
                 Method::Cd(p)

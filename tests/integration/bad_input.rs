@@ -43,6 +43,18 @@ const CASES: &[(&str, &str)] = &[
     ),
     ("run demo --tolerance 0", "not a positive number"),
     (
+        "run demo --relaxation 2",
+        "--relaxation 2 is not allowed: a value in [1, 2)",
+    ),
+    (
+        "run demo --method md --relaxation 1.5",
+        "--relaxation applies to CD only",
+    ),
+    (
+        "bench --relaxation 0.5",
+        "--relaxation 0.5 is not allowed: a value in [1, 2)",
+    ),
+    (
         "run demo --friction -1",
         "--friction -1 is not allowed: a value in [0, 2]",
     ),

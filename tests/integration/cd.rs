@@ -1358,3 +1358,96 @@ fn one_and_two_threads_are_bit_identical() {
         assert!(one == two, "{family:?}: 1 and 2 threads differ");
     }
 }
+
+// ---------------------------------------------------------------- over-relaxation
+
+/// `CdParams::relaxation` is adaptive over-relaxation: it must reach the same
+/// tolerance in fewer sweeps where Gauss–Seidel is slow (a frictionless packing pressed
+/// by its walls), and leave a solve that converges within its first sweeps (a packing
+/// at rest with friction) exactly as it was.
+#[test]
+fn over_relaxation_saves_sweeps_where_gauss_seidel_is_slow_and_changes_nothing_at_rest() {
+    let pressed = || {
+        let mut w = disk_packing(200, Family::Disk, 0.0, 3);
+        w.walls[Side::Top as usize].drive = Drive::Pressure(1.0);
+        w.walls[Side::Right as usize].drive = Drive::Pressure(1.0);
+        w
+    };
+    let walls = Effects {
+        wall_drives: true,
+        ..Effects::default()
+    };
+    let params = |relaxation: Real| CdParams {
+        dt: 1e-2,
+        relaxation,
+        ..CdParams::default()
+    };
+    // Frictionless compaction: every step converged, the sweeps counted.
+    let compaction = |relaxation: Real| {
+        let mut sim = Sim::new(pressed(), params(relaxation), walls);
+        let mut sweeps = 0u64;
+        for k in 0..600 {
+            let r = sim.step();
+            assert!(
+                r.converged && !r.non_finite,
+                "ω ≤ {relaxation}, step {k}: {r:?}"
+            );
+            sweeps += r.iterations as u64;
+        }
+        (sweeps, sim)
+    };
+    let (plain, a) = compaction(1.0);
+    let (relaxed, b) = compaction(1.5);
+    eprintln!(
+        "600 steps of a frictionless compaction: {plain} sweeps at ω = 1, {relaxed} at ω ≤ 1.5"
+    );
+    assert!(
+        (relaxed as Real) < 0.8 * plain as Real,
+        "{relaxed} sweeps relaxed against {plain}"
+    );
+    // The same compaction, to the accuracy study's goal on the packing fraction.
+    let (ra, rb) = (
+        measure::packing_fraction(&a.world),
+        measure::packing_fraction(&b.world),
+    );
+    assert!((ra - rb).abs() < 1e-3, "ρ {ra} at ω = 1 and {rb} relaxed");
+
+    // At rest with friction, from the same packing compacted to rest: the solves
+    // converge within the first sweeps, where ω stays 1, so the runs are the same bits.
+    let (mut rest, _, _) = compact(
+        disk_packing(200, Family::Disk, 0.0, 3),
+        1.0,
+        1.666e-4,
+        6_000,
+    );
+    let frictional = Effects {
+        friction: Some(Friction {
+            particle: 0.5,
+            wall: 0.0,
+        }),
+        ..walls
+    };
+    // Friction on: the first steps load the tangential impulses from zero.
+    rest.effects = frictional;
+    for _ in 0..100 {
+        rest.step();
+    }
+    let at_rest = |relaxation: Real| {
+        let mut sim = Sim::new(rest.world.clone(), params(relaxation), frictional);
+        sim.contacts = rest.contacts.clone();
+        let mut most = 0;
+        for _ in 0..300 {
+            let r = sim.step();
+            assert!(r.converged);
+            most = most.max(r.iterations);
+        }
+        (most, sim.world.bodies.position.clone())
+    };
+    let (most, p1) = at_rest(1.0);
+    let (_, p2) = at_rest(1.5);
+    assert!(
+        most < grains::solver::cd::RELAX_AFTER,
+        "the state is not at rest: a solve took {most} sweeps"
+    );
+    assert_eq!(p1, p2, "a solve within the first sweeps is not relaxed");
+}

@@ -30,6 +30,17 @@
 //! enters `ε`. This is LMGC90's skipping of vanishing contacts, with a fixed period
 //! instead of its growing back-off. `CdSolver::sweep` is always full.
 //!
+//! **Relaxation** (`CdParams::relaxation`, off by default). Projected over-relaxation:
+//! a point's stick prediction is taken `ω` times as far from its impulse as the exact
+//! local solve would (`x = r⁰ − ω W⁻¹ U`) before the exact Coulomb projection, which
+//! keeps every iterate admissible. [`Relaxation`] decides ω per sweep: 1 for the first
+//! [`RELAX_AFTER`] sweeps (a packing at rest converges within them and is untouched),
+//! then the largest ω while the norm of the full sweeps falls, and 1 again for two
+//! full-sweep periods whenever it grows. A fixed ω > 1 costs sweeps at rest with
+//! friction and diverges at 1.8 (`benches/README.md`); the adaptive rule keeps the
+//! first and guards against the second. With ω = 1 the arithmetic is exactly that of
+//! plain Gauss–Seidel (a product by 1 is exact), so the bits do not change.
+//!
 //! **One loop per kind of sweep.** Each [`Kernel`] (disks or general rows, with or
 //! without friction) has one loop for full and one for partial sweeps, chosen before
 //! the loop: a test of the kind inside the loop is slower.
@@ -83,12 +94,14 @@ unsafe impl Send for Vels {}
 unsafe impl Sync for Vels {}
 
 /// How one sweep goes through its rows.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub(super) struct Pass {
     /// From the last row to the first (symmetric Gauss–Seidel).
     pub(super) backward: bool,
     /// Skip the rows whose impulse is zero (module docs, "Full and partial sweeps").
     pub(super) partial: bool,
+    /// Over-relaxation factor of this sweep (module docs, "Relaxation"); 1 for none.
+    pub(super) omega: Real,
 }
 
 impl Pass {
@@ -99,7 +112,55 @@ impl Pass {
             backward: p.symmetric && (before + j - 1) % 2 == 1,
             partial: p.partial_sweeps
                 && !(j <= FULL_SWEEPS_FIRST || j.is_multiple_of(FULL_SWEEP_EVERY)),
+            omega: 1.0,
         }
+    }
+}
+
+/// Sweeps of a solve at ω = 1 before the relaxation may start (module docs).
+pub const RELAX_AFTER: u32 = 16;
+
+/// Full-sweep periods at ω = 1 after the norm grew (module docs).
+const RELAX_BACK_OFF: u32 = 2;
+
+/// The over-relaxation of one solve (module docs, "Relaxation").
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Relaxation {
+    max: Real,
+    omega: Real,
+    last: Real,
+    hold: u32,
+}
+
+impl Relaxation {
+    /// A solve's relaxation, up to `max` (1: none).
+    pub(super) fn new(max: Real) -> Relaxation {
+        Relaxation {
+            max,
+            omega: 1.0,
+            last: Real::INFINITY,
+            hold: 0,
+        }
+    }
+
+    /// The ω of the next sweep.
+    pub(super) fn omega(&self) -> Real {
+        self.omega
+    }
+
+    /// After full sweep number `sweeps` (from 1) of the solve, whose norm was `norm`.
+    pub(super) fn after_full(&mut self, sweeps: u32, norm: Real) {
+        if self.max != 1.0 && sweeps >= RELAX_AFTER {
+            if norm > self.last {
+                self.omega = 1.0;
+                self.hold = RELAX_BACK_OFF;
+            } else if self.hold > 0 {
+                self.hold -= 1;
+            } else {
+                self.omega = self.max;
+            }
+        }
+        self.last = norm;
     }
 }
 
@@ -175,9 +236,9 @@ pub(super) fn sweep_disks<const FRICTION: bool>(
 ) -> Sums {
     // One loop per kind of sweep (module docs).
     if pass.partial {
-        disk_loop::<FRICTION, true>(rows, vel, pass.backward)
+        disk_loop::<FRICTION, true>(rows, vel, pass.backward, pass.omega)
     } else {
-        disk_loop::<FRICTION, false>(rows, vel, pass.backward)
+        disk_loop::<FRICTION, false>(rows, vel, pass.backward, pass.omega)
     }
 }
 
@@ -186,6 +247,7 @@ fn disk_loop<const FRICTION: bool, const PARTIAL: bool>(
     rows: &mut [DiskRow],
     vel: Vels,
     backward: bool,
+    omega: Real,
 ) -> Sums {
     let mut dv2 = 0.0;
     let mut wr2 = 0.0;
@@ -203,15 +265,15 @@ fn disk_loop<const FRICTION: bool, const PARTIAL: bool>(
         let (dx, dy) = (vb.x - va.x, vb.y - va.y);
         let un = r.nx * dx + r.ny * dy + r.bias;
         let (rn0, rt0) = (r.rn, r.rt);
-        // Stick impulses from the current local velocity: x = r⁰ − U / w.
-        let xn = rn0 - un * r.inv_nn;
+        // Stick impulses from the current local velocity: x = r⁰ − ω U / w.
+        let xn = rn0 - omega * (un * r.inv_nn);
         // SAFETY: as above.
         unsafe {
             let a = &mut *vel.ptr.add(ia);
             let b = &mut *vel.ptr.add(ib);
             if FRICTION {
                 let ut = r.nx * dy - r.ny * dx + r.cb_t * vb.w - r.ca_t * va.w;
-                let xt = rt0 - ut * r.inv_tt;
+                let xt = rt0 - omega * (ut * r.inv_tt);
                 let (rn, rt) = law::decoupled_from_stick(xn, xt, r.mu);
                 let dn = rn - rn0;
                 r.rn = rn;
@@ -258,9 +320,9 @@ fn disk_loop<const FRICTION: bool, const PARTIAL: bool>(
 pub(super) fn sweep_general<const FRICTION: bool>(rows: &mut [Row], vel: Vels, pass: Pass) -> Sums {
     // One loop per kind of sweep (module docs).
     if pass.partial {
-        general_loop::<FRICTION, true>(rows, vel, pass.backward)
+        general_loop::<FRICTION, true>(rows, vel, pass.backward, pass.omega)
     } else {
-        general_loop::<FRICTION, false>(rows, vel, pass.backward)
+        general_loop::<FRICTION, false>(rows, vel, pass.backward, pass.omega)
     }
 }
 
@@ -269,6 +331,7 @@ fn general_loop<const FRICTION: bool, const PARTIAL: bool>(
     rows: &mut [Row],
     vel: Vels,
     backward: bool,
+    omega: Real,
 ) -> Sums {
     let mut dv2 = 0.0;
     let mut wr2 = 0.0;
@@ -290,8 +353,9 @@ fn general_loop<const FRICTION: bool, const PARTIAL: bool>(
         let (rn, rt);
         if FRICTION {
             let ut = r.nx * dy - r.ny * dx + r.cb_t * vb.w - r.ca_t * va.w;
-            let qn = un - (r.w_nn * rn0 + r.w_nt * rt0);
-            let qt = ut - (r.w_nt * rn0 + r.w_tt * rt0);
+            // ω U for U: the stick solution is then r⁰ − ω W⁻¹ U (module docs).
+            let qn = omega * un - (r.w_nn * rn0 + r.w_nt * rt0);
+            let qt = omega * ut - (r.w_nt * rn0 + r.w_tt * rt0);
             let lp = law::LocalProblem {
                 w_nn: r.w_nn,
                 w_nt: r.w_nt,
@@ -305,7 +369,7 @@ fn general_loop<const FRICTION: bool, const PARTIAL: bool>(
             rn = a;
             rt = b;
         } else {
-            let qn = un - r.w_nn * rn0;
+            let qn = omega * un - r.w_nn * rn0;
             rn = if qn >= 0.0 { 0.0 } else { -qn * r.inv.inv_nn };
             rt = 0.0;
         }

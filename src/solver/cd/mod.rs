@@ -22,8 +22,8 @@
 //! Parameters, with units and the reasons for their defaults, are [`CdParams`].
 //!
 //! **Determinism.** The schedule depends only on the world and the contact set, the
-//! convergence sums are combined in one fixed order, there is no relaxation (ω = 1) and
-//! no randomised order: same inputs, same build ⇒ bit-identical results, on one thread
+//! convergence sums are combined in one fixed order, the relaxation (off by default)
+//! follows only those sums, and there is no randomised order: same inputs, same build ⇒ bit-identical results, on one thread
 //! or two. Inside a step nothing returns `Result`: an unconverged solve or a
 //! non-finite value is reported in the `StepReport`.
 //!
@@ -40,6 +40,7 @@ mod update;
 
 #[doc(hidden)]
 pub use kernels::Kernel;
+pub use kernels::RELAX_AFTER;
 #[doc(hidden)]
 pub use parallel::PARALLEL_MIN_ROWS;
 pub use params::{CdParams, Invalid, MAX_ITERATIONS};
@@ -49,7 +50,7 @@ use crate::effect::{Effects, FreeMotion};
 use crate::math::{Real, Vec2, perp};
 use crate::solver::{Integrator, Knob, SolveOutcome, StepReport, UpdateOutcome};
 use crate::world::{Side, World, is_wall};
-use kernels::{Pass, Schedule, Sums, Vels, norm, run, sweep_disks, sweep_general};
+use kernels::{Pass, Relaxation, Schedule, Sums, Vels, norm, run, sweep_disks, sweep_general};
 use parallel::TwoThreads;
 use rows::{DiskRow, Row, RowData, Vel};
 
@@ -222,6 +223,7 @@ impl CdSolver {
         self.sweep_pass(Pass {
             backward,
             partial: false,
+            omega: 1.0,
         })
     }
 
@@ -291,11 +293,16 @@ impl CdSolver {
         let mut residual = Real::INFINITY;
         let cap = self.params.max_iterations.max(1);
         let before = self.sweeps;
+        let mut relax = Relaxation::new(self.params.relaxation);
         while iterations < cap {
-            let pass = Pass::of(iterations as u64 + 1, before, &self.params);
+            let pass = Pass {
+                omega: relax.omega(),
+                ..Pass::of(iterations as u64 + 1, before, &self.params)
+            };
             let norm = self.sweep_pass(pass);
             iterations += 1;
             if !pass.partial {
+                relax.after_full(iterations, norm);
                 residual = norm;
                 if residual < self.params.tolerance {
                     return SolveOutcome {

@@ -12,7 +12,7 @@
 //! or a colouring, which would change the schedule), balance the two domains beyond
 //! the median split, or sweep the interface on more than one thread.
 
-use super::kernels::{KernelFn, Pass, Sums, Vels, norm};
+use super::kernels::{KernelFn, Pass, Relaxation, Sums, Vels, norm};
 use super::params::CdParams;
 use super::rows::RowData;
 use crate::math::Real;
@@ -92,7 +92,8 @@ impl TwoThreads {
             len: d1.len(),
         };
         let vels = self.vels;
-        // `go`: (sweep number << 2) | partial << 1 | backward, published by the caller;
+        // `go`: (sweep number << 3) | relaxed << 2 | partial << 1 | backward, published
+        // by the caller (relaxed: the sweep's ω is `params.relaxation`, else 1);
         // `claimed` and `done`: the last sweep whose domain-1 part was claimed, finished.
         let (go, claimed, done) = (AtomicU64::new(0), AtomicU64::new(0), AtomicU64::new(0));
         let sums1 = [AtomicU64::new(0), AtomicU64::new(0), AtomicU64::new(0)];
@@ -124,10 +125,15 @@ impl TwoThreads {
                         break;
                     }
                     last = g;
-                    let k = g >> 2;
+                    let k = g >> 3;
                     let pass = Pass {
                         backward: g & 1 == 1,
                         partial: g & 2 == 2,
+                        omega: if g & 4 == 4 {
+                            self.params.relaxation
+                        } else {
+                            1.0
+                        },
                     };
                     if claim(k) {
                         sweep_d1(k, pass);
@@ -135,16 +141,24 @@ impl TwoThreads {
                 }
             });
             let mut k = 0u64;
+            let mut relax = Relaxation::new(self.params.relaxation);
             while out.iterations < self.params.max_iterations.max(1) {
                 k += 1;
-                let pass = Pass::of(k, self.before, &self.params);
+                let pass = Pass {
+                    omega: relax.omega(),
+                    ..Pass::of(k, self.before, &self.params)
+                };
                 let si_back = if pass.backward {
                     Some(kernel(iface, vels, pass))
                 } else {
                     None
                 };
+                let relaxed = pass.omega != 1.0;
                 go.store(
-                    (k << 2) | (pass.partial as u64) << 1 | pass.backward as u64,
+                    (k << 3)
+                        | (relaxed as u64) << 2
+                        | (pass.partial as u64) << 1
+                        | pass.backward as u64,
                     Release,
                 );
                 let s0 = kernel(d0, vels, pass);
@@ -167,6 +181,7 @@ impl TwoThreads {
                 fallbacks += s.fallbacks;
                 out.iterations += 1;
                 if !pass.partial {
+                    relax.after_full(out.iterations, norm(s));
                     out.residual = norm(s);
                     if out.residual < self.params.tolerance {
                         out.converged = true;

@@ -70,6 +70,15 @@ pub struct CdParams {
     /// untouched. Off by default, so that the fixed step of a scene that does not
     /// declare it and every recorded session stay as they were.
     pub overlap_budget: Option<Real>,
+    /// Adaptive over-relaxation of the sweeps: the largest ω (dimensionless, 1 ≤ ω < 2;
+    /// default 1, none). A solve sweeps at ω = 1 for its first
+    /// [`RELAX_AFTER`](super::kernels::RELAX_AFTER) sweeps — a packing at rest converges
+    /// within them, untouched — then at ω while the norm of the full sweeps falls, and
+    /// back at 1 for two full-sweep periods whenever it grows (see the sweep kernels,
+    /// "Relaxation"). The stopping test is unchanged, and stricter for ω > 1 (it
+    /// measures the change of a sweep). Off by default until the accuracy study has
+    /// measured it: it changes every result, so every recorded session stays as it was.
+    pub relaxation: Real,
 }
 
 impl Default for CdParams {
@@ -86,6 +95,7 @@ impl Default for CdParams {
             symmetric: false,
             partial_sweeps: true,
             overlap_budget: None,
+            relaxation: 1.0,
         }
     }
 }
@@ -115,6 +125,7 @@ impl CdParams {
         if let Some(b) = self.overlap_budget {
             l::CD_OVERLAP_BUDGET.check(b)?;
         }
+        l::CD_RELAXATION.check(self.relaxation)?;
         Ok(())
     }
 }
