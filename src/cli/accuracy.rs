@@ -97,7 +97,7 @@ fn ladder_arg(s: &str) -> Result<Ladder, String> {
     Ladder::parse(s).ok_or_else(|| {
         format!(
             "'{s}' is not a ladder: give {}",
-            ALL_LADDERS.map(|l| l.key()).join(", ")
+            accuracy::LADDERS.map(|l| l.key()).join(", ")
         )
     })
 }
@@ -139,7 +139,7 @@ fn plan(a: &AccuracyArgs) -> Result<AccuracyPlan, CliError> {
     } else {
         a.ladders.clone()
     };
-    ladders.sort_by_key(|l| ALL_LADDERS.iter().position(|m| m == l));
+    ladders.sort_by_key(|l| accuracy::LADDERS.iter().position(|m| m == l));
     ladders.dedup();
     Ok(AccuracyPlan {
         base,

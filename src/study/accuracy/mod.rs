@@ -42,6 +42,10 @@ pub enum Ladder {
     MdStiffness,
     /// MD: time step as a fraction of the contact time.
     MdTimeStep,
+    /// CD: the largest ω of the sweeps' adaptive over-relaxation (a speed knob: it
+    /// should cost no accuracy, which this ladder measures). Not in the default list,
+    /// so that a study planned before it keeps its cases; `--ladders cd-relaxation`.
+    CdRelaxation,
 }
 
 /// What `grains accuracy` takes as the default list of ladders.
@@ -49,6 +53,17 @@ pub const ALL_LADDERS: [Ladder; 5] = [
     Ladder::CdTolerance,
     Ladder::CdTimeStep,
     Ladder::CdSweepCap,
+    Ladder::MdStiffness,
+    Ladder::MdTimeStep,
+];
+
+/// Every ladder, in the order of tables and figures: the default ones, then those run
+/// only when asked for.
+pub const LADDERS: [Ladder; 6] = [
+    Ladder::CdTolerance,
+    Ladder::CdTimeStep,
+    Ladder::CdSweepCap,
+    Ladder::CdRelaxation,
     Ladder::MdStiffness,
     Ladder::MdTimeStep,
 ];
@@ -62,12 +77,13 @@ impl Ladder {
             Ladder::CdSweepCap => "cd-cap",
             Ladder::MdStiffness => "md-stiffness",
             Ladder::MdTimeStep => "md-dt",
+            Ladder::CdRelaxation => "cd-relaxation",
         }
     }
 
     /// The ladder named `s` (its key).
     pub fn parse(s: &str) -> Option<Ladder> {
-        ALL_LADDERS.into_iter().find(|l| l.key() == s.trim())
+        LADDERS.into_iter().find(|l| l.key() == s.trim())
     }
 
     /// For people: the knob and its unit.
@@ -78,13 +94,17 @@ impl Ladder {
             Ladder::CdSweepCap => "CD sweep cap",
             Ladder::MdStiffness => "MD kn/p0",
             Ladder::MdTimeStep => "MD time step (T_c)",
+            Ladder::CdRelaxation => "CD relaxation (ω)",
         }
     }
 
     /// The method whose knob this is.
     pub fn method(self) -> MethodKind {
         match self {
-            Ladder::CdTolerance | Ladder::CdTimeStep | Ladder::CdSweepCap => MethodKind::Cd,
+            Ladder::CdTolerance
+            | Ladder::CdTimeStep
+            | Ladder::CdSweepCap
+            | Ladder::CdRelaxation => MethodKind::Cd,
             Ladder::MdStiffness | Ladder::MdTimeStep => MethodKind::Md,
         }
     }
@@ -106,6 +126,8 @@ impl Ladder {
             Ladder::CdSweepCap => vec![500.0, 2000.0, 10_000.0],
             Ladder::MdStiffness => vec![1e3, 1e4, 1e5, 1e6],
             Ladder::MdTimeStep => vec![1.0 / 10.0, 1.0 / 20.0, 1.0 / 40.0, 1.0 / 80.0],
+            // Plain Gauss–Seidel (ω = 1) last: the reference, with the cap raised.
+            Ladder::CdRelaxation => vec![1.5, 1.3, 1.0],
         }
     }
 
@@ -117,6 +139,7 @@ impl Ladder {
             (Ladder::CdSweepCap, Method::Cd(p)) => Some(p.max_iterations as Real),
             (Ladder::MdStiffness, Method::Md(p)) => Some(p.stiffness_ratio),
             (Ladder::MdTimeStep, Method::Md(p)) => Some(p.time_step_fraction),
+            (Ladder::CdRelaxation, Method::Cd(p)) => Some(p.relaxation),
             _ => None,
         }
     }
@@ -138,6 +161,7 @@ impl Ladder {
                 time_step_fraction: v,
                 ..p
             }),
+            (Ladder::CdRelaxation, Method::Cd(p)) => Method::Cd(CdParams { relaxation: v, ..p }),
             (_, m) => m,
         }
     }
@@ -147,7 +171,7 @@ impl Ladder {
         match self {
             Ladder::CdSweepCap => format!("{v:.0}"),
             Ladder::MdTimeStep => format!("1/{:.0}", 1.0 / v),
-            Ladder::CdTimeStep => format!("{v}"),
+            Ladder::CdTimeStep | Ladder::CdRelaxation => format!("{v}"),
             _ => format!("{v:e}"),
         }
     }
@@ -657,6 +681,33 @@ mod tests {
         };
         assert!(steps(MethodKind::Md) > 10 * steps(MethodKind::Cd));
         assert!(steps(MethodKind::Md) > 10_000_000);
+    }
+
+    /// The relaxation ladder is asked for by name, leaves the default plan as it was,
+    /// and is measured against plain Gauss–Seidel with the cap raised.
+    #[test]
+    fn the_relaxation_ladder_is_opt_in_and_its_reference_is_plain_gauss_seidel() {
+        assert_eq!(Ladder::parse("cd-relaxation"), Some(Ladder::CdRelaxation));
+        assert!(!ALL_LADDERS.contains(&Ladder::CdRelaxation));
+        let mut p = plan();
+        let before = p.layout().unwrap().cases.len();
+        p.ladders.push(Ladder::CdRelaxation);
+        let l = p.layout().unwrap();
+        // Per shape and seed: ω = 1.5, 1.3 and the reference; ω = 1 is the default case.
+        assert_eq!(l.cases.len(), before + 3 * p.shapes.len() * p.seeds.len());
+        for e in l
+            .entries
+            .iter()
+            .filter(|e| e.ladder == Ladder::CdRelaxation)
+        {
+            let Method::Cd(c) = l.cases[e.case.unwrap()].scene.method else {
+                panic!("a CD ladder")
+            };
+            assert_eq!(c.relaxation, e.value);
+            if e.reference {
+                assert_eq!((c.relaxation, c.max_iterations), (1.0, 20_000));
+            }
+        }
     }
 
     #[test]

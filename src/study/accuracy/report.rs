@@ -2,7 +2,7 @@
 //! as text, the recommendation it supports and the Pareto figure. Writes no file
 //! itself.
 
-use super::{ALL_LADDERS, AccuracyRow, Bias, COMPARED, Ladder, ShapeSpec, shape_name};
+use super::{AccuracyRow, Bias, COMPARED, Ladder, ShapeSpec, shape_name};
 use crate::math::Real;
 use crate::render::plot::{Curve, Figure, Marker, Panel};
 
@@ -382,7 +382,7 @@ pub fn pareto_figure(rows: &[AccuracyRow], head: &str) -> Figure {
     ];
     let panel = |shape: ShapeSpec, k: usize, y_label: String, goal: Option<Real>| {
         let mut curves = Vec::new();
-        for (i, ladder) in ALL_LADDERS.iter().enumerate() {
+        for (i, ladder) in super::LADDERS.iter().enumerate() {
             let of: Vec<&AccuracyRow> = rows
                 .iter()
                 .filter(|r| r.shape == shape && r.ladder == *ladder && r.refused.is_none())
