@@ -123,7 +123,7 @@ struct Encoder {
 }
 
 impl Encoder {
-    fn start(picker: Picker) -> Option<Encoder> {
+    fn start(picker: Picker, bare: bool) -> Option<Encoder> {
         let (jobs, rx) = channel::<Job>();
         let (tx, done) = channel();
         std::thread::Builder::new()
@@ -131,7 +131,7 @@ impl Encoder {
             .spawn(move || {
                 while let Ok(job) = rx.recv() {
                     let t = std::time::Instant::now();
-                    let p = encode(&picker, &job.widget.widget(), job.area);
+                    let p = encode(&picker, bare, &job.widget.widget(), job.area);
                     let ms = 1e3 * t.elapsed().as_secs_f64();
                     if tx.send((job.key, p, ms)).is_err() {
                         return;
@@ -147,10 +147,11 @@ impl Encoder {
     }
 }
 
-/// The widget's picture for `area`, painted and encoded for the picker's protocol.
-fn encode(picker: &Picker, widget: &PackingWidget, area: Rect) -> Option<Protocol> {
+/// The widget's picture for `area`, painted and encoded for the picker's protocol
+/// (`bare`: [`bare_sixel`] of the picker, asked once).
+fn encode(picker: &Picker, bare: bool, widget: &PackingWidget, area: Rect) -> Option<Protocol> {
     let img = panel_picture(widget, area, picker.font_size())?;
-    if bare_sixel(picker) {
+    if bare {
         return sixel(&img, picker.font_size(), area);
     }
     let buffer = image::RgbaImage::from_raw(img.width, img.height, img.data)?;
@@ -205,6 +206,8 @@ pub fn sixel(img: &RgbaImage, font: FontSize, area: Rect) -> Option<Protocol> {
 /// The graphics protocol and the last picture encoded for it.
 pub struct Graphics {
     picker: Picker,
+    /// The picker speaks sixel straight to the terminal ([`bare_sixel`]).
+    bare_sixel: bool,
     last: Option<(DrawKey, Protocol)>,
     /// Pictures encoded so far (each change of state, colours or size).
     pub encoded: u64,
@@ -239,6 +242,7 @@ impl Graphics {
     /// one for a protocol).
     pub fn with(picker: Picker) -> Graphics {
         Graphics {
+            bare_sixel: bare_sixel(&picker),
             picker,
             last: None,
             encoded: 0,
@@ -250,10 +254,10 @@ impl Graphics {
     /// The graphics of a given picker, encoding on a thread of their own (the
     /// explorer's; in the frame if the thread cannot start).
     pub fn encoding_aside(picker: Picker) -> Graphics {
-        let encoder = Encoder::start(picker.clone());
+        let g = Graphics::with(picker);
         Graphics {
-            encoder,
-            ..Graphics::with(picker)
+            encoder: Encoder::start(g.picker.clone(), g.bare_sixel),
+            ..g
         }
     }
 
@@ -318,7 +322,7 @@ impl Graphics {
             // for this one.
             Some(_) => {}
             None => {
-                if let Some(p) = encode(&self.picker, widget, area) {
+                if let Some(p) = encode(&self.picker, self.bare_sixel, widget, area) {
                     self.last = Some((key, p));
                     self.encoded += 1;
                 }

@@ -133,16 +133,12 @@ fn a_packing_file_is_exported_as_it_is_rescaled_to_unit_mean_diameter() {
     let phi = 5.0 * std::f64::consts::PI / 24.0;
     std::fs::write(&file, format!("2 6 {phi} 4\n1 2 1\n4 2 2\n")).unwrap();
     let out_dir = dir.join("out");
-    let o = grains(&[
-        "export",
-        "lammps",
-        "--packing",
-        file.to_str().unwrap(),
-        "--method",
-        "md",
-        "--out",
-        out_dir.to_str().unwrap(),
-    ]);
+    let export = |more: &[&str]| {
+        let mut args = vec!["export", "lammps", "--packing", file.to_str().unwrap()];
+        args.extend_from_slice(more);
+        grains(&args)
+    };
+    let o = export(&["--method", "md", "--out", out_dir.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
     let data = std::fs::read_to_string(out_dir.join("data.grains")).unwrap();
     assert!(data.contains("2 atoms"), "{data}");
@@ -173,11 +169,7 @@ fn a_packing_file_is_exported_as_it_is_rescaled_to_unit_mean_diameter() {
         );
     }
     // Friction between grains from --friction, in its range.
-    let o = grains(&[
-        "export",
-        "lammps",
-        "--packing",
-        file.to_str().unwrap(),
+    let o = export(&[
         "--method",
         "md",
         "--friction",
@@ -192,16 +184,7 @@ fn a_packing_file_is_exported_as_it_is_rescaled_to_unit_mean_diameter() {
         "{}",
         text(&o.stdout)
     );
-    let o = grains(&[
-        "export",
-        "lammps",
-        "--packing",
-        file.to_str().unwrap(),
-        "--friction",
-        "3",
-        "--out",
-        dir.join("mu").to_str().unwrap(),
-    ]);
+    let o = export(&["--friction", "3", "--out", dir.join("mu").to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
     assert!(
         text(&o.stderr).contains("--friction 3 is not allowed"),
@@ -211,14 +194,7 @@ fn a_packing_file_is_exported_as_it_is_rescaled_to_unit_mean_diameter() {
     // A bad file: one line, exit 2, nothing written.
     std::fs::write(&file, "3 6 0.6 4\n1 2 1\n").unwrap();
     let bad_dir = dir.join("bad");
-    let o = grains(&[
-        "export",
-        "lammps",
-        "--packing",
-        file.to_str().unwrap(),
-        "--out",
-        bad_dir.to_str().unwrap(),
-    ]);
+    let o = export(&["--out", bad_dir.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
     assert!(
         text(&o.stderr).contains("N = 3 but the file holds 1"),

@@ -23,9 +23,10 @@
 //!
 //! **Determinism.** The schedule depends only on the world and the contact set, the
 //! convergence sums are combined in one fixed order, the relaxation (off by default)
-//! follows only those sums, and there is no randomised order: same inputs, same build ⇒ bit-identical results, on one thread
-//! or two. Inside a step nothing returns `Result`: an unconverged solve or a
-//! non-finite value is reported in the `StepReport`.
+//! follows only those sums, and there is no randomised order: same inputs, same build
+//! ⇒ bit-identical results, on one thread or two. Inside a step nothing returns
+//! `Result`: an unconverged solve or a non-finite value is reported in the
+//! `StepReport`.
 //!
 //! This module does not detect contacts itself (`contact`), compute external forces
 //! (`effect`), measure stresses or coordination (`measure`), or decide when a phase

@@ -92,19 +92,30 @@ impl MdSolver {
         let n = b.len();
         if !ws.all_disks {
             ws.circles.resize(n, Circles::NONE);
-            ws.placed.resize(n, Prim::Circles(Circles::NONE));
             ws.circles
                 .par_chunks_mut(INTEGRATION_CHUNK)
-                .zip(ws.placed.par_chunks_mut(INTEGRATION_CHUNK))
                 .enumerate()
-                .for_each(|(c, (out, placed))| {
+                .for_each(|(c, out)| {
                     let base = c * INTEGRATION_CHUNK;
-                    for (k, (o, q)) in out.iter_mut().zip(placed.iter_mut()).enumerate() {
+                    for (k, o) in out.iter_mut().enumerate() {
                         let i = base + k;
                         *o = Circles::of(&b.shape[i], b.position[i], b.angle[i]);
+                    }
+                });
+        }
+        if !ws.all_circles {
+            let circles = &ws.circles;
+            ws.placed.resize(n, Prim::Circles(Circles::NONE));
+            ws.placed
+                .par_chunks_mut(INTEGRATION_CHUNK)
+                .enumerate()
+                .for_each(|(c, out)| {
+                    let base = c * INTEGRATION_CHUNK;
+                    for (k, q) in out.iter_mut().enumerate() {
+                        let i = base + k;
                         // The same primitive `narrow::collide` places for each pair.
-                        *q = if o.count > 0 {
-                            Prim::Circles(*o)
+                        *q = if circles[i].count > 0 {
+                            Prim::Circles(circles[i])
                         } else {
                             let (sn, cs) = b.angle[i].sin_cos();
                             narrow::prim_of(&b.shape[i], b.position[i], cs, sn)
@@ -302,8 +313,8 @@ struct Pass<'a> {
     walls: &'a [Wall; 4],
     disk_radius: &'a [Real],
     circles: &'a [Circles],
-    /// Unless all are disks: each body placed in the world this step, once for all
-    /// its pairs (the shapes other than circles go through the narrow phase).
+    /// Unless all are made of circles: each body placed in the world this step, once
+    /// for all its pairs (the shapes other than circles go through the narrow phase).
     placed: &'a [Prim],
     /// The previous step's contact set (sorted by key): the springs to carry over.
     old_points: &'a [ContactPoint],

@@ -117,10 +117,14 @@ struct Workspace {
     disk_radius: Vec<Real>,
     /// True if every particle is a disk (cached with `disk_radius`).
     all_disks: bool,
+    /// True if every particle is made of circles, disks or trimers (cached with
+    /// `disk_radius`): then no pair goes through the narrow phase and `placed` is unused.
+    all_circles: bool,
     /// Each body's circles this step (disks and trimer lobes), unless all are disks.
     circles: Vec<Circles>,
-    /// Each body placed in the world this step (`narrow::prim_of`), unless all are
-    /// disks: polygons, capsules and hulls are placed once per step, not once per pair.
+    /// Each body placed in the world this step (`narrow::prim_of`), unless all are made
+    /// of circles: polygons, capsules and hulls are placed once per step, not once per
+    /// pair.
     placed: Vec<Prim>,
     /// Unless all are disks: for each listed pair of circle-based bodies, bit `3k + l`
     /// (particle pair) or `k` (wall) says circle `k` of `a` and circle `l` of `b` were

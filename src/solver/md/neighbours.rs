@@ -62,6 +62,12 @@ impl MdSolver {
                     _ => -1.0,
                 }));
             ws.all_disks = ws.disk_radius.iter().all(|&r| r > 0.0);
+            ws.all_circles = b.shape.iter().all(|s| {
+                matches!(
+                    s.geometry(),
+                    Geometry::Disk { .. } | Geometry::Trimer { .. }
+                )
+            });
         }
         if ws.valid {
             let moved = if ws.all_disks {
