@@ -92,7 +92,8 @@ impl History {
 /// Drawing times, measured by the event loop and shown by `t`.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct FrameTimes {
-    /// The last frame's drawing time (ms): the view and the terminal's writes.
+    /// The last frame's drawing time (ms): the view and the backend's diff, and the
+    /// terminal's writes where they are not handed to a writer thread.
     pub last_ms: f64,
     /// The longest of the frames since `t` was pressed (ms).
     pub max_ms: f64,
@@ -106,6 +107,9 @@ pub struct FrameTimes {
     /// The graphics view: the last picture's painting and encoding time (ms), spent
     /// off the frame, on the encoder's thread; `None` in the half-block view.
     pub picture_ms: Option<f64>,
+    /// Where a writer thread writes the frames (`ui::output`): the time the terminal
+    /// took to accept the last frame and the longest since `t` was pressed (ms).
+    pub write_ms: Option<(f64, f64)>,
 }
 
 impl FrameTimes {
@@ -114,5 +118,11 @@ impl FrameTimes {
         self.last_ms = ms;
         self.max_ms = self.max_ms.max(ms);
         self.frames += 1;
+    }
+
+    /// Adds the time the terminal took to accept a frame.
+    pub fn record_write(&mut self, ms: f64) {
+        let max = self.write_ms.map_or(ms, |(_, m)| m.max(ms));
+        self.write_ms = Some((ms, max));
     }
 }

@@ -136,6 +136,9 @@ pub struct Model {
     pub graphics: bool,
     /// True when the terminal has a graphics protocol to switch to.
     pub graphics_available: bool,
+    /// Why the terminal's graphics protocol cannot be used although it has one (`V`
+    /// says it).
+    pub graphics_unusable: Option<String>,
     /// True when the scene defines a polygon, which the family keys then reach.
     pub with_polygon: bool,
     /// The message under the status line.
@@ -199,6 +202,7 @@ impl Model {
             star_window: None,
             graphics: false,
             graphics_available: false,
+            graphics_unusable: None,
             with_polygon: scene.config.polygon.is_some(),
             shear_strain: scene
                 .config
@@ -318,7 +322,8 @@ impl Model {
         self.outbox.push(Effect::Send(c));
     }
 
-    pub(super) fn say(&mut self, level: Level, text: impl Into<String>) {
+    /// Shows a message on the message line.
+    pub fn say(&mut self, level: Level, text: impl Into<String>) {
         self.status = Some(Status {
             text: text.into(),
             level,

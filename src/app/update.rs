@@ -482,6 +482,9 @@ fn handle(m: &mut Model, msg: Message) {
                         "packing drawn in half blocks"
                     },
                 );
+            } else if let Some(why) = &m.graphics_unusable {
+                let text = format!("{why}: half blocks only");
+                m.say(Level::Warning, text);
             } else {
                 m.say(
                     Level::Warning,

@@ -140,21 +140,39 @@ pub fn run_in_terminal(
     // The terminal is asked for its graphics before anything reads its input (the
     // answer comes there), and before it is taken over, so that a refused
     // `--view graphics` leaves it as it was.
-    let graphics = match view {
-        ViewChoice::Halfblocks => None,
+    let (graphics, why_not) = match view {
+        ViewChoice::Halfblocks => (None, None),
         _ => Graphics::detect(),
     };
-    model.graphics = ui::graphics::choose(view, graphics.as_ref().map(|g| g.protocol()))
-        .map_err(CliError::Usage)?;
+    model.graphics =
+        ui::graphics::choose(view, graphics.as_ref().map(|g| g.protocol())).map_err(|e| {
+            CliError::Usage(why_not.as_ref().map_or(e, |w| {
+                format!("--view graphics: {w}. Use --view halfblocks or auto")
+            }))
+        })?;
     model.graphics_available = graphics.is_some();
+    if let Some(w) = why_not {
+        model.say(app::Level::Warning, format!("{w}: half blocks only"));
+        model.graphics_unusable = Some(w);
+    }
     ui::signals::catch_quit_signals();
-    let mut terminal = ratatui::try_init().map_err(CliError::Terminal)?;
+    // ratatui sets the terminal's modes and its panic hook; the frames then go through
+    // a writer thread (`ui::output`), so that a terminal slow to read a picture does
+    // not hold up the loop.
+    drop(ratatui::try_init().map_err(CliError::Terminal)?);
     // Clicks select grains (the inspector). Most terminals still select text with
     // Shift held.
     let _ = ratatui::crossterm::execute!(
         std::io::stdout(),
         ratatui::crossterm::event::EnableMouseCapture
     );
+    let output = ui::output::Output::spawn(std::io::stdout());
+    let run_options = RunOptions {
+        output: Some(output.status()),
+        ..RunOptions::default()
+    };
+    let mut terminal = ratatui::Terminal::new(ratatui::backend::CrosstermBackend::new(output))
+        .map_err(CliError::Terminal)?;
     // After ratatui's hook: a panic in the simulation is reported by the UI, which
     // then restores the terminal itself.
     app::worker::quiet_worker_panics();
@@ -168,7 +186,7 @@ pub fn run_in_terminal(
             model,
             &worker,
             &mut TerminalEvents::start(),
-            &RunOptions::default(),
+            &run_options,
             graphics,
         )
         // The worker is dropped (stopped and joined) here, before the terminal is
@@ -179,6 +197,7 @@ pub fn run_in_terminal(
         // same dead terminal (a failed write to stderr panics, in a drop: an abort).
         std::mem::forget(terminal);
     } else {
+        // Its last frames written, and the writer thread ended.
         drop(terminal);
         let _ = ratatui::crossterm::execute!(
             std::io::stdout(),

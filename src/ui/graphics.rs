@@ -60,6 +60,77 @@ pub fn choose(choice: ViewChoice, detected: Option<ProtocolType>) -> Result<bool
     }
 }
 
+/// Why a terminal that answered with `protocol` cannot show the pictures, given its
+/// answer to XTVERSION (`name(version)`, e.g. `kitty(0.26.5)`), or `None` if it can.
+/// ratatui-image places kitty pictures with Unicode placeholders, which kitty draws
+/// from version 0.28 on; an older kitty shows the placeholders' glyphs instead.
+pub fn unusable(protocol: ProtocolType, version: Option<&str>) -> Option<String> {
+    if protocol != ProtocolType::Kitty {
+        return None;
+    }
+    let v = version?.strip_prefix("kitty(")?.strip_suffix(')')?;
+    let mut parts = v.split('.').map(|p| p.parse::<u32>().ok());
+    let (major, minor) = (parts.next()??, parts.next()??);
+    ((major, minor) < (0, 28)).then(|| {
+        format!(
+            "kitty {v} cannot show the packing's picture: its graphics need the Unicode placeholders of kitty 0.28 or later"
+        )
+    })
+}
+
+/// The terminal's answer to XTVERSION (`CSI > q`), e.g. `kitty(0.26.5)` or
+/// `XTerm(379)`; `None` if it gives none within a second. A primary device-attributes
+/// query follows it, which every terminal answers, so that one that ignores
+/// XTVERSION is not waited for. Asked in raw mode, before the event reader starts.
+fn terminal_version() -> Option<String> {
+    use std::io::Write;
+    ratatui::crossterm::terminal::enable_raw_mode().ok()?;
+    let answer = (|| {
+        let mut out = std::io::stdout();
+        out.write_all(b"\x1b[>q\x1b[c").ok()?;
+        out.flush().ok()?;
+        let deadline = std::time::Instant::now() + std::time::Duration::from_secs(1);
+        let mut buf = Vec::new();
+        while !device_attributes_end(&buf) {
+            let left = deadline.saturating_duration_since(std::time::Instant::now());
+            let mut fd = libc::pollfd {
+                fd: libc::STDIN_FILENO,
+                events: libc::POLLIN,
+                revents: 0,
+            };
+            // SAFETY: one valid pollfd, and a buffer of the length given to read.
+            let ready = unsafe { libc::poll(&mut fd, 1, left.as_millis() as libc::c_int) };
+            if ready <= 0 {
+                break;
+            }
+            let mut chunk = [0u8; 256];
+            let n =
+                unsafe { libc::read(libc::STDIN_FILENO, chunk.as_mut_ptr().cast(), chunk.len()) };
+            if n <= 0 {
+                break;
+            }
+            buf.extend_from_slice(&chunk[..n as usize]);
+        }
+        xtversion(&buf)
+    })();
+    let _ = ratatui::crossterm::terminal::disable_raw_mode();
+    answer
+}
+
+/// True once `buf` holds the end of a device-attributes answer (`CSI ? … c`).
+fn device_attributes_end(buf: &[u8]) -> bool {
+    buf.windows(3)
+        .rposition(|w| w == b"\x1b[?")
+        .is_some_and(|i| buf[i..].contains(&b'c'))
+}
+
+/// The text of an XTVERSION answer (`DCS > | text ST`) in `buf`.
+pub fn xtversion(buf: &[u8]) -> Option<String> {
+    let start = buf.windows(4).position(|w| w == b"\x1bP>|")? + 4;
+    let len = buf[start..].windows(2).position(|w| w == b"\x1b\\")?;
+    String::from_utf8(buf[start..start + len].to_vec()).ok()
+}
+
 /// The picture the graphics view hands to the terminal for a panel of `area` cells
 /// with cells of `font` pixels: the PNG painter's picture at exactly that size.
 pub fn panel_picture(widget: &PackingWidget, area: Rect, font: FontSize) -> Option<RgbaImage> {
@@ -230,12 +301,23 @@ impl std::fmt::Debug for Graphics {
 impl Graphics {
     /// Asks the terminal (once; before any event is read) and returns its graphics,
     /// or `None` where it has none to offer.
-    pub fn detect() -> Option<Graphics> {
-        let picker = Picker::from_query_stdio().ok()?;
-        choose(ViewChoice::Auto, Some(picker.protocol_type()))
+    /// With `None`, the reason when the terminal offers a protocol that cannot show
+    /// the pictures ([`unusable`]).
+    pub fn detect() -> (Option<Graphics>, Option<String>) {
+        let Ok(picker) = Picker::from_query_stdio() else {
+            return (None, None);
+        };
+        let protocol = picker.protocol_type();
+        if protocol == ProtocolType::Kitty
+            && let Some(why) = unusable(protocol, terminal_version().as_deref())
+        {
+            return (None, Some(why));
+        }
+        let g = choose(ViewChoice::Auto, Some(protocol))
             .ok()
             .filter(|&g| g)
-            .map(|_| Graphics::encoding_aside(picker))
+            .map(|_| Graphics::encoding_aside(picker));
+        (g, None)
     }
 
     /// The graphics of a given picker, encoding in the frame that asks (tests build

@@ -12,6 +12,7 @@
 
 pub mod graphics;
 pub mod keys;
+pub mod output;
 pub mod packing;
 pub mod panels;
 pub mod signals;
@@ -111,6 +112,9 @@ pub struct RunOptions {
     pub tick: Duration,
     /// Where PNG snapshots are written.
     pub dir: PathBuf,
+    /// The writer thread of the terminal's output, if frames are written on one
+    /// ([`output`]): a frame is drawn only once the last has been written.
+    pub output: Option<output::OutputStatus>,
 }
 
 impl Default for RunOptions {
@@ -118,6 +122,7 @@ impl Default for RunOptions {
         RunOptions {
             tick: Duration::from_millis(33),
             dir: PathBuf::from("."),
+            output: None,
         }
     }
 }
@@ -201,6 +206,8 @@ pub fn run_with<B: Backend>(
     let mut pending_key: Option<Instant> = None;
     // Frames drawn since `window` began, for the frame rate `t` shows.
     let mut window = (Instant::now(), 0u32);
+    // Frames the writer thread had written when last looked at.
+    let mut writes_seen = 0;
     loop {
         // A SIGTERM or SIGHUP quits as `q` does (see `signals`).
         if signals::take_quit_signal().is_some() {
@@ -217,7 +224,17 @@ pub fn run_with<B: Backend>(
                 t.picture_ms = g.picture_ms.filter(|_| model.graphics);
             }
         }
-        if dirty {
+        // The terminal is still reading the last frame: the next waits for it (and
+        // shows the newest state then), so that no queue of old frames builds up.
+        let writing = opts.output.as_ref().is_some_and(output::OutputStatus::busy);
+        if let (Some(o), Some(times)) = (&opts.output, &mut model.frame_times)
+            && let Some((n, ms)) = o.last_write()
+            && n != writes_seen
+        {
+            writes_seen = n;
+            times.record_write(ms);
+        }
+        if dirty && !writing {
             let t = Instant::now();
             terminal
                 .draw(|f| view_with(model, f, graphics.as_mut()))
@@ -253,10 +270,12 @@ pub fn run_with<B: Backend>(
         if next_tick <= now {
             next_tick = now + opts.tick;
         }
-        if let Some(ev) = events
-            .next(next_tick.saturating_duration_since(now))
-            .map_err(|e| term(&e))?
-        {
+        let mut wait = next_tick.saturating_duration_since(now);
+        if dirty && writing {
+            // A frame waits for the writer: look again soon.
+            wait = wait.min(Duration::from_millis(2));
+        }
+        if let Some(ev) = events.next(wait).map_err(|e| term(&e))? {
             if let Event::Resize(..) = ev {
                 terminal.autoresize().map_err(|e| term(&e))?;
                 dirty = true;

@@ -521,9 +521,10 @@ fn status_line(m: &Model, f: &mut Frame, area: Rect) {
             if let Some(t) = m.frame_times {
                 second.push(Span::styled(
                     format!(
-                        "draw {:.1} ms, max {:.1}, key {:.0} ms, {:.0} fps{}",
+                        "draw {:.1} ms, max {:.1}{}, key {:.0} ms, {:.0} fps{}",
                         t.last_ms,
                         t.max_ms,
+                        write_text(&t),
                         t.key_ms,
                         t.fps,
                         picture_text(&t)
@@ -649,9 +650,10 @@ fn replay_status_line(m: &Model, r: &Replay, f: &mut Frame, area: Rect) {
     if let Some(t) = m.frame_times {
         second.push(Span::styled(
             format!(
-                "draw {:.1} ms, max {:.1}{}",
+                "draw {:.1} ms, max {:.1}{}{}",
                 t.last_ms,
                 t.max_ms,
+                write_text(&t),
                 picture_text(&t)
             ),
             Style::new().fg(ACCENT),
@@ -661,6 +663,14 @@ fn replay_status_line(m: &Model, r: &Replay, f: &mut Frame, area: Rect) {
         Layout::vertical([Constraint::Length(1), Constraint::Length(1)]).areas(area);
     f.render_widget(Paragraph::new(fit_items(first, top.width)), top);
     f.render_widget(Paragraph::new(fit_items(second, bottom.width)), bottom);
+}
+
+/// The terminal's time to accept the frames handed to the writer thread:
+/// ", terminal 61 ms, max 70".
+fn write_text(t: &crate::app::history::FrameTimes) -> String {
+    t.write_ms.map_or(String::new(), |(last, max)| {
+        format!(", terminal {last:.0} ms, max {max:.0}")
+    })
 }
 
 /// The graphics picture's time, painted and encoded off the frame: ", picture 250 ms".

@@ -453,6 +453,31 @@ fn the_graphics_view_hands_the_terminal_the_painter_s_picture_at_the_panel_s_pix
     }
 }
 
+/// A kitty older than 0.28 answers the kitty graphics query but draws ratatui-image's
+/// Unicode placeholders as glyphs: it is told apart by its XTVERSION answer.
+#[test]
+fn a_kitty_without_unicode_placeholders_is_not_given_pictures() {
+    use grains::ui::graphics::{unusable, xtversion};
+    use ratatui_image::picker::ProtocolType;
+    // The answers of kitty 0.26.5 and xterm 379, then a device-attributes answer.
+    let kitty = xtversion(b"\x1bP>|kitty(0.26.5)\x1b\\\x1b[?62;c");
+    assert_eq!(kitty.as_deref(), Some("kitty(0.26.5)"));
+    assert_eq!(
+        xtversion(b"\x1bP>|XTerm(379)\x1b\\\x1b[?63;1c").as_deref(),
+        Some("XTerm(379)")
+    );
+    assert_eq!(xtversion(b"\x1b[?62;c"), None, "no XTVERSION answer");
+    let why = unusable(ProtocolType::Kitty, kitty.as_deref()).expect("too old");
+    assert!(why.contains("0.26.5") && why.contains("0.28"), "{why}");
+    for ok in ["kitty(0.28.0)", "kitty(0.35.2)", "kitty(1.0)"] {
+        assert_eq!(unusable(ProtocolType::Kitty, Some(ok)), None, "{ok}");
+    }
+    // No answer, or another terminal speaking kitty's protocol: trusted.
+    assert_eq!(unusable(ProtocolType::Kitty, None), None);
+    assert_eq!(unusable(ProtocolType::Kitty, Some("ghostty 1.1")), None);
+    assert_eq!(unusable(ProtocolType::Sixel, Some("kitty(0.26.5)")), None);
+}
+
 #[test]
 fn the_graphics_view_encodes_again_only_when_the_picture_changed() {
     use grains::ui::graphics::Graphics;
