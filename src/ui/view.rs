@@ -26,6 +26,9 @@ use ratatui::widgets::{Axis, Block, Chart, Clear, Dataset, GraphType, Paragraph,
 pub const MIN_SIZE: (u16, u16) = (60, 20);
 
 const ACCENT: Color = Color::Rgb(230, 159, 0);
+/// The walls' sin φ in the chart (Okabe–Ito sky blue): beside the accent, and legible on
+/// dark and on light backgrounds alike (a light grey vanishes on xterm's white).
+pub const WALLS: Color = Color::Rgb(86, 180, 233);
 // Dimmed rather than grey, so that it reads on light and dark terminals alike.
 const DIM: Style = Style::new().add_modifier(Modifier::DIM);
 
@@ -220,7 +223,7 @@ fn chart_panel(m: &Model, f: &mut Frame, area: Rect) {
         Span::raw(" sin φ against εq: "),
         Span::styled("contacts", Style::new().fg(ACCENT)),
         Span::raw(", "),
-        Span::styled("walls", Style::new().fg(Color::Gray)),
+        Span::styled("walls", Style::new().fg(WALLS)),
         Span::raw(" "),
     ]));
     if m.chart.is_empty() {
@@ -277,7 +280,7 @@ fn chart_panel(m: &Model, f: &mut Frame, area: Rect) {
             .name("walls")
             .marker(Marker::Braille)
             .graph_type(GraphType::Line)
-            .style(Style::new().fg(Color::Gray))
+            .style(Style::new().fg(WALLS))
             .data(&walls),
     );
     sets.push(

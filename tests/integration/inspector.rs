@@ -627,7 +627,7 @@ fn the_chart_draws_the_walls_curve_beside_the_contacts_and_shades_the_star_windo
     assert!(screen.contains("contacts, walls"), "{screen}");
     let has = |set: &std::collections::HashSet<String>, c: Color| set.contains(&format!("{c:?}"));
     assert!(has(&before, Color::Rgb(230, 159, 0)), "the contacts' curve");
-    assert!(has(&before, Color::Gray), "the walls' curve");
+    assert!(has(&before, grains::ui::view::WALLS), "the walls' curve");
     let shade = Color::Rgb(60, 60, 70);
     assert!(
         !has(&before, shade),
