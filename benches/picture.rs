@@ -3,7 +3,8 @@
 //! does (`ui::graphics::sixel`: no dithering, no erase before it) and the way
 //! ratatui-image does by default (error diffusion, an erase before it), and the size of
 //! each sequence — the bytes the terminal must read and parse before the frame that
-//! carries a new picture is done.
+//! carries a new picture is done; and the half-block view's picture of the same panel
+//! (two pixels per cell) and its cells.
 //!
 //! `cargo bench --bench picture [-- N]` (default N = 5 000; the deposited packing of
 //! the biaxial scene, not compacted: painting and encoding depend on the grains drawn,
@@ -94,6 +95,20 @@ fn main() {
                 .ok(),
         );
     });
+    // The half-block view of the same panel: a picture of 98 × 90 pixels, two per cell.
+    let half = median_ms(|| {
+        std::hint::black_box(widget.picture(u32::from(area.width), 2 * u32::from(area.height)));
+    });
+    let cells = median_ms(|| {
+        let mut buf = ratatui::buffer::Buffer::empty(area);
+        ratatui::widgets::Widget::render(widget, area, &mut buf);
+        std::hint::black_box(buf);
+    });
+    println!(
+        "half blocks: picture {} × {} px {half:8.1} ms, into the cells {cells:8.1} ms",
+        area.width,
+        2 * area.height
+    );
     println!(
         "picture of {n} disks, {} × {} px ({} × {} cells of {} × {} px)",
         img.width, img.height, area.width, area.height, font.width, font.height

@@ -151,6 +151,8 @@ pub fn run_in_terminal(
             }))
         })?;
     model.graphics_available = graphics.is_some();
+    // Without graphics, the half-block pictures are still painted off the frame.
+    let graphics = graphics.or_else(|| Some(Graphics::half_blocks_aside()));
     if let Some(w) = why_not {
         model.say(app::Level::Warning, format!("{w}: half blocks only"));
         model.graphics_unusable = Some(w);

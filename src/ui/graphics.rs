@@ -10,14 +10,17 @@
 //! longer than a frame, so in the explorer both run on a thread of their own: a frame
 //! shows the last picture encoded (the half-block view until the first one, and after
 //! the panel changed size) and asks for the new one, and the event loop redraws when it
-//! arrives; keys are answered meanwhile. [`Graphics::with`] encodes in the frame
-//! instead, which tests use.
+//! arrives; keys are answered meanwhile. The half-block view's small picture (two
+//! pixels per cell) is painted on the same thread ([`Graphics::draw_half_blocks`];
+//! [`Graphics::half_blocks_aside`] where the terminal has no graphics), since even it
+//! costs a few microseconds a grain. [`Graphics::with`] encodes in the frame instead,
+//! which tests use.
 //!
 //! The terminal is asked what it supports once, before the event reader starts (its
 //! answer comes on standard input). This module holds the protocol's state for the
 //! event loop; the model only says which view is wanted.
 
-use super::packing::PackingWidget;
+use super::packing::{PackingWidget, half_blocks};
 use crate::draw::{ColourMode, ForceSegment};
 use crate::render::RgbaImage;
 use crate::render::overlay::StateOverlay;
@@ -177,18 +180,34 @@ impl OwnedWidget {
     }
 }
 
+/// Which picture a job asks for.
+#[derive(Clone, Copy, Debug)]
+enum Kind {
+    /// At the panel's pixel size, encoded for the picker's protocol.
+    Protocol,
+    /// At two pixels per cell, for the half-block view.
+    HalfBlocks,
+}
+
 /// A picture to paint and encode, for a panel.
 struct Job {
     key: DrawKey,
+    kind: Kind,
     widget: OwnedWidget,
     area: Rect,
 }
 
-/// The encoder's thread: jobs in, encoded pictures out (`None` if the panel was too
-/// small to paint or the protocol refused the picture).
+/// A job's picture (`None` if the panel was too small to paint or the protocol
+/// refused the picture).
+enum Painted {
+    Protocol(Option<Protocol>),
+    HalfBlocks(Option<RgbaImage>),
+}
+
+/// The encoder's thread: jobs in, pictures out.
 struct Encoder {
     jobs: Sender<Job>,
-    done: Receiver<(DrawKey, Option<Protocol>, f64)>,
+    done: Receiver<(DrawKey, Painted, f64)>,
     /// The picture being encoded.
     in_flight: Option<DrawKey>,
 }
@@ -202,7 +221,13 @@ impl Encoder {
             .spawn(move || {
                 while let Ok(job) = rx.recv() {
                     let t = std::time::Instant::now();
-                    let p = encode(&picker, bare, &job.widget.widget(), job.area);
+                    let w = job.widget.widget();
+                    let p = match job.kind {
+                        Kind::Protocol => Painted::Protocol(encode(&picker, bare, &w, job.area)),
+                        Kind::HalfBlocks => Painted::HalfBlocks(
+                            w.picture(u32::from(job.area.width), 2 * u32::from(job.area.height)),
+                        ),
+                    };
                     let ms = 1e3 * t.elapsed().as_secs_f64();
                     if tx.send((job.key, p, ms)).is_err() {
                         return;
@@ -280,6 +305,8 @@ pub struct Graphics {
     /// The picker speaks sixel straight to the terminal ([`bare_sixel`]).
     bare_sixel: bool,
     last: Option<(DrawKey, Protocol)>,
+    /// The last half-block picture (two pixels per cell) painted off the frame.
+    last_half: Option<(DrawKey, RgbaImage)>,
     /// Pictures encoded so far (each change of state, colours or size).
     pub encoded: u64,
     /// The thread that encodes, if pictures are encoded off the frame.
@@ -327,10 +354,17 @@ impl Graphics {
             bare_sixel: bare_sixel(&picker),
             picker,
             last: None,
+            last_half: None,
             encoded: 0,
             encoder: None,
             picture_ms: None,
         }
+    }
+
+    /// No graphics protocol, only the half-block pictures painted on a thread of
+    /// their own (the explorer's in a terminal without graphics).
+    pub fn half_blocks_aside() -> Graphics {
+        Graphics::encoding_aside(Picker::halfblocks())
     }
 
     /// The graphics of a given picker, encoding on a thread of their own (the
@@ -355,11 +389,13 @@ impl Graphics {
                 Ok((key, p, ms)) => {
                     enc.in_flight = None;
                     self.picture_ms = Some(ms);
-                    if let Some(p) = p {
-                        self.last = Some((key, p));
-                        self.encoded += 1;
-                        fresh = true;
+                    match p {
+                        Painted::Protocol(Some(p)) => self.last = Some((key, p)),
+                        Painted::HalfBlocks(Some(img)) => self.last_half = Some((key, img)),
+                        Painted::Protocol(None) | Painted::HalfBlocks(None) => continue,
                     }
+                    self.encoded += 1;
+                    fresh = true;
                 }
                 Err(TryRecvError::Empty) => break,
                 Err(TryRecvError::Disconnected) => {
@@ -388,31 +424,60 @@ impl Graphics {
     pub fn draw(&mut self, f: &mut Frame, widget: &PackingWidget, key: DrawKey, area: Rect) {
         self.poll();
         let fresh = self.last.as_ref().is_some_and(|(k, _)| *k == key);
-        match &mut self.encoder {
-            _ if fresh => {}
-            Some(enc) if enc.in_flight.is_none() => {
-                let job = Job {
-                    key,
-                    widget: OwnedWidget::of(widget),
-                    area,
-                };
-                if enc.jobs.send(job).is_ok() {
-                    enc.in_flight = Some(key);
-                }
-            }
-            // The picture being encoded is shown when it comes; the next frame asks
-            // for this one.
-            Some(_) => {}
-            None => {
-                if let Some(p) = encode(&self.picker, self.bare_sixel, widget, area) {
-                    self.last = Some((key, p));
-                    self.encoded += 1;
-                }
-            }
+        if !fresh
+            && !self.ask(Kind::Protocol, widget, key, area)
+            && let Some(p) = encode(&self.picker, self.bare_sixel, widget, area)
+        {
+            self.last = Some((key, p));
+            self.encoded += 1;
         }
         match &self.last {
             Some((k, p)) if k.view.2 == area => f.render_widget(Image::new(p), area),
             _ => f.render_widget(*widget, area),
         }
+    }
+
+    /// Draws the widget in half blocks into `area`, as [`PackingWidget`] does, from a
+    /// picture painted on the encoder's thread: the last one while the next is
+    /// painted, and in the frame itself when there is none for this panel size (the
+    /// first frame, a resize) or no thread.
+    pub fn draw_half_blocks(
+        &mut self,
+        f: &mut Frame,
+        widget: &PackingWidget,
+        key: DrawKey,
+        area: Rect,
+    ) {
+        self.poll();
+        let fresh = self.last_half.as_ref().is_some_and(|(k, _)| *k == key);
+        if !fresh {
+            self.ask(Kind::HalfBlocks, widget, key, area);
+        }
+        match &self.last_half {
+            Some((k, img)) if k.view.2 == area => half_blocks(img, area, f.buffer_mut()),
+            _ => f.render_widget(*widget, area),
+        }
+    }
+
+    /// Sends the encoder a job for this picture unless it is busy with one: false if
+    /// there is no encoder (the caller paints in the frame).
+    fn ask(&mut self, kind: Kind, widget: &PackingWidget, key: DrawKey, area: Rect) -> bool {
+        let Some(enc) = &mut self.encoder else {
+            return false;
+        };
+        // While one is being painted, it is shown when it comes and the next frame
+        // asks for this one.
+        if enc.in_flight.is_none() {
+            let job = Job {
+                key,
+                kind,
+                widget: OwnedWidget::of(widget),
+                area,
+            };
+            if enc.jobs.send(job).is_ok() {
+                enc.in_flight = Some(key);
+            }
+        }
+        true
     }
 }

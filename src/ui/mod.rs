@@ -221,7 +221,7 @@ pub fn run_with<B: Backend>(
         {
             dirty = true;
             if let Some(t) = &mut model.frame_times {
-                t.picture_ms = g.picture_ms.filter(|_| model.graphics);
+                t.picture_ms = g.picture_ms;
             }
         }
         // The terminal is still reading the last frame: the next waits for it (and

@@ -84,24 +84,29 @@ pub fn cell_to_world(s: &Snapshot, inner: Rect, col: u16, row: u16) -> Option<Ve
 
 impl Widget for PackingWidget<'_> {
     fn render(self, area: Rect, buf: &mut Buffer) {
-        let Some(img) = self.picture(area.width as u32, 2 * area.height as u32) else {
-            return;
-        };
-        let colour = |x: u32, y: u32| {
-            let c = img.pixel(x, y);
-            Color::Rgb(c.r, c.g, c.b)
-        };
-        let bg = Color::Rgb(BACKGROUND.r, BACKGROUND.g, BACKGROUND.b);
-        for row in 0..area.height {
-            for col in 0..area.width {
-                let upper = colour(col as u32, 2 * row as u32);
-                let lower = colour(col as u32, 2 * row as u32 + 1);
-                if let Some(cell) = buf.cell_mut((area.x + col, area.y + row)) {
-                    if upper == bg && lower == bg {
-                        cell.set_char(' ').set_bg(bg);
-                    } else {
-                        cell.set_char('▀').set_fg(upper).set_bg(lower);
-                    }
+        if let Some(img) = self.picture(area.width as u32, 2 * area.height as u32) {
+            half_blocks(&img, area, buf);
+        }
+    }
+}
+
+/// Shows a picture of (`area`'s columns × twice its rows) pixels in `area`, two pixels
+/// per cell as `▀`: the widget's drawing, for a picture painted elsewhere.
+pub fn half_blocks(img: &RgbaImage, area: Rect, buf: &mut Buffer) {
+    let colour = |x: u32, y: u32| {
+        let c = img.pixel(x, y);
+        Color::Rgb(c.r, c.g, c.b)
+    };
+    let bg = Color::Rgb(BACKGROUND.r, BACKGROUND.g, BACKGROUND.b);
+    for row in 0..area.height {
+        for col in 0..area.width {
+            let upper = colour(col as u32, 2 * row as u32);
+            let lower = colour(col as u32, 2 * row as u32 + 1);
+            if let Some(cell) = buf.cell_mut((area.x + col, area.y + row)) {
+                if upper == bg && lower == bg {
+                    cell.set_char(' ').set_bg(bg);
+                } else {
+                    cell.set_char('▀').set_fg(upper).set_bg(lower);
                 }
             }
         }

@@ -185,30 +185,29 @@ fn packing_panel(m: &Model, f: &mut Frame, area: Rect, graphics: Option<&mut Gra
                 colour: m.colour,
                 highlight: m.selected.map(|i| (i, segments.as_slice())),
             };
+            let s = &l.snapshot;
+            let key = DrawKey {
+                state: (
+                    s.step,
+                    s.time.to_bits(),
+                    s.family as u8,
+                    s.eta.to_bits(),
+                    s.shapes.len(),
+                ),
+                view: (
+                    ColourMode::ALL
+                        .iter()
+                        .position(|&c| c == m.colour)
+                        .unwrap_or(0),
+                    m.selected,
+                    inner,
+                    l.overlay.is_some(),
+                ),
+            };
             match graphics {
-                Some(g) if m.graphics => {
-                    let s = &l.snapshot;
-                    let key = DrawKey {
-                        state: (
-                            s.step,
-                            s.time.to_bits(),
-                            s.family as u8,
-                            s.eta.to_bits(),
-                            s.shapes.len(),
-                        ),
-                        view: (
-                            ColourMode::ALL
-                                .iter()
-                                .position(|&c| c == m.colour)
-                                .unwrap_or(0),
-                            m.selected,
-                            inner,
-                            l.overlay.is_some(),
-                        ),
-                    };
-                    g.draw(f, &widget, key, inner);
-                }
-                _ => f.render_widget(widget, inner),
+                Some(g) if m.graphics => g.draw(f, &widget, key, inner),
+                Some(g) => g.draw_half_blocks(f, &widget, key, inner),
+                None => f.render_widget(widget, inner),
             }
         }
         None => f.render_widget(

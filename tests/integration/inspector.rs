@@ -503,6 +503,39 @@ fn the_graphics_view_encodes_again_only_when_the_picture_changed() {
     assert_eq!(g.encoded, 3, "a new panel size is");
 }
 
+/// The half-block picture painted on the encoder's thread shows exactly what the
+/// half-block widget draws in the frame, and is painted again only when it changed.
+#[test]
+fn half_blocks_painted_aside_match_the_widget_drawn_in_the_frame() {
+    use grains::ui::graphics::Graphics;
+    let m = model_with_state();
+    assert!(!m.graphics);
+    let mut inline = Terminal::new(TestBackend::new(100, 30)).unwrap();
+    inline.draw(|f| grains::ui::view(&m, f)).unwrap();
+    let mut g = Graphics::half_blocks_aside();
+    let mut t = Terminal::new(TestBackend::new(100, 30)).unwrap();
+    // The first frame draws in the frame and asks for the picture.
+    t.draw(|f| grains::ui::view_with(&m, f, Some(&mut g)))
+        .unwrap();
+    let start = std::time::Instant::now();
+    while !g.poll() {
+        assert!(start.elapsed().as_secs() < 20, "the encoder never answered");
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    assert_eq!(g.encoded, 1);
+    for _ in 0..3 {
+        t.draw(|f| grains::ui::view_with(&m, f, Some(&mut g)))
+            .unwrap();
+        assert_eq!(
+            t.backend().buffer(),
+            inline.backend().buffer(),
+            "the same cells as the widget drawn in the frame"
+        );
+    }
+    assert!(!g.busy(), "an unchanged state is not painted again");
+    assert_eq!(g.encoded, 1);
+}
+
 #[test]
 fn a_sixel_picture_is_written_without_blanking_the_panel_first() {
     // ratatui-image erases the cells under a sixel picture before sending it; the
