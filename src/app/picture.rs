@@ -1,7 +1,7 @@
 //! Pictures of the model's state: a snapshot as the drawing code sees it (its
 //! packing and its caption's facts) and the PNG the `p` key writes.
 
-use super::model::Model;
+use super::model::{Latest, Model};
 use crate::draw::{ColourMode, Highlight, PackingView, StateFacts, state_caption};
 use crate::render::{RenderOptions, render_packing};
 use crate::sim::Snapshot;
@@ -37,12 +37,27 @@ pub fn snapshot_facts(s: &Snapshot) -> StateFacts<'static> {
 
 /// Writes the model's current frame as `snapshot-<step>.png` in `dir`.
 pub fn write_png(m: &Model, dir: &Path) -> Result<PathBuf, String> {
+    png_job(m, dir)?.write()
+}
+
+/// What [`PngJob::write`] needs of the model, owned, so that the picture can be painted
+/// and written on another thread while the explorer goes on.
+#[derive(Debug)]
+pub struct PngJob {
+    latest: Latest,
+    selected: Option<usize>,
+    colour: ColourMode,
+    note: String,
+    /// Where the picture goes: `snapshot-<step>.png` in the directory asked for.
+    pub path: PathBuf,
+}
+
+/// The model's current frame as a job for `snapshot-<step>.png` in `dir`.
+pub fn png_job(m: &Model, dir: &Path) -> Result<PngJob, String> {
     let Some(l) = &m.latest else {
         return Err("nothing to draw yet".into());
     };
     let s = &l.snapshot;
-    let view = snapshot_view(s);
-    let g = &l.gauges;
     let note = match (&m.replay, l.position) {
         (Some(r), Some(p)) => format!(
             "session {}, frame {}, step {}",
@@ -52,31 +67,50 @@ pub fn write_png(m: &Model, dir: &Path) -> Result<PathBuf, String> {
         ),
         _ => format!("step {}", s.step),
     };
-    // The explorer's colours and selection, as on the screen (family colours when
-    // the state came without its contacts).
-    let segments = m
-        .selected
-        .map(|i| super::inspect::contact_segments(l, i))
-        .unwrap_or_default();
-    let mut overlay = l.overlay.as_ref().map(|o| o.overlay()).unwrap_or_default();
-    overlay.highlight = m.selected.map(|particle| Highlight {
-        particle,
-        contacts: &segments,
-    });
-    let mode = if overlay.check(&view, m.colour).is_ok() {
-        m.colour
-    } else {
-        ColourMode::Family
-    };
-    let options = RenderOptions {
-        width_px: PNG_WIDTH,
-        mode,
-        caption: Some(state_caption(&snapshot_facts(s), g, note)),
-        ..RenderOptions::default()
-    };
-    let path = dir.join(format!("snapshot-{}.png", s.step));
-    render_packing(&view, &overlay, &options)
-        .and_then(|p| p.save_png(&path))
-        .map_err(|e| e.to_string())?;
-    Ok(path)
+    Ok(PngJob {
+        latest: l.clone(),
+        selected: m.selected,
+        colour: m.colour,
+        note,
+        path: dir.join(format!("snapshot-{}.png", s.step)),
+    })
+}
+
+impl PngJob {
+    /// Paints the picture and writes it.
+    pub fn write(&self) -> Result<PathBuf, String> {
+        let l = &self.latest;
+        let s = &l.snapshot;
+        let view = snapshot_view(s);
+        // The explorer's colours and selection, as on the screen (family colours when
+        // the state came without its contacts).
+        let segments = self
+            .selected
+            .map(|i| super::inspect::contact_segments(l, i))
+            .unwrap_or_default();
+        let mut overlay = l.overlay.as_ref().map(|o| o.overlay()).unwrap_or_default();
+        overlay.highlight = self.selected.map(|particle| Highlight {
+            particle,
+            contacts: &segments,
+        });
+        let mode = if overlay.check(&view, self.colour).is_ok() {
+            self.colour
+        } else {
+            ColourMode::Family
+        };
+        let options = RenderOptions {
+            width_px: PNG_WIDTH,
+            mode,
+            caption: Some(state_caption(
+                &snapshot_facts(s),
+                &l.gauges,
+                self.note.clone(),
+            )),
+            ..RenderOptions::default()
+        };
+        render_packing(&view, &overlay, &options)
+            .and_then(|p| p.save_png(&self.path))
+            .map_err(|e| e.to_string())?;
+        Ok(self.path.clone())
+    }
 }

@@ -15,6 +15,7 @@
 //! module knows nothing about terminals.
 
 use super::engine::{Engine, Position};
+use super::picture::PngJob;
 use crate::measure::Gauges;
 use crate::render::overlay::StateOverlay;
 use crate::sim::run::{DriveError, Observer, StepError, Stepper, Until, drive};
@@ -23,6 +24,7 @@ use crate::solver::StepReport;
 use std::collections::VecDeque;
 use std::convert::Infallible;
 use std::ops::ControlFlow;
+use std::path::PathBuf;
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender, TryRecvError};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
@@ -128,13 +130,21 @@ struct Mailbox {
     dead: Option<String>,
 }
 
+/// A picture's path once written, or why it was not.
+type Written = Result<PathBuf, String>;
+
 /// The handle the UI holds: send commands, take the newest update.
 ///
-/// Dropping it stops the thread (after the step in progress) and joins it.
+/// Dropping it stops the thread (after the step in progress) and joins it, and waits
+/// for the pictures being written.
 pub struct Worker {
     commands: Sender<Command>,
     mailbox: Arc<Mutex<Mailbox>>,
     handle: Option<JoinHandle<()>>,
+    /// Pictures written aside ([`Worker::write_aside`]): their results, and their
+    /// threads, joined when the worker is dropped.
+    written: (Sender<Written>, Receiver<Written>),
+    writers: Mutex<Vec<JoinHandle<()>>>,
 }
 
 impl Worker {
@@ -169,7 +179,39 @@ impl Worker {
             commands: tx,
             mailbox,
             handle,
+            written: mpsc::channel(),
+            writers: Mutex::new(Vec::new()),
         }
+    }
+
+    /// Paints and writes a PNG on a thread of its own, so that the explorer goes on
+    /// meanwhile (a picture of 5 000 grains takes most of a second); the result comes
+    /// back through [`Worker::take_written`]. Dropping the worker waits for it, so
+    /// that quitting never leaves a picture half written.
+    pub fn write_aside(&self, job: PngJob) {
+        let tx = self.written.0.clone();
+        let spawned = std::thread::Builder::new()
+            .name("grains-png".into())
+            .spawn(move || {
+                let _ = tx.send(job.write());
+            });
+        match spawned {
+            Ok(h) => {
+                let mut writers = self.writers.lock().unwrap_or_else(|e| e.into_inner());
+                writers.retain(|h| !h.is_finished());
+                writers.push(h);
+            }
+            Err(e) => {
+                let _ = self.written.0.send(Err(format!(
+                    "cannot start a thread to write the picture: {e}"
+                )));
+            }
+        }
+    }
+
+    /// The result of a picture written aside, if one finished since the last call.
+    pub fn take_written(&self) -> Option<Result<PathBuf, String>> {
+        self.written.1.try_recv().ok()
     }
 
     /// Sends a command; never blocks (a dead worker ignores it, see [`Worker::dead`]).
@@ -192,6 +234,10 @@ impl Drop for Worker {
     fn drop(&mut self) {
         let _ = self.commands.send(Command::Quit);
         if let Some(h) = self.handle.take() {
+            let _ = h.join();
+        }
+        let writers = std::mem::take(self.writers.get_mut().unwrap_or_else(|e| e.into_inner()));
+        for h in writers {
             let _ = h.join();
         }
     }

@@ -256,6 +256,22 @@ fn press(m: &mut Model, ev: Event) {
 }
 
 /// Waits for the worker's next update and feeds it to the model.
+/// Waits for the picture being written aside and takes its result into the model.
+fn wait_written(m: &mut Model, w: &Worker) {
+    let t = Instant::now();
+    loop {
+        if let Some(r) = w.take_written() {
+            app::update(m, Message::PngWritten(r));
+            return;
+        }
+        assert!(
+            t.elapsed() < Duration::from_secs(20),
+            "the picture never came"
+        );
+        std::thread::sleep(Duration::from_millis(2));
+    }
+}
+
 fn wait_update(m: &mut Model, w: &Worker) -> WorkerUpdate {
     let t = Instant::now();
     loop {
@@ -507,6 +523,9 @@ fn png_key_writes_the_current_frame_and_session_key_says_when_nothing_is_recorde
     std::fs::create_dir_all(&dir).unwrap();
     press(&mut m, ch('p'));
     app::perform(&mut m, &w, &dir);
+    // The picture is written aside: the message says so until it is done.
+    assert!(m.status.as_ref().unwrap().text.starts_with("writing "));
+    wait_written(&mut m, &w);
     let png = dir.join("snapshot-7.png");
     assert!(png.exists(), "{:?}", m.status);
     assert!(m.status.as_ref().unwrap().text.contains("snapshot-7.png"));
@@ -1487,6 +1506,7 @@ fn p_in_a_replay_writes_the_frame_shown_with_its_frame_in_the_caption() {
     std::fs::create_dir_all(&dir).unwrap();
     app::update(&mut m, Message::SavePng);
     app::perform(&mut m, &w, &dir);
+    wait_written(&mut m, &w);
     let png = dir.join(format!("snapshot-{}.png", frame_steps(&demo_session())[2]));
     assert!(png.exists(), "{:?}", m.status);
     let bytes = std::fs::read(&png).unwrap();
