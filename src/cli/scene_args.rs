@@ -57,6 +57,11 @@ pub struct SceneArgs {
     /// without friction, the same at rest with friction: see benches/README.md.
     #[arg(long, value_parser = positive_arg)]
     pub relaxation: Option<f64>,
+    /// CD: remove overlaps by moving the grains after each step rather than by giving
+    /// them a separation velocity, which they keep (a landing grain then rebounds):
+    /// `method.cd.split_correction`. Off by default.
+    #[arg(long)]
+    pub split_correction: bool,
     /// Time step instead of the scene's: CD in t0 = ⟨d⟩ √(ρ_s / p0); MD as a fraction
     /// of the contact time π √(m_c / kn) of the most mobile contact (refused beyond the stability limit).
     #[arg(long, value_parser = positive_arg)]
@@ -184,6 +189,9 @@ impl SceneArgs {
                 if let Some(w) = self.relaxation {
                     s.relaxation = w;
                 }
+                if self.split_correction {
+                    s.split_correction = true;
+                }
                 if let Some(dt) = self.dt {
                     s.dt = dt;
                 }
@@ -194,6 +202,9 @@ impl SceneArgs {
                 }
                 if self.relaxation.is_some() {
                     return Err(cd_only("--relaxation"));
+                }
+                if self.split_correction {
+                    return Err(cd_only("--split-correction"));
                 }
                 if let Some(dt) = self.dt {
                     s.time_step_fraction = dt;

@@ -75,6 +75,10 @@ const KEY_DOCS: &[(&str, &str)] = &[
         "overlap_budget",
         "CD step control: most overlap a contact may gain before the solve sees it (⟨d⟩)",
     ),
+    (
+        "split_correction",
+        "CD: remove overlaps by moving the grains, not by giving them a velocity (true/false)",
+    ),
     ("stiffness", "MD: kn / p0"),
     (
         "damping",

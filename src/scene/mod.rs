@@ -243,6 +243,25 @@ mod tests {
         }
     }
 
+    /// The correction on the positions is a scene key, kept through the canonical
+    /// text, and absent from the text of a scene that leaves it off (a study case's
+    /// name does not change).
+    #[test]
+    fn split_correction_is_a_scene_key_written_only_when_on() {
+        let off = Scene::builtin("biaxial").unwrap();
+        assert!(!off.to_toml().contains("split_correction"));
+        let text = off
+            .to_toml()
+            .replace("[method.cd]\n", "[method.cd]\nsplit_correction = true\n");
+        let on = Scene::from_toml(&text, "split").unwrap();
+        let crate::solver::Method::Cd(p) = on.config.method else {
+            panic!("a CD scene")
+        };
+        assert!(p.split_correction);
+        assert!(on.to_toml().contains("split_correction = true"));
+        assert_eq!(Scene::from_toml(&on.to_toml(), "again").unwrap(), on);
+    }
+
     #[test]
     fn builtin_scenes_are_valid() {
         for (name, _) in BUILTIN {

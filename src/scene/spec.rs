@@ -109,6 +109,8 @@ pub struct CdSpec {
     pub overlap_budget: Option<Real>,
     /// Largest ω of the adaptive over-relaxation of the sweeps (1 = none).
     pub relaxation: Option<Real>,
+    /// Correct overlaps on the positions rather than the velocities.
+    pub split_correction: Option<bool>,
 }
 
 /// `[method.md]`.
@@ -223,6 +225,7 @@ impl Scene {
                     // Written only when on, so that the canonical text (a study
                     // case's name) of a scene without it is what it was.
                     relaxation: (p.relaxation != 1.0).then_some(p.relaxation),
+                    split_correction: p.split_correction.then_some(true),
                 }),
                 None,
             ),

@@ -168,6 +168,7 @@ impl MethodSpec {
                     warm_start: s.warm_start.unwrap_or(d.warm_start),
                     overlap_budget: s.overlap_budget,
                     relaxation: s.relaxation.unwrap_or(d.relaxation),
+                    split_correction: s.split_correction.unwrap_or(d.split_correction),
                     ..d
                 };
                 Method::Cd(p)

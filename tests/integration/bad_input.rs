@@ -51,6 +51,10 @@ const CASES: &[(&str, &str)] = &[
         "--relaxation applies to CD only",
     ),
     (
+        "run demo --method md --split-correction",
+        "--split-correction applies to CD only",
+    ),
+    (
         "bench --relaxation 0.5",
         "--relaxation 0.5 is not allowed: a value in [1, 2)",
     ),

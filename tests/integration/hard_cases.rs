@@ -1021,15 +1021,14 @@ fn md_at_stiffness_1e6_runs_at_its_stability_limit_and_refuses_beyond() {
 // ------------------------------------------------------------------ 12 no rebound
 
 /// Hard case 12 guards against CD's inelastic impacts rebounding at some time step: restitution
-/// 0 from 1e-4 to 1e-2 t0.
+/// 0 from 1e-4 to 1e-2 t0, with the overlap correction on the positions
+/// (`CdParams::split_correction`).
 ///
-/// Fails today (a known defect, to be fixed with the overlap correction moved out of
-/// the velocities): the correction that lifts a landed grain out of its overlap leaves
-/// it the lifting velocity, and it rises above its contact height — by 2e-3 ⟨d⟩ for a
-/// trimer landing at 2.4 ⟨d⟩/t0 with dt = 1e-2 and no step control, by 2.4e-4 ⟨d⟩ for a
-/// disk at dt = 1e-3 with it.
+/// The default correction, on the velocities, fails it (kept off by default until the
+/// accuracy study has measured the other): the correction that lifts a landed grain
+/// out of its overlap leaves it the lifting velocity, and it rises above its contact
+/// height — by 2.4e-4 ⟨d⟩ for a disk at dt = 1e-3 with the step control.
 #[test]
-#[ignore = "known defect: CD's overlap correction leaves a rebound velocity (see the doc)"]
 fn cd_impacts_do_not_rebound_over_two_decades_of_time_step() {
     for s in [
         shape(Family::Disk, 0.0, 0.5),
@@ -1059,6 +1058,7 @@ fn cd_impacts_do_not_rebound_over_two_decades_of_time_step() {
             let method = Method::Cd(CdParams {
                 dt,
                 overlap_budget: Some(5e-4),
+                split_correction: true,
                 ..CdParams::default()
             });
             let mut rig = Rig::new(

@@ -32,6 +32,7 @@
 //! (`effect`), measure stresses or coordination (`measure`), or decide when a phase
 //! ends (`scene`).
 
+mod correction;
 mod kernels;
 mod parallel;
 mod params;
@@ -83,6 +84,12 @@ struct Workspace {
     /// Start-of-step normal velocity of each row (length / time).
     un0: Vec<Real>,
     gap: Vec<Real>,
+    /// With the correction on the positions (`correction`): each row's gap at the end
+    /// of the step, the rows' correctors and the displacements by slot.
+    end_gap: Vec<Real>,
+    correct_rows: Vec<Row>,
+    correct_disk_rows: Vec<DiskRow>,
+    disp: Vec<Vel>,
 }
 
 /// The CD solver: parameters plus a workspace that is never saved.

@@ -79,6 +79,16 @@ pub struct CdParams {
     /// measures the change of a sweep). Off by default until the accuracy study has
     /// measured it: it changes every result, so every recorded session stays as it was.
     pub relaxation: Real,
+    /// Correct overlaps on the positions instead of the velocities (default false).
+    /// The velocity law's correction lifts an overlapping grain out with a velocity
+    /// `β (g + δ)/dt` that it keeps, so a landing grain rises above its contact height
+    /// (restitution 0 is then not 0). With this on, the velocity law keeps only the
+    /// gap anticipation (`u_n⁺ ≥ 0` at closed points), and the same fraction β of the
+    /// overlap beyond δ is removed after the update by displacements that leave the
+    /// velocities alone (the solver's `correction` stage). Off by default until the
+    /// accuracy study has measured it: it changes every result with an overlap, so
+    /// every recorded session stays as it was.
+    pub split_correction: bool,
 }
 
 impl Default for CdParams {
@@ -96,6 +106,7 @@ impl Default for CdParams {
             partial_sweeps: true,
             overlap_budget: None,
             relaxation: 1.0,
+            split_correction: false,
         }
     }
 }

@@ -237,7 +237,12 @@ impl CdSolver {
         // its share, so that the correction's speed β δ / dt does not grow as steps
         // shrink (which would throw colliding grains apart). Exactly β at dt = p.dt.
         let (theta, slop) = (p.theta, p.overlap_slop);
-        let beta = p.overlap_correction * (dt / p.dt);
+        // With the correction on the positions, the law keeps the anticipation only.
+        let beta = if p.split_correction {
+            0.0
+        } else {
+            p.overlap_correction * (dt / p.dt)
+        };
         let warm = if p.warm_start {
             dt / self.impulse_dt.unwrap_or(dt)
         } else {

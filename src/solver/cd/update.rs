@@ -3,7 +3,8 @@
 //! velocities; the impulses stored in the contact set for the next warm start; the
 //! walls' reactions (the particles' impulse on each wall along its axis, over dt); the
 //! largest interpenetration at the end of the step, from each row's end gap
-//! `g + dt ((1 − θ) u_n⁻ + θ u_n⁺)`; and whether any value became non-finite.
+//! `g + dt ((1 − θ) u_n⁻ + θ u_n⁺)` (before the correction on the positions, if it is
+//! on: `correction`); and whether any value became non-finite.
 
 use super::rows::{RowData, Vel};
 use super::{CdSolver, Kernel, Workspace};
@@ -23,12 +24,17 @@ impl CdSolver {
         let (dt, theta) = (self.step_dt, self.params.theta);
         self.impulse_dt = Some(dt);
         let n = world.bodies.len();
+        let split = self.params.split_correction;
+        let mut end_gap = std::mem::take(&mut self.ws.end_gap);
+        end_gap.clear();
         let ws = &self.ws;
+        let points = ws.order.len();
         let mut reaction = [0.0; 4];
+        let gaps = split.then_some(&mut end_gap);
         let (mut non_finite, max_overlap) = if self.kernel.is_some_and(Kernel::disks) {
-            store(&ws.disk_rows, ws, contacts, dt, theta, &mut reaction)
+            store(&ws.disk_rows, ws, contacts, dt, theta, &mut reaction, gaps)
         } else {
-            store(&ws.rows, ws, contacts, dt, theta, &mut reaction)
+            store(&ws.rows, ws, contacts, dt, theta, &mut reaction, gaps)
         };
         let b = &mut world.bodies;
         for i in 0..n {
@@ -56,10 +62,14 @@ impl CdSolver {
             w.reaction = reaction[side as usize] / dt;
             non_finite |= !(w.coordinate.is_finite() && w.velocity.is_finite());
         }
+        self.ws.end_gap = end_gap;
+        if split {
+            self.correct_positions(world);
+        }
         UpdateOutcome {
             max_overlap,
             non_finite,
-            contacts: ws.order.len(),
+            contacts: points,
         }
     }
 }
@@ -74,6 +84,7 @@ fn store<R: RowData>(
     dt: Real,
     theta: Real,
     reaction: &mut [Real; 4],
+    mut end_gaps: Option<&mut Vec<Real>>,
 ) -> (bool, Real) {
     let mut non_finite = false;
     let mut max_overlap: Real = 0.0;
@@ -86,6 +97,9 @@ fn store<R: RowData>(
         let un = r.normal_velocity(&ws.vel);
         let end_gap = ws.gap[k] + dt * ((1.0 - theta) * ws.un0[k] + theta * un);
         max_overlap = max_overlap.max(-end_gap);
+        if let Some(g) = end_gaps.as_deref_mut() {
+            g.push(end_gap);
+        }
         let id = contacts.points[ws.order[k] as usize].b;
         if is_wall(id) {
             let side = Side::of(id) as usize;
