@@ -635,6 +635,15 @@ fn run_one(out: &Path, case: &StudyCase, sample_every: u64) -> Result<DoneMarker
             source: Box::new(source),
         })?;
     summary.impulse_checks = probe.into_checks();
+    // The files are named where they will be once the folder is renamed into place.
+    let dest = dir.join(case.folder());
+    for path in [&mut summary.metrics_csv, &mut summary.curves_png] {
+        if let Some(p) = path
+            && let Ok(rest) = Path::new(p.as_str()).strip_prefix(&tmp)
+        {
+            *p = dest.join(rest).display().to_string();
+        }
+    }
     let marker = DoneMarker {
         hash: case.hash(),
         version: VERSION.to_string(),
@@ -654,7 +663,6 @@ fn run_one(out: &Path, case: &StudyCase, sample_every: u64) -> Result<DoneMarker
         "done.json",
         &serde_json::to_string_pretty(&marker).unwrap_or_default(),
     )?;
-    let dest = dir.join(case.folder());
     std::fs::rename(&tmp, &dest).map_err(io(&dest))?;
     Ok(marker)
 }

@@ -178,9 +178,20 @@ fn shards_merged_give_the_unsharded_table_and_foreign_folders_are_named() {
         .find(|p| p.eta == 0.0 && p.family == grains::shape::Family::Disk);
     assert!((disk.unwrap().sin_phi_star - (star[0] + star[1]) / 2.0).abs() < 1e-12);
 
+    // A case's summary names its files where they are, not in the temporary folder
+    // the case ran in.
+    let case = finished(&sharded)[1].clone();
+    let summary: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(sharded.join("cases").join(&case).join("summary.json")).unwrap(),
+    )
+    .unwrap();
+    for key in ["metrics_csv", "curves_png"] {
+        let p = summary[key].as_str().unwrap_or_default();
+        assert!(std::path::Path::new(p).is_file(), "{key}: {p}");
+    }
+
     // A case folder of another setting (its hash edited) is named and not used, by a
     // run and by a merge.
-    let case = finished(&sharded)[1].clone();
     let done = sharded.join("cases").join(&case).join("done.json");
     let text_done = std::fs::read_to_string(&done).unwrap();
     let hash = text_done.split('"').nth(3).unwrap().to_string();
