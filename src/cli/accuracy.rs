@@ -35,8 +35,9 @@ pub struct AccuracyArgs {
     /// Seeds, comma-separated: one packing each, shared by every setting
     #[arg(long, value_delimiter = ',', default_value = "1,2,3", value_parser = super::seed_arg)]
     pub seeds: Vec<u64>,
-    /// Ladders, comma-separated: cd-tolerance, cd-dt, cd-cap, md-stiffness, md-dt
-    /// (default: all)
+    /// Ladders, comma-separated: cd-tolerance, cd-dt, cd-cap, md-stiffness, md-dt (the
+    /// default: these five), and on request cd-relaxation (ω of the sweeps) and
+    /// cd-correction (overlaps corrected on the positions against the velocities)
     #[arg(long, value_delimiter = ',', value_parser = ladder_arg)]
     pub ladders: Vec<Ladder>,
     /// Sweep cap of CD's references (the tightest tolerance and time step), so that

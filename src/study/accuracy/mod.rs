@@ -46,6 +46,10 @@ pub enum Ladder {
     /// should cost no accuracy, which this ladder measures). Not in the default list,
     /// so that a study planned before it keeps its cases; `--ladders cd-relaxation`.
     CdRelaxation,
+    /// CD: where overlaps are corrected, 1 on the positions (`split_correction`), 0 on
+    /// the velocities (the default, and the reference with the cap raised). Not in the
+    /// default list; `--ladders cd-correction`.
+    CdCorrection,
 }
 
 /// What `grains accuracy` takes as the default list of ladders.
@@ -59,13 +63,15 @@ pub const ALL_LADDERS: [Ladder; 5] = [
 
 /// Every ladder, in the order of tables and figures: the default ones, then those run
 /// only when asked for.
-pub const LADDERS: [Ladder; 6] = [
+pub const LADDERS: [Ladder; 7] = [
     Ladder::CdTolerance,
     Ladder::CdTimeStep,
     Ladder::CdSweepCap,
     Ladder::CdRelaxation,
     Ladder::MdStiffness,
     Ladder::MdTimeStep,
+    // Last, so that the figures drawn before it keep their colours.
+    Ladder::CdCorrection,
 ];
 
 impl Ladder {
@@ -78,6 +84,7 @@ impl Ladder {
             Ladder::MdStiffness => "md-stiffness",
             Ladder::MdTimeStep => "md-dt",
             Ladder::CdRelaxation => "cd-relaxation",
+            Ladder::CdCorrection => "cd-correction",
         }
     }
 
@@ -95,6 +102,7 @@ impl Ladder {
             Ladder::MdStiffness => "MD kn/p0",
             Ladder::MdTimeStep => "MD time step (T_c)",
             Ladder::CdRelaxation => "CD relaxation (ω)",
+            Ladder::CdCorrection => "CD overlap correction",
         }
     }
 
@@ -104,7 +112,8 @@ impl Ladder {
             Ladder::CdTolerance
             | Ladder::CdTimeStep
             | Ladder::CdSweepCap
-            | Ladder::CdRelaxation => MethodKind::Cd,
+            | Ladder::CdRelaxation
+            | Ladder::CdCorrection => MethodKind::Cd,
             Ladder::MdStiffness | Ladder::MdTimeStep => MethodKind::Md,
         }
     }
@@ -128,6 +137,8 @@ impl Ladder {
             Ladder::MdTimeStep => vec![1.0 / 10.0, 1.0 / 20.0, 1.0 / 40.0, 1.0 / 80.0],
             // Plain Gauss–Seidel (ω = 1) last: the reference, with the cap raised.
             Ladder::CdRelaxation => vec![1.5, 1.3, 1.0],
+            // On the velocities (the default) last: the reference, with the cap raised.
+            Ladder::CdCorrection => vec![1.0, 0.0],
         }
     }
 
@@ -140,6 +151,7 @@ impl Ladder {
             (Ladder::MdStiffness, Method::Md(p)) => Some(p.stiffness_ratio),
             (Ladder::MdTimeStep, Method::Md(p)) => Some(p.time_step_fraction),
             (Ladder::CdRelaxation, Method::Cd(p)) => Some(p.relaxation),
+            (Ladder::CdCorrection, Method::Cd(p)) => Some(Real::from(u8::from(p.split_correction))),
             _ => None,
         }
     }
@@ -162,6 +174,10 @@ impl Ladder {
                 ..p
             }),
             (Ladder::CdRelaxation, Method::Cd(p)) => Method::Cd(CdParams { relaxation: v, ..p }),
+            (Ladder::CdCorrection, Method::Cd(p)) => Method::Cd(CdParams {
+                split_correction: v > 0.5,
+                ..p
+            }),
             (_, m) => m,
         }
     }
@@ -172,6 +188,8 @@ impl Ladder {
             Ladder::CdSweepCap => format!("{v:.0}"),
             Ladder::MdTimeStep => format!("1/{:.0}", 1.0 / v),
             Ladder::CdTimeStep | Ladder::CdRelaxation => format!("{v}"),
+            Ladder::CdCorrection if v > 0.5 => "positions".into(),
+            Ladder::CdCorrection => "velocities".into(),
             _ => format!("{v:e}"),
         }
     }
@@ -708,6 +726,37 @@ mod tests {
                 assert_eq!((c.relaxation, c.max_iterations), (1.0, 20_000));
             }
         }
+    }
+
+    /// The correction ladder is asked for by name and measures the correction on the
+    /// positions against the default one on the velocities, with the cap raised.
+    #[test]
+    fn the_correction_ladder_is_opt_in_and_its_reference_corrects_the_velocities() {
+        assert_eq!(Ladder::parse("cd-correction"), Some(Ladder::CdCorrection));
+        assert!(!ALL_LADDERS.contains(&Ladder::CdCorrection));
+        let mut p = plan();
+        let before = p.layout().unwrap().cases.len();
+        p.ladders.push(Ladder::CdCorrection);
+        let l = p.layout().unwrap();
+        // Per shape and seed: on the positions, and the reference.
+        assert_eq!(l.cases.len(), before + 2 * p.shapes.len() * p.seeds.len());
+        let mut seen = [false; 2];
+        for e in l
+            .entries
+            .iter()
+            .filter(|e| e.ladder == Ladder::CdCorrection)
+        {
+            let Method::Cd(c) = l.cases[e.case.unwrap()].scene.method else {
+                panic!("a CD ladder")
+            };
+            assert_eq!(c.split_correction, e.value > 0.5);
+            seen[usize::from(c.split_correction)] = true;
+            if e.reference {
+                assert!(!c.split_correction);
+                assert_eq!(c.max_iterations, 20_000);
+            }
+        }
+        assert_eq!(seen, [true, true]);
     }
 
     #[test]
