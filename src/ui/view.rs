@@ -458,7 +458,8 @@ fn fit_items(items: Vec<Span<'static>>, width: u16) -> Line<'static> {
     let sep = Span::styled(" │ ", DIM);
     let mut spans: Vec<Span<'static>> = Vec::new();
     let mut used = 0usize;
-    for item in items {
+    // An empty item (no knob to show, say) would leave two separators side by side.
+    for item in items.into_iter().filter(|i| i.width() > 0) {
         let w = item.width();
         let extra = if spans.is_empty() { w } else { w + 3 };
         if used + extra > width as usize {
@@ -756,5 +757,26 @@ fn help_overlay(mode: Mode, f: &mut Frame, area: Rect) {
         let start = c * per_column as usize;
         let end = (start + per_column as usize).min(lines.len());
         f.render_widget(Paragraph::new(lines[start..end].to_vec()), *part);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn empty_items_leave_no_double_separator_and_what_does_not_fit_is_dropped() {
+        let items = vec![
+            Span::raw("12 it"),
+            Span::raw(""),
+            Span::raw("tol 1e-4"),
+            Span::raw("a long last item"),
+        ];
+        let line: String = fit_items(items, 20)
+            .spans
+            .iter()
+            .map(|s| s.content.as_ref())
+            .collect();
+        assert_eq!(line, "12 it │ tol 1e-4");
     }
 }
