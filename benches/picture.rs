@@ -97,7 +97,7 @@ fn main() {
     });
     // The half-block view of the same panel: a picture of 98 × 90 pixels, two per cell.
     let half = median_ms(|| {
-        std::hint::black_box(widget.picture(u32::from(area.width), 2 * u32::from(area.height)));
+        std::hint::black_box(widget.half_block_picture(area));
     });
     let cells = median_ms(|| {
         let mut buf = ratatui::buffer::Buffer::empty(area);

@@ -210,7 +210,7 @@ impl Worker {
     }
 
     /// The result of a picture written aside, if one finished since the last call.
-    pub fn take_written(&self) -> Option<Result<PathBuf, String>> {
+    pub fn take_written(&self) -> Option<Written> {
         self.written.1.try_recv().ok()
     }
 

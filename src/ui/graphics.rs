@@ -65,8 +65,9 @@ pub fn choose(choice: ViewChoice, detected: Option<ProtocolType>) -> Result<bool
 
 /// Why a terminal that answered with `protocol` cannot show the pictures, given its
 /// answer to XTVERSION (`name(version)`, e.g. `kitty(0.26.5)`), or `None` if it can.
-/// ratatui-image places kitty pictures with Unicode placeholders, which kitty draws
-/// from version 0.28 on; an older kitty shows the placeholders' glyphs instead.
+/// ratatui-image places kitty pictures through Unicode characters that stand for the
+/// picture's cells (the protocol's "Unicode placement"), which kitty draws from
+/// version 0.28 on; an older kitty shows those characters' glyphs instead.
 pub fn unusable(protocol: ProtocolType, version: Option<&str>) -> Option<String> {
     if protocol != ProtocolType::Kitty {
         return None;
@@ -76,7 +77,7 @@ pub fn unusable(protocol: ProtocolType, version: Option<&str>) -> Option<String>
     let (major, minor) = (parts.next()??, parts.next()??);
     ((major, minor) < (0, 28)).then(|| {
         format!(
-            "kitty {v} cannot show the packing's picture: its graphics need the Unicode placeholders of kitty 0.28 or later"
+            "kitty {v} cannot show the packing's picture: its pictures are placed by Unicode characters, which kitty draws from 0.28 on"
         )
     })
 }
@@ -224,9 +225,7 @@ impl Encoder {
                     let w = job.widget.widget();
                     let p = match job.kind {
                         Kind::Protocol => Painted::Protocol(encode(&picker, bare, &w, job.area)),
-                        Kind::HalfBlocks => Painted::HalfBlocks(
-                            w.picture(u32::from(job.area.width), 2 * u32::from(job.area.height)),
-                        ),
+                        Kind::HalfBlocks => Painted::HalfBlocks(w.half_block_picture(job.area)),
                     };
                     let ms = 1e3 * t.elapsed().as_secs_f64();
                     if tx.send((job.key, p, ms)).is_err() {

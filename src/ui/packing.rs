@@ -60,6 +60,12 @@ impl PackingWidget<'_> {
         // Its pixels come demultiplied (straight alpha), as a terminal wants them.
         render_rgba(&view, &overlay, &options).ok()
     }
+
+    /// The picture the half-block view shows in `area`: two pixels per cell, one
+    /// column of pixels per column of cells.
+    pub fn half_block_picture(&self, area: Rect) -> Option<RgbaImage> {
+        self.picture(u32::from(area.width), 2 * u32::from(area.height))
+    }
 }
 
 /// The camera of the widget's picture in a panel of `inner` cells.
@@ -84,7 +90,7 @@ pub fn cell_to_world(s: &Snapshot, inner: Rect, col: u16, row: u16) -> Option<Ve
 
 impl Widget for PackingWidget<'_> {
     fn render(self, area: Rect, buf: &mut Buffer) {
-        if let Some(img) = self.picture(area.width as u32, 2 * area.height as u32) {
+        if let Some(img) = self.half_block_picture(area) {
             half_blocks(&img, area, buf);
         }
     }

@@ -454,9 +454,9 @@ fn the_graphics_view_hands_the_terminal_the_painter_s_picture_at_the_panel_s_pix
 }
 
 /// A kitty older than 0.28 answers the kitty graphics query but draws ratatui-image's
-/// Unicode placeholders as glyphs: it is told apart by its XTVERSION answer.
+/// Unicode-placement characters as glyphs: it is told apart by its XTVERSION answer.
 #[test]
-fn a_kitty_without_unicode_placeholders_is_not_given_pictures() {
+fn a_kitty_without_unicode_placement_is_not_given_pictures() {
     use grains::ui::graphics::{unusable, xtversion};
     use ratatui_image::picker::ProtocolType;
     // The answers of kitty 0.26.5 and xterm 379, then a device-attributes answer.

@@ -76,8 +76,8 @@ fn correctors<R: Corrector>(
 }
 
 /// Sweeps the correctors until their norm is below the tolerance or the cap; the
-/// displacements are left in `disp`. Returns the sweeps done.
-fn sweep<R>(rows: &mut [R], disp: &mut [Vel], kernel: fn(&mut [R], Vels, Pass) -> Sums) -> u32 {
+/// displacements are left in `disp`.
+fn sweep<R>(rows: &mut [R], disp: &mut [Vel], kernel: fn(&mut [R], Vels, Pass) -> Sums) {
     let vels = Vels {
         ptr: disp.as_mut_ptr(),
         len: disp.len(),
@@ -87,37 +87,35 @@ fn sweep<R>(rows: &mut [R], disp: &mut [Vel], kernel: fn(&mut [R], Vels, Pass) -
         partial: false,
         omega: 1.0,
     };
-    for k in 1..=CORRECTION_SWEEPS {
+    for _ in 0..CORRECTION_SWEEPS {
         if norm(kernel(rows, vels, pass)) < CORRECTION_TOLERANCE {
-            return k;
+            return;
         }
     }
-    CORRECTION_SWEEPS
 }
 
 impl CdSolver {
     /// Moves the bodies apart where the step left them overlapping beyond the slop
     /// (module docs), from each row's gap at the end of the step (`ws.end_gap`, in the
-    /// sweep order). Returns the sweeps it took (0 when nothing overlaps beyond the
-    /// slop).
-    pub(super) fn correct_positions(&mut self, world: &mut World) -> u32 {
+    /// sweep order); nothing when no point overlaps beyond the slop.
+    pub(super) fn correct_positions(&mut self, world: &mut World) {
         let p = self.params;
         let beta = p.overlap_correction * (self.step_dt / p.dt);
         let ws = &mut self.ws;
         if beta == 0.0 || !ws.end_gap.iter().any(|&g| g < -p.overlap_slop) {
-            return 0;
+            return;
         }
         ws.disp.clear();
         ws.disp.resize(ws.slots, Vel::default());
-        let sweeps = if self.kernel.is_some_and(Kernel::disks) {
+        if self.kernel.is_some_and(Kernel::disks) {
             let rows = &mut ws.correct_disk_rows;
             correctors(&ws.disk_rows, &ws.end_gap, beta, p.overlap_slop, rows);
-            sweep(rows, &mut ws.disp, sweep_disks::<false>)
+            sweep(rows, &mut ws.disp, sweep_disks::<false>);
         } else {
             let rows = &mut ws.correct_rows;
             correctors(&ws.rows, &ws.end_gap, beta, p.overlap_slop, rows);
-            sweep(rows, &mut ws.disp, sweep_general::<false>)
-        };
+            sweep(rows, &mut ws.disp, sweep_general::<false>);
+        }
         let n = world.bodies.len();
         let b = &mut world.bodies;
         for i in 0..n {
@@ -129,6 +127,5 @@ impl CdSolver {
             let d = ws.disp[ws.slot[n + side as usize] as usize];
             world.walls[side as usize].coordinate += if side.axis() == 0 { d.x } else { d.y };
         }
-        sweeps
     }
 }
