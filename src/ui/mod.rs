@@ -280,12 +280,12 @@ pub fn run_with<B: Backend>(
                 terminal.autoresize().map_err(|e| term(&e))?;
                 dirty = true;
             }
-            if let Some(msg) = click_message(&ev, model, terminal.size().map_err(|e| term(&e))?) {
-                pending_key = Some(Instant::now());
-                app::update(model, msg);
-                dirty = true;
-            }
-            if let Some(msg) = message_in(&ev, model.mode()) {
+            // A click and a key go the same way: the message, then its effects (a
+            // selection asks the worker for the contacts it shows).
+            let screen = terminal.size().map_err(|e| term(&e))?;
+            if let Some(msg) =
+                click_message(&ev, model, screen).or_else(|| message_in(&ev, model.mode()))
+            {
                 pending_key = Some(Instant::now());
                 app::update(model, msg);
                 app::perform(model, worker, &opts.dir);

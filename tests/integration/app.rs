@@ -796,6 +796,49 @@ fn the_run_loop_on_a_test_backend_applies_keys_and_quits() {
     assert!(s.contains("keys (? or Esc to close)"), "{s}");
 }
 
+/// A click that selects a grain asks the worker for the contacts the inspector shows,
+/// as the selection keys do, even while the simulation is idle (it then publishes only
+/// when asked).
+#[test]
+fn a_click_in_the_run_loop_brings_the_selected_grain_s_contacts() {
+    use grains::ui::packing::camera;
+    use grains::ui::view::areas;
+    use ratatui::crossterm::event::{MouseButton, MouseEvent, MouseEventKind};
+    use ratatui::layout::Rect;
+    use ratatui::widgets::Block;
+    let scene = Scene::builtin("demo").unwrap();
+    let mut m = demo_model();
+    let sim = grains::sim::Simulation::new(&scene).unwrap();
+    let w = Worker::spawn(
+        sim,
+        WorkerSettings {
+            paused: true,
+            ..Default::default()
+        },
+    );
+    wait_update(&mut m, &w);
+    assert!(m.latest.as_ref().unwrap().overlay.is_none());
+    let inner = Block::bordered().inner(areas(&m, Rect::new(0, 0, 120, 40)).packing);
+    let (x, y) = {
+        let l = m.latest.as_ref().unwrap();
+        camera(&l.snapshot, inner).to_pixel(l.snapshot.positions[0])
+    };
+    let click = Event::Mouse(MouseEvent {
+        kind: MouseEventKind::Down(MouseButton::Left),
+        column: inner.x + x as u16,
+        row: inner.y + (y / 2.0) as u16,
+        modifiers: KeyModifiers::NONE,
+    });
+    let mut t = Terminal::new(TestBackend::new(120, 40)).unwrap();
+    let mut script = Script::new(vec![Some(click), None], Duration::from_millis(500));
+    ui::run(&mut t, &mut m, &w, &mut script, &RunOptions::default()).unwrap();
+    assert!(m.selected.is_some(), "the click selected a grain");
+    assert!(
+        m.latest.as_ref().unwrap().overlay.is_some(),
+        "the selected grain's contacts arrived"
+    );
+}
+
 #[test]
 fn keys_are_answered_at_once_while_a_large_packing_computes_slowly() {
     // N = 1000 and 60 ms a step: the UI must not wait for physics.
