@@ -138,11 +138,11 @@ impl MdSolver {
             coefs: *coefs,
         };
         let run: ChunkFn = match (ws.all_disks, friction, rotate) {
-            (true, false, false) => run_chunk::<true, false, false>,
-            (true, false, true) => run_chunk::<true, false, true>,
-            (true, true, _) => run_chunk::<true, true, true>,
-            (false, false, _) => run_chunk::<false, false, true>,
-            (false, true, _) => run_chunk::<false, true, true>,
+            (true, false, false) => run_disk_chunk::<false, false>,
+            (true, false, true) => run_disk_chunk::<false, true>,
+            (true, true, _) => run_disk_chunk::<true, true>,
+            (false, false, _) => run_chunk::<false, true>,
+            (false, true, _) => run_chunk::<true, true>,
         };
         let first = &ws.chunk_first;
         let pairs = |c: usize| first[c]..first[c + 1];
@@ -381,9 +381,9 @@ impl Acc<'_, '_> {
 /// The force pass over the pairs of one body chunk (bodies `lo..lo + force.len()`):
 /// for each pair in order, its overlapping points and their states are written to the
 /// sink; then the chunk's forces are zeroed and each point's force is computed and
-/// added to its bodies, in the same (key) order. `DISKS`: every body is a disk
-/// (positions and radii read directly).
-fn run_chunk<const DISKS: bool, const FRICTION: bool, const ROTATE: bool>(
+/// added to its bodies, in the same (key) order. Packings of disks only take
+/// [`run_disk_chunk`].
+fn run_chunk<const FRICTION: bool, const ROTATE: bool>(
     pass: &Pass,
     pairs: std::ops::Range<usize>,
     lo: usize,
@@ -398,21 +398,12 @@ fn run_chunk<const DISKS: bool, const FRICTION: bool, const ROTATE: bool>(
         max_overlap: 0.0,
         sink,
     };
-    let b = pass.bodies;
     for idx in pairs {
         let nb = &pass.pairs[idx];
         let (i, j) = (nb.a, nb.b);
         let a = i as usize;
         if is_wall(j) {
             let wall = &pass.walls[(j - WALL_BASE) as usize];
-            if DISKS {
-                if let Some(p) =
-                    narrow::contact_circle_wall(b.position[a], pass.disk_radius[a], wall, i, 0, 0.0)
-                {
-                    acc.emit(pass, p, nb.cn);
-                }
-                continue;
-            }
             let ca = &pass.circles[a];
             if ca.count == 0 {
                 acc.sink.scratch.clear();
@@ -441,13 +432,6 @@ fn run_chunk<const DISKS: bool, const FRICTION: bool, const ROTATE: bool>(
             continue;
         }
         let c = j as usize;
-        if DISKS {
-            let (ra, rb) = (pass.disk_radius[a], pass.disk_radius[c]);
-            if let Some(p) = circle_point(b.position[a], ra, b.position[c], rb, i, j, 0, 0) {
-                acc.emit(pass, p, nb.cn);
-            }
-            continue;
-        }
         let (ca, cb) = (&pass.circles[a], &pass.circles[c]);
         if ca.count > 0 && cb.count > 0 {
             // Only the circle pairs that were within the skin at the rebuild, in
@@ -505,6 +489,84 @@ fn run_chunk<const DISKS: bool, const FRICTION: bool, const ROTATE: bool>(
                 force[b - lo] += f.force;
                 if ROTATE {
                     torque[b - lo] += f.torque_b;
+                }
+            } else {
+                sink.halo.push(Halo {
+                    body: p.b,
+                    force: f.force,
+                    torque: f.torque_b,
+                });
+            }
+        }
+    }
+    totals
+}
+
+/// [`run_chunk`] for a packing of disks only: the same two loops, points, states and
+/// sums (the same bits), with positions and radii read directly and the per-body arrays
+/// cut to the body count, so that one index check covers every array.
+fn run_disk_chunk<const FRICTION: bool, const ROTATE: bool>(
+    pass: &Pass,
+    pairs: std::ops::Range<usize>,
+    lo: usize,
+    force: &mut [Vec2],
+    torque: &mut [Real],
+    sink: &mut Sink,
+) -> Totals {
+    let first = sink.points.len();
+    sink.cn.clear();
+    let list = &pass.pairs[pairs];
+    sink.points.reserve(list.len());
+    sink.state.reserve(list.len());
+    sink.cn.reserve(list.len());
+    let mut acc = Acc {
+        cursor: pass.old_points.partition_point(|p| (p.a as usize) < lo),
+        max_overlap: 0.0,
+        sink,
+    };
+    let n = pass.disk_radius.len();
+    let (position, radius) = (&pass.bodies.position[..n], &pass.disk_radius[..n]);
+    for nb in list {
+        let (i, j) = (nb.a, nb.b);
+        let a = i as usize;
+        let point = if is_wall(j) {
+            let wall = &pass.walls[(j - WALL_BASE) as usize];
+            narrow::contact_circle_wall(position[a], radius[a], wall, i, 0, 0.0)
+        } else {
+            let c = j as usize;
+            circle_point(position[a], radius[a], position[c], radius[c], i, j, 0, 0)
+        };
+        if let Some(p) = point {
+            acc.emit(pass, p, nb.cn);
+        }
+    }
+    let mut totals = Totals {
+        reaction: [0.0; 4],
+        max_overlap: acc.max_overlap,
+    };
+    force.fill(Vec2::zeros());
+    torque.fill(0.0);
+    let sink = acc.sink;
+    let points = &sink.points[first..];
+    let state = &mut sink.state[first..];
+    let torque = &mut torque[..force.len()];
+    for ((p, s), &cn) in points.iter().zip(state.iter_mut()).zip(sink.cn.iter()) {
+        let f = point_force::<FRICTION, ROTATE>(p, s, pass.bodies, &pass.coefs, cn);
+        let a = p.a as usize - lo;
+        force[a] -= f.force;
+        if ROTATE {
+            torque[a] += f.torque_a;
+        }
+        if is_wall(p.b) {
+            let side = Side::of(p.b);
+            totals.reaction[side as usize] += f.force[side.axis()];
+        } else {
+            // One comparison: a body below `lo` wraps around to a large index.
+            let kb = (p.b as usize).wrapping_sub(lo);
+            if kb < force.len() {
+                force[kb] += f.force;
+                if ROTATE {
+                    torque[kb] += f.torque_b;
                 }
             } else {
                 sink.halo.push(Halo {
