@@ -17,14 +17,27 @@ use crate::math::{Real, Vec2, cross, perp};
 /// once it reaches `alert`.
 #[inline(always)]
 fn max_separation(p: &Poly, q: &Poly, alert: Real) -> (Real, usize) {
+    // `q`'s vertices by coordinate, the unused slots holding its first vertex again (a
+    // repeated vertex leaves the minimum as it is): six independent dot products per
+    // face, each `n.x x + n.y y` as `Vec2::dot` computes it.
+    let (mut xs, mut ys) = ([q.v[0].x; 6], [q.v[0].y; 6]);
+    for j in 0..q.n {
+        xs[j] = q.v[j].x;
+        ys[j] = q.v[j].y;
+    }
     let mut best = Real::NEG_INFINITY;
     let mut f = 0;
     for i in 0..p.n {
         let n = p.nrm[i];
         let v0 = n.dot(&p.v[i]);
+        // A compare rather than `f64::min`, whose NaN handling costs as much as the
+        // dot product; the same value (`m` is never NaN, and a NaN `x` is skipped).
         let mut m = Real::INFINITY;
-        for j in 0..q.n {
-            m = m.min(n.dot(&q.v[j]));
+        for j in 0..6 {
+            let x = n.x * xs[j] + n.y * ys[j];
+            if x < m {
+                m = x;
+            }
         }
         let s = m - v0;
         if s > best {

@@ -369,12 +369,25 @@ impl Acc<'_, '_> {
     /// key order.
     #[inline(never)]
     fn emit_scratch(&mut self, pass: &Pass, cn: Real) {
-        let mut pts = std::mem::take(self.sink.scratch);
-        pts.sort_unstable_by_key(|p| p.key);
-        for p in pts.drain(..) {
-            self.emit(pass, p, cn);
+        match self.sink.scratch.len() {
+            0 => {}
+            1 => self.emit(pass, self.sink.scratch[0], cn),
+            // A side-to-side contact (the most common case after one point).
+            2 => {
+                let (p, q) = (self.sink.scratch[0], self.sink.scratch[1]);
+                let (p, q) = if q.key < p.key { (q, p) } else { (p, q) };
+                self.emit(pass, p, cn);
+                self.emit(pass, q, cn);
+            }
+            _ => {
+                let mut pts = std::mem::take(self.sink.scratch);
+                pts.sort_unstable_by_key(|p| p.key);
+                for p in pts.drain(..) {
+                    self.emit(pass, p, cn);
+                }
+                *self.sink.scratch = pts;
+            }
         }
-        *self.sink.scratch = pts;
     }
 }
 
