@@ -294,19 +294,45 @@ impl CliError {
     }
 }
 
+/// Builds rayon's global pool with `threads` threads (default: one per core). With
+/// `steps_here`, the calling thread — the one that will step the simulation — is one
+/// of them: a parallel stage called from it then runs in place, as it does inside a
+/// pool, instead of being handed to a pool thread and waited for (two thread switches
+/// per call, several per MD step: as long as the step itself for a few hundred
+/// particles). Only for a thread that steps the simulation itself: that thread never
+/// picks up work handed in from elsewhere, so with one thread such work would wait
+/// for ever. Later calls keep the first pool.
+pub fn global_pool(
+    threads: Option<usize>,
+    steps_here: bool,
+) -> Result<(), rayon::ThreadPoolBuildError> {
+    let mut b = rayon::ThreadPoolBuilder::new().num_threads(threads.unwrap_or(0));
+    if steps_here {
+        b = b.use_current_thread();
+    }
+    b.build_global()
+}
+
 /// Runs a parsed command line.
 pub fn run(cli: Cli) -> Result<(), CliError> {
-    if let Some(k) = cli.threads {
+    let command = cli.command.unwrap_or(Command::Explore(cli.explore));
+    // The explorer and a replay's player step on a thread of their own; every other
+    // command steps on this one, which then joins the pool (see `global_pool`). A
+    // replay without --threads takes its recording's count itself (and joins the pool
+    // when it verifies or branches, on this thread).
+    let steps_here = !matches!(command, Command::Explore(_) | Command::Replay(_));
+    if cli.threads.is_some() || steps_here {
         // Built before any work, so every later use of the global pool gets it (a
         // replay that matches its recording's count then keeps this one: the bits do
-        // not depend on it).
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(k)
-            .build_global()
-            .map_err(|e| CliError::Usage(format!("--threads {k}: {e}")))?;
+        // not depend on it). Without --threads a pool that cannot be built here is
+        // left to rayon's own default, built on first use.
+        let built = global_pool(cli.threads, steps_here);
+        if let (Some(k), Err(e)) = (cli.threads, built) {
+            return Err(CliError::Usage(format!("--threads {k}: {e}")));
+        }
     }
     let threads = cli.threads;
-    match cli.command.unwrap_or(Command::Explore(cli.explore)) {
+    match command {
         Command::Shape(a) => shape::run(a),
         Command::Pack(a) => pack::run(a),
         Command::Explore(a) => explore::run(a),

@@ -395,9 +395,7 @@ fn identity_note(m: &Manifest) -> String {
 /// Uses the recording's thread count for the simulation (the global pool can be set
 /// only once per process; if it was set already the note says what differs).
 fn match_threads(m: &Manifest) {
-    let _ = rayon::ThreadPoolBuilder::new()
-        .num_threads(m.platform.threads)
-        .build_global();
+    let _ = crate::cli::global_pool(Some(m.platform.threads), true);
 }
 
 fn verify(reader: &SessionReader, json: bool) -> Result<(), CliError> {
