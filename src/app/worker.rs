@@ -568,7 +568,11 @@ struct Batch<'a, E> {
 
 impl<E: Engine> Stepper for Batch<'_, E> {
     fn step(&mut self) -> StepReport {
-        let r = self.engine.step();
+        // The whole step on a thread of the pool: its parallel stages then run there
+        // in place, instead of each being handed to the pool from this thread and
+        // waited for (one hand-over per step rather than one per stage).
+        let engine = &mut *self.engine;
+        let r = rayon::scope(|_| engine.step());
         self.steps += 1;
         self.unconverged += u32::from(!r.converged);
         self.last_step = r.step;

@@ -301,12 +301,16 @@ impl CliError {
 /// per call, several per MD step: as long as the step itself for a few hundred
 /// particles). Only for a thread that steps the simulation itself: that thread never
 /// picks up work handed in from elsewhere, so with one thread such work would wait
-/// for ever. Later calls keep the first pool.
+/// for ever. The pool's threads carry the explorer's simulation thread's name, so that
+/// a panic in a stage they run is reported like one in that thread
+/// (`app::worker::quiet_worker_panics`). Later calls keep the first pool.
 pub fn global_pool(
     threads: Option<usize>,
     steps_here: bool,
 ) -> Result<(), rayon::ThreadPoolBuildError> {
-    let mut b = rayon::ThreadPoolBuilder::new().num_threads(threads.unwrap_or(0));
+    let mut b = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0))
+        .thread_name(|_| crate::app::worker::THREAD_NAME.to_string());
     if steps_here {
         b = b.use_current_thread();
     }
@@ -321,7 +325,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
     // replay without --threads takes its recording's count itself (and joins the pool
     // when it verifies or branches, on this thread).
     let steps_here = !matches!(command, Command::Explore(_) | Command::Replay(_));
-    if cli.threads.is_some() || steps_here {
+    if cli.threads.is_some() || !matches!(command, Command::Replay(_)) {
         // Built before any work, so every later use of the global pool gets it (a
         // replay that matches its recording's count then keeps this one: the bits do
         // not depend on it). Without --threads a pool that cannot be built here is

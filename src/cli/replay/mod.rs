@@ -232,6 +232,9 @@ pub fn run(a: ReplayArgs) -> Result<(), CliError> {
 /// Plays the session in the terminal explorer: everything about the session is checked
 /// (and reported, exit code 2) before the terminal is looked at or touched.
 fn view(a: &ReplayArgs) -> Result<(), CliError> {
+    // The player steps on its own thread (see `cli::global_pool`); a pool built by
+    // --threads is kept.
+    let _ = crate::cli::global_pool(None, false);
     let engine = crate::app::ReplayEngine::open(&a.dir, a.frame)?;
     if !(std::io::stdout().is_terminal() && std::io::stdin().is_terminal()) {
         return Err(CliError::NotATerminal(NOT_A_TERMINAL));
