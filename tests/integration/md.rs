@@ -11,7 +11,7 @@ use grains::measure::kinetic_energy;
 use grains::packing::{DEFAULT_RMIN, default_width, deposit, inscribe, sample_radii};
 use grains::shape::{Family, Geometry, Shape};
 use grains::solver::StepReport;
-use grains::solver::md::{MdParams, MdSolver};
+use grains::solver::md::{MdParams, MdSolver, set_parallel_min_work};
 use grains::world::{Drive, Side, World};
 
 /// A world of the given particles inside walls `[left, right] × [bottom, top]`,
@@ -387,9 +387,11 @@ fn trimers_at_eta_zero_touch_as_disks_and_compact_without_blowing_up() {
 
 /// Determinism contract: same seed, same build ⇒ the same bits, whatever the thread
 /// count. N = 700 spans three chunks of the force pass, so contacts cross from one chunk
-/// into the next and the parallel path really runs in parallel.
+/// into the next, and the steps take the parallel path whatever their work (a step this
+/// small would otherwise run on one thread: `set_parallel_min_work`).
 #[test]
 fn runs_are_bit_identical_across_runs_and_thread_counts() {
+    set_parallel_min_work(0);
     for (family, eta) in [(Family::Trimer, 0.3), (Family::Disk, 0.0)] {
         let run_with = |threads: usize| {
             let pool = rayon::ThreadPoolBuilder::new()
@@ -497,6 +499,8 @@ fn the_neighbour_list_misses_no_contact_and_does_not_change_the_trajectory() {
 /// on one thread and on two.
 #[test]
 fn a_resumed_run_is_bit_identical_to_an_uninterrupted_one() {
+    // Every step on the parallel path on two threads (see above).
+    set_parallel_min_work(0);
     for threads in [1, 2] {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)

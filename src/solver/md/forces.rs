@@ -39,6 +39,7 @@ use crate::law::md::{Tangential, normal_force, tangential_force};
 use crate::math::{Real, Vec2, cross, cross_scalar, perp};
 use crate::world::{Bodies, BodyId, Side, WALL_BASE, Wall, World, is_wall};
 use rayon::prelude::*;
+use std::sync::atomic::Ordering;
 
 /// Bodies per chunk of the force pass. **(choice)** 256: fixed, so that the grouping of
 /// the force sums depends neither on the thread count nor on the neighbour list; small
@@ -90,10 +91,23 @@ impl MdSolver {
         let ws = &mut self.ws;
         let b = &world.bodies;
         let n = b.len();
+        let weight = if ws.all_disks {
+            2
+        } else if ws.all_circles {
+            1
+        } else {
+            12
+        };
+        let floor = super::PARALLEL_MIN_WORK.load(Ordering::Relaxed);
+        let eligible = rayon::current_num_threads() > 1 && ws.pairs.len() * weight >= floor;
+        ws.parallel = ws.threads.next(eligible, floor == 0);
+        // One job (no split, nothing handed to another thread) unless parallel.
+        let min_len = if ws.parallel { 1 } else { usize::MAX };
         if !ws.all_disks {
             ws.circles.resize(n, Circles::NONE);
             ws.circles
                 .par_chunks_mut(INTEGRATION_CHUNK)
+                .with_min_len(min_len)
                 .enumerate()
                 .for_each(|(c, out)| {
                     let base = c * INTEGRATION_CHUNK;
@@ -108,6 +122,7 @@ impl MdSolver {
             ws.placed.resize(n, Prim::Circles(Circles::NONE));
             ws.placed
                 .par_chunks_mut(INTEGRATION_CHUNK)
+                .with_min_len(min_len)
                 .enumerate()
                 .for_each(|(c, out)| {
                     let base = c * INTEGRATION_CHUNK;
@@ -147,7 +162,7 @@ impl MdSolver {
         let first = &ws.chunk_first;
         let pairs = |c: usize| first[c]..first[c + 1];
         let mut totals = Totals::default();
-        if rayon::current_num_threads() == 1 {
+        if !ws.parallel {
             ws.pending = 0;
             ws.points.clear();
             ws.state.clear();

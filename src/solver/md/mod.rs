@@ -38,12 +38,37 @@ mod circles;
 mod forces;
 mod neighbours;
 mod params;
+mod threads;
 mod update;
 
 pub use params::{
     DEFAULT_DAMPING_RATIO, DEFAULT_SKIN_RATIO, DEFAULT_STIFFNESS_RATIO, DEFAULT_TANGENTIAL_RATIO,
     DEFAULT_TIME_STEP_FRACTION, MdParams,
 };
+
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// The work of a step below which it runs on one thread even in a pool of several:
+/// listed pairs, weighted by what a second thread gains on them (2 for two disks, 12
+/// for shapes through the narrow phase, 1 for circle-based bodies, whose per-step
+/// circles are written on one thread and read on the other). **(choice)** 16 000: on
+/// two cores a second thread slows a step of 1 000 disks and of 1 000 or 5 000 trimers
+/// (its stages cost more to hand over, and their data to move between the cores, than
+/// they save) and can speed one of 1 000 hexagons or 5 000 disks (`benches/README.md`).
+/// Above it the step is timed both ways now and then and takes the faster (`threads`).
+/// The choice changes no result: both paths give the same bits.
+pub const DEFAULT_PARALLEL_MIN_WORK: usize = 16_000;
+
+static PARALLEL_MIN_WORK: AtomicUsize = AtomicUsize::new(DEFAULT_PARALLEL_MIN_WORK);
+
+/// Sets, for the whole process, the work below which MD steps run on one thread (see
+/// [`DEFAULT_PARALLEL_MIN_WORK`]; above it the steps are timed on one and on all
+/// threads and take the faster, `threads`); 0 runs every step on all the pool's
+/// threads, untimed, as the tests of thread-count independence need. Changes no
+/// result, only the time.
+pub fn set_parallel_min_work(work: usize) {
+    PARALLEL_MIN_WORK.store(work, Ordering::Relaxed);
+}
 
 use crate::contact::narrow::{Circles, Prim};
 use crate::contact::{ContactPoint, ContactSet, Detector, PointState, broad};
@@ -141,6 +166,10 @@ struct Workspace {
     /// into `points` and `state`.
     outs: Vec<ChunkOut>,
     pending: usize,
+    /// This step runs its stages on all the pool's threads (decided by the force pass:
+    /// see [`DEFAULT_PARALLEL_MIN_WORK`] and `threads`).
+    parallel: bool,
+    threads: threads::ThreadChoice,
     force: Vec<Vec2>,
     torque: Vec<Real>,
 }

@@ -67,9 +67,12 @@ impl MdSolver {
         let free = motion.bodies();
         let b = &mut world.bodies;
         let (force, torque) = (&ws.force, &ws.torque);
-        let integrate = || {
+        let parallel = ws.parallel;
+        let min_len = if parallel { 1 } else { usize::MAX };
+        let mut integrate = || {
             b.position
                 .par_chunks_mut(INTEGRATION_CHUNK)
+                .with_min_len(min_len)
                 .zip(b.velocity.par_chunks_mut(INTEGRATION_CHUNK))
                 .zip(b.angle.par_chunks_mut(INTEGRATION_CHUNK))
                 .zip(b.spin.par_chunks_mut(INTEGRATION_CHUNK))
@@ -98,12 +101,17 @@ impl MdSolver {
         // The contact set's gathering (parallel path) and the integration are
         // independent: one fork–join for both.
         let (outs, points, state) = (&ws.outs[..ws.pending], &mut ws.points, &mut ws.state);
-        let gather = || {
+        let mut gather = || {
             if !outs.is_empty() {
                 gather(outs, points, state);
             }
         };
-        let ((), body_non_finite) = rayon::join(gather, integrate);
+        let body_non_finite = if parallel {
+            rayon::join(gather, integrate).1
+        } else {
+            gather();
+            integrate()
+        };
         std::mem::swap(&mut contacts.points, &mut ws.points);
         std::mem::swap(&mut contacts.state, &mut ws.state);
         non_finite |= body_non_finite || !max_overlap.is_finite();
