@@ -112,8 +112,10 @@ mod tests {
 
     #[test]
     fn keeps_the_mode_whose_probe_steps_were_faster() {
-        assert!(!choice_after_probes(6, 1), "one thread was faster");
-        assert!(choice_after_probes(1, 6), "all threads were faster");
+        // 1 against 20 ms: a loaded machine may oversleep by a few milliseconds, not
+        // on most of the probe's steps by twenty.
+        assert!(!choice_after_probes(20, 1), "one thread was faster");
+        assert!(choice_after_probes(1, 20), "all threads were faster");
     }
 
     #[test]
