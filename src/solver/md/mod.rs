@@ -25,7 +25,8 @@
 //! the neighbour list and every buffer live in the solver's workspace, never saved, and
 //! change no result. Same inputs, same build ⇒ the same bits whatever the number of
 //! threads (fixed chunks, ordered sums) and whether the run was resumed; tested bit for
-//! bit (a much larger skin rebuilt every step; a resumed run; 1 and 2 threads).
+//! bit (a much larger skin rebuilt every step; a resumed run; 1 and 2 threads). Whether
+//! a step uses one thread or all of them is therefore free, and timed (`threads`).
 //!
 //! This module does not: detect contacts itself beyond circles and walls (it calls
 //! `contact`), give shapes other than disks and trimers a fast path (they go through
