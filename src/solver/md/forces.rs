@@ -491,48 +491,14 @@ fn run_chunk<const FRICTION: bool, const ROTATE: bool>(
     }
     // Forces, in a second loop over the chunk's points: the geometry above and the
     // force chain below each keep more iterations in flight than one fused loop.
-    let mut totals = Totals {
-        reaction: [0.0; 4],
-        max_overlap: acc.max_overlap,
-    };
-    force.fill(Vec2::zeros());
-    torque.fill(0.0);
-    let hi = lo + force.len();
-    let sink = acc.sink;
-    let points = &sink.points[first..];
-    let state = &mut sink.state[first..];
-    for ((p, s), &cn) in points.iter().zip(state.iter_mut()).zip(sink.cn.iter()) {
-        let f = point_force::<FRICTION, ROTATE>(p, s, pass.bodies, &pass.coefs, cn);
-        let a = p.a as usize - lo;
-        force[a] -= f.force;
-        if ROTATE {
-            torque[a] += f.torque_a;
-        }
-        if is_wall(p.b) {
-            let side = Side::of(p.b);
-            totals.reaction[side as usize] += f.force[side.axis()];
-        } else {
-            let b = p.b as usize;
-            if b < hi {
-                force[b - lo] += f.force;
-                if ROTATE {
-                    torque[b - lo] += f.torque_b;
-                }
-            } else {
-                sink.halo.push(Halo {
-                    body: p.b,
-                    force: f.force,
-                    torque: f.torque_b,
-                });
-            }
-        }
-    }
-    totals
+    let max_overlap = acc.max_overlap;
+    chunk_forces::<FRICTION, ROTATE>(pass, lo, force, torque, acc.sink, first, max_overlap)
 }
 
-/// [`run_chunk`] for a packing of disks only: the same two loops, points, states and
-/// sums (the same bits), with positions and radii read directly and the per-body arrays
-/// cut to the body count, so that one index check covers every array.
+/// [`run_chunk`] for a packing of disks only: its own geometry loop, with positions and
+/// radii read directly and cut to the body count (one index check covers both), then
+/// the same force loop ([`chunk_forces`]): the same points, states and sums, the same
+/// bits.
 fn run_disk_chunk<const FRICTION: bool, const ROTATE: bool>(
     pass: &Pass,
     pairs: std::ops::Range<usize>,
@@ -568,13 +534,30 @@ fn run_disk_chunk<const FRICTION: bool, const ROTATE: bool>(
             acc.emit(pass, p, nb.cn);
         }
     }
+    let max_overlap = acc.max_overlap;
+    chunk_forces::<FRICTION, ROTATE>(pass, lo, force, torque, acc.sink, first, max_overlap)
+}
+
+/// The force loop of a chunk (bodies `lo..lo + force.len()`), shared by both kinds:
+/// the chunk's forces zeroed, then each point written since `first` — its force from
+/// its state and dashpot, the state updated — added to its bodies in key order; a
+/// contact reaching into a later chunk kept in the halo, a wall's reaction summed.
+#[inline(always)]
+fn chunk_forces<const FRICTION: bool, const ROTATE: bool>(
+    pass: &Pass,
+    lo: usize,
+    force: &mut [Vec2],
+    torque: &mut [Real],
+    sink: &mut Sink,
+    first: usize,
+    max_overlap: Real,
+) -> Totals {
     let mut totals = Totals {
         reaction: [0.0; 4],
-        max_overlap: acc.max_overlap,
+        max_overlap,
     };
     force.fill(Vec2::zeros());
     torque.fill(0.0);
-    let sink = acc.sink;
     let points = &sink.points[first..];
     let state = &mut sink.state[first..];
     let torque = &mut torque[..force.len()];

@@ -47,8 +47,6 @@ pub use params::{
     DEFAULT_TIME_STEP_FRACTION, MdParams,
 };
 
-use std::sync::atomic::{AtomicUsize, Ordering};
-
 /// The work of a step below which it runs on one thread even in a pool of several:
 /// listed pairs, weighted by what a second thread gains on them (2 for two disks, 12
 /// for shapes through the narrow phase, 1 for circle-based bodies, whose per-step
@@ -80,6 +78,7 @@ use crate::solver::{Integrator, Knob, SolveOutcome, StepReport, UpdateOutcome};
 use crate::world::World;
 use forces::{ChunkOut, Halo, PassTotals};
 use neighbours::Neighbour;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// Why an MD solver could not be built.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -64,8 +64,12 @@ impl ThreadChoice {
     }
 }
 
+/// The median of at most [`PROBE`] durations, sorted in a copy on the stack: a step
+/// allocates nothing.
 fn median(x: &[f64]) -> f64 {
-    let mut v = x.to_vec();
+    let mut v = [0.0; PROBE];
+    let v = &mut v[..x.len()];
+    v.copy_from_slice(x);
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
 }
