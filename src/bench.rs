@@ -280,6 +280,8 @@ pub struct CdFigures {
     pub steps: usize,
     /// The largest ω of the sweeps' adaptive over-relaxation (1: none).
     pub relaxation: f64,
+    /// Conjugate-gradient steps after the sweeps (`CdParams::nncg`).
+    pub nncg: bool,
 }
 
 /// Median of a non-empty list.
@@ -356,6 +358,7 @@ pub fn cd_figures(
             ns_per_contact_sweep: median(sweep_ns),
             steps,
             relaxation: params.relaxation,
+            nncg: params.nncg,
         }
     })
 }

@@ -36,8 +36,9 @@ pub struct AccuracyArgs {
     #[arg(long, value_delimiter = ',', default_value = "1,2,3", value_parser = super::seed_arg)]
     pub seeds: Vec<u64>,
     /// Ladders, comma-separated: cd-tolerance, cd-dt, cd-cap, md-stiffness, md-dt (the
-    /// default: these five), and on request cd-relaxation (ω of the sweeps) and
-    /// cd-correction (overlaps corrected on the positions against the velocities)
+    /// default: these five), and on request cd-relaxation (ω of the sweeps),
+    /// cd-correction (overlaps corrected on the positions against the velocities) and
+    /// cd-nncg (conjugate steps after the sweeps against plain sweeps)
     #[arg(long, value_delimiter = ',', value_parser = ladder_arg)]
     pub ladders: Vec<Ladder>,
     /// Sweep cap of CD's references (the tightest tolerance and time step), so that

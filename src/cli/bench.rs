@@ -43,6 +43,10 @@ pub struct BenchArgs {
     /// (1 ≤ ω < 2; default 1, none), to measure what it saves.
     #[arg(long, value_name = "W", value_parser = super::positive_arg)]
     pub relaxation: Option<f64>,
+    /// CD: a conjugate-gradient step after each sweep for the CD rows (NNCG; the solve
+    /// then runs on one thread), to measure what it saves.
+    #[arg(long)]
+    pub nncg: bool,
     /// CD steps timed per repeat (three repeats from the same start, median).
     #[arg(long, value_name = "K", default_value_t = 30, value_parser = clap::value_parser!(u32).range(1..=10_000))]
     pub steps: u32,
@@ -80,6 +84,7 @@ pub fn run(a: BenchArgs, threads: Option<usize>) -> Result<(), CliError> {
             .map_err(|e| super::out_of_range("--relaxation", e))?;
         cd_params.relaxation = w;
     }
+    cd_params.nncg = a.nncg;
     if cache.exists() && !cache.is_dir() {
         return Err(CliError::Usage(format!(
             "--cache '{}' is not allowed: it is a file; give a folder (made if missing)",

@@ -62,6 +62,11 @@ pub struct SceneArgs {
     /// `method.cd.split_correction`. Off by default.
     #[arg(long)]
     pub split_correction: bool,
+    /// CD: after each NLGS sweep, a step along a conjugate direction (the nonsmooth
+    /// nonlinear conjugate gradient): fewer sweeps per step for the same stopping test,
+    /// on one thread: `method.cd.nncg`. Off by default.
+    #[arg(long)]
+    pub nncg: bool,
     /// Time step instead of the scene's: CD in t0 = ⟨d⟩ √(ρ_s / p0); MD as a fraction
     /// of the contact time π √(m_c / kn) of the most mobile contact (refused beyond the stability limit).
     #[arg(long, value_parser = positive_arg)]
@@ -192,6 +197,9 @@ impl SceneArgs {
                 if self.split_correction {
                     s.split_correction = true;
                 }
+                if self.nncg {
+                    s.nncg = true;
+                }
                 if let Some(dt) = self.dt {
                     s.dt = dt;
                 }
@@ -205,6 +213,9 @@ impl SceneArgs {
                 }
                 if self.split_correction {
                     return Err(cd_only("--split-correction"));
+                }
+                if self.nncg {
+                    return Err(cd_only("--nncg"));
                 }
                 if let Some(dt) = self.dt {
                     s.time_step_fraction = dt;

@@ -79,6 +79,10 @@ const KEY_DOCS: &[(&str, &str)] = &[
         "split_correction",
         "CD: remove overlaps by moving the grains, not by giving them a velocity (true/false)",
     ),
+    (
+        "nncg",
+        "CD: a conjugate-gradient step after each sweep, fewer sweeps per step (true/false)",
+    ),
     ("stiffness", "MD: kn / p0"),
     (
         "damping",

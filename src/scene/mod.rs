@@ -262,6 +262,23 @@ mod tests {
         assert_eq!(Scene::from_toml(&on.to_toml(), "again").unwrap(), on);
     }
 
+    /// The conjugate steps are a scene key, written only when on (as above).
+    #[test]
+    fn nncg_is_a_scene_key_written_only_when_on() {
+        let off = Scene::builtin("biaxial").unwrap();
+        assert!(!off.to_toml().contains("nncg"));
+        let text = off
+            .to_toml()
+            .replace("[method.cd]\n", "[method.cd]\nnncg = true\n");
+        let on = Scene::from_toml(&text, "nncg").unwrap();
+        let crate::solver::Method::Cd(p) = on.config.method else {
+            panic!("a CD scene")
+        };
+        assert!(p.nncg);
+        assert!(on.to_toml().contains("nncg = true"));
+        assert_eq!(Scene::from_toml(&on.to_toml(), "again").unwrap(), on);
+    }
+
     #[test]
     fn builtin_scenes_are_valid() {
         for (name, _) in BUILTIN {

@@ -111,6 +111,8 @@ pub struct CdSpec {
     pub relaxation: Option<Real>,
     /// Correct overlaps on the positions rather than the velocities.
     pub split_correction: Option<bool>,
+    /// Step along a conjugate direction after each sweep (NNCG).
+    pub nncg: Option<bool>,
 }
 
 /// `[method.md]`.
@@ -226,6 +228,7 @@ impl Scene {
                     // case's name) of a scene without it is what it was.
                     relaxation: (p.relaxation != 1.0).then_some(p.relaxation),
                     split_correction: p.split_correction.then_some(true),
+                    nncg: p.nncg.then_some(true),
                 }),
                 None,
             ),

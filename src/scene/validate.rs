@@ -169,6 +169,7 @@ impl MethodSpec {
                     overlap_budget: s.overlap_budget,
                     relaxation: s.relaxation.unwrap_or(d.relaxation),
                     split_correction: s.split_correction.unwrap_or(d.split_correction),
+                    nncg: s.nncg.unwrap_or(d.nncg),
                     ..d
                 };
                 Method::Cd(p)

@@ -1451,3 +1451,123 @@ fn over_relaxation_saves_sweeps_where_gauss_seidel_is_slow_and_changes_nothing_a
     );
     assert_eq!(p1, p2, "a solve within the first sweeps is not relaxed");
 }
+
+/// Guards the conjugate-gradient steps after the sweeps (`CdParams::nncg`) against
+/// saving sweeps by solving something else: on a frictionless compaction every step
+/// converges, with far fewer sweeps, to the same packing fraction; in shear with
+/// friction a solve converges in fewer sweeps to impulses on the Coulomb cone that
+/// hold up as well as plain Gauss–Seidel's (one more plain sweep changes them by less
+/// than the tolerance).
+#[test]
+fn conjugate_steps_save_sweeps_and_solve_the_same_problem() {
+    let pressed = || {
+        let mut w = disk_packing(200, Family::Disk, 0.0, 3);
+        w.walls[Side::Top as usize].drive = Drive::Pressure(1.0);
+        w.walls[Side::Right as usize].drive = Drive::Pressure(1.0);
+        w
+    };
+    let walls = Effects {
+        wall_drives: true,
+        ..Effects::default()
+    };
+    let params = |nncg: bool| CdParams {
+        dt: 1e-2,
+        nncg,
+        ..CdParams::default()
+    };
+    let compaction = |nncg: bool| {
+        let mut sim = Sim::new(pressed(), params(nncg), walls);
+        let mut sweeps = 0u64;
+        for k in 0..600 {
+            let r = sim.step();
+            assert!(r.converged && !r.non_finite, "nncg {nncg}, step {k}: {r:?}");
+            sweeps += r.iterations as u64;
+        }
+        (sweeps, sim)
+    };
+    let (plain, a) = compaction(false);
+    let (cg, b) = compaction(true);
+    eprintln!("600 steps of a frictionless compaction: {plain} sweeps plain, {cg} with nncg");
+    assert!(
+        (cg as Real) < 0.6 * plain as Real,
+        "{cg} sweeps with nncg against {plain}"
+    );
+    let (ra, rb) = (
+        measure::packing_fraction(&a.world),
+        measure::packing_fraction(&b.world),
+    );
+    assert!((ra - rb).abs() < 1e-3, "ρ {ra} plain and {rb} with nncg");
+
+    // Shear with friction: from the compacted packing, the top wall pushed down.
+    let mut shear = a;
+    shear.effects = Effects {
+        friction: Some(Friction {
+            particle: 0.5,
+            wall: 0.0,
+        }),
+        ..walls
+    };
+    shear.world.walls[Side::Top as usize].drive = Drive::Velocity(-0.02);
+    for _ in 0..100 {
+        shear.step();
+    }
+    shear
+        .detector
+        .detect(&shear.world, shear.solver.params.alert, &mut shear.contacts);
+    let solve = |nncg: bool| {
+        let mut s = CdSolver::new(params(nncg));
+        s.prepare(&shear.world, &shear.contacts, &shear.effects);
+        let out = s.solve();
+        let mut r = Vec::new();
+        s.impulses(&mut r);
+        // Each point on its cone.
+        for (k, &(n, t)) in r.iter().enumerate() {
+            let mu = shear.effects.mu(is_wall(shear.contacts.points[k].b));
+            assert!(
+                n >= 0.0 && t.abs() <= mu * n * (1.0 + 1e-12),
+                "nncg {nncg}: point {k} off its cone, (r_n, r_t) = ({n:e}, {t:e})"
+            );
+        }
+        let again = s.sweep();
+        // The velocities the solve ends with are the impulses' own: each particle's
+        // momentum change is the sum of its points' impulses (no force but contacts).
+        let (mut w, mut cs) = (shear.world.clone(), shear.contacts.clone());
+        s.finish(&mut w, &mut cs, out, &shear.effects);
+        let mut sum = vec![Vec2::zeros(); w.bodies.len()];
+        for (c, st) in cs.points.iter().zip(&cs.state) {
+            let j =
+                c.normal * st.normal_impulse + grains::math::perp(c.normal) * st.tangent_impulse;
+            sum[c.a as usize] -= j;
+            if !is_wall(c.b) {
+                sum[c.b as usize] += j;
+            }
+        }
+        let scale = sum.iter().map(|j| j.norm()).fold(0.0, Real::max);
+        for (i, j) in sum.iter().enumerate() {
+            let dp = (w.bodies.velocity[i] - shear.world.bodies.velocity[i]) * w.bodies.mass[i];
+            assert!(
+                (dp - j).norm() <= 1e-9 * scale,
+                "nncg {nncg}: particle {i} changes its momentum by {dp:?}, its impulses sum to {j:?}"
+            );
+        }
+        (out, again)
+    };
+    let (p, p_again) = solve(false);
+    let (c, c_again) = solve(true);
+    eprintln!(
+        "a shear step: {} sweeps plain, {} with nncg; one more sweep changes them by {p_again:.1e}, {c_again:.1e}",
+        p.iterations, c.iterations
+    );
+    assert!(p.converged && c.converged, "plain {p:?}, nncg {c:?}");
+    assert!(
+        (c.iterations as Real) < 0.8 * p.iterations as Real,
+        "{} sweeps with nncg against {} plain",
+        c.iterations,
+        p.iterations
+    );
+    let tol = params(true).tolerance;
+    assert!(
+        c_again < 2.0 * p_again.max(tol),
+        "one more sweep after the nncg solve changes it by {c_again:e}, after the plain one by {p_again:e}"
+    );
+}

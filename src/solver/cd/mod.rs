@@ -15,15 +15,16 @@
 //!   split between two domains (`schedule`); then sweeps until the convergence norm of
 //!   a full sweep is below [`CdParams::tolerance`] or [`CdParams::max_iterations`] is
 //!   reached (`kernels`: the local solves, the norm, partial sweeps; `parallel`: the
-//!   two domains on two threads);
+//!   two domains on two threads; `nncg`, off by default: a conjugate-gradient step
+//!   after each sweep, on one thread);
 //! * **update**: the θ-method for bodies and walls, the impulses kept for the next warm
 //!   start, the walls' reactions, the largest interpenetration (`update`).
 //!
 //! Parameters, with units and the reasons for their defaults, are [`CdParams`].
 //!
 //! **Determinism.** The schedule depends only on the world and the contact set, the
-//! convergence sums are combined in one fixed order, the relaxation (off by default)
-//! follows only those sums, and there is no randomised order: same inputs, same build
+//! convergence sums are combined in one fixed order, the relaxation and the
+//! conjugate steps (off by default) follow only those sums, and there is no randomised order: same inputs, same build
 //! ⇒ bit-identical results, on one thread or two. Inside a step nothing returns
 //! `Result`: an unconverged solve or a non-finite value is reported in the
 //! `StepReport`.
@@ -34,6 +35,7 @@
 
 mod correction;
 mod kernels;
+mod nncg;
 mod parallel;
 mod params;
 mod rows;
@@ -43,6 +45,7 @@ mod update;
 #[doc(hidden)]
 pub use kernels::Kernel;
 pub use kernels::RELAX_AFTER;
+pub use nncg::STALL_SWEEPS;
 #[doc(hidden)]
 pub use parallel::PARALLEL_MIN_ROWS;
 pub use params::{CdParams, Invalid, MAX_ITERATIONS};
@@ -90,6 +93,8 @@ struct Workspace {
     correct_rows: Vec<Row>,
     correct_disk_rows: Vec<DiskRow>,
     disp: Vec<Vel>,
+    /// The conjugate-gradient state of a solve (`CdParams::nncg`).
+    nncg: nncg::Nncg,
 }
 
 /// The CD solver: parameters plus a workspace that is never saved.
@@ -236,6 +241,10 @@ impl CdSolver {
     }
 
     fn sweep_pass(&mut self, pass: Pass) -> Real {
+        norm(self.sweep_sums(pass))
+    }
+
+    fn sweep_sums(&mut self, pass: Pass) -> Sums {
         let ws = &mut self.ws;
         self.sweeps += 1;
         let how = Schedule {
@@ -253,7 +262,7 @@ impl CdSolver {
             None => Sums::default(),
         };
         self.local_fallbacks += s.fallbacks;
-        norm(s)
+        s
     }
 
     /// Sweeps until the norm is below the tolerance or the cap is reached.
@@ -293,7 +302,7 @@ impl CdSolver {
     fn parallel(&self) -> bool {
         let [s0, s1] = self.ws.split;
         let min = self.parallel_min_rows.max(1);
-        s0 >= min && s1 - s0 >= min && rayon::current_num_threads() > 1
+        !self.params.nncg && s0 >= min && s1 - s0 >= min && rayon::current_num_threads() > 1
     }
 
     fn solve_here(&mut self) -> SolveOutcome {
@@ -302,13 +311,36 @@ impl CdSolver {
         let cap = self.params.max_iterations.max(1);
         let before = self.sweeps;
         let mut relax = Relaxation::new(self.params.relaxation);
+        let mut cg = self.params.nncg && self.kernel.is_some();
+        if cg {
+            let ws = &mut self.ws;
+            if self.kernel.is_some_and(Kernel::disks) {
+                ws.nncg.start(&ws.disk_rows, &ws.vel);
+            } else {
+                ws.nncg.start(&ws.rows, &ws.vel);
+            }
+        }
         while iterations < cap {
             let pass = Pass {
                 omega: relax.omega(),
                 ..Pass::of(iterations as u64 + 1, before, &self.params)
             };
-            let norm = self.sweep_pass(pass);
+            let sums = self.sweep_sums(pass);
+            let norm = norm(sums);
             iterations += 1;
+            // No step after the solve's last sweep: it hands on a sweep's impulses.
+            let last = (!pass.partial && norm < self.params.tolerance) || iterations == cap;
+            if cg && !last {
+                let ws = &mut self.ws;
+                let full = (!pass.partial).then_some(norm);
+                if self.kernel.is_some_and(Kernel::disks) {
+                    ws.nncg
+                        .after_sweep(&mut ws.disk_rows, &mut ws.vel, sums, full);
+                } else {
+                    ws.nncg.after_sweep(&mut ws.rows, &mut ws.vel, sums, full);
+                }
+                cg = !ws.nncg.off();
+            }
             if !pass.partial {
                 relax.after_full(iterations, norm);
                 residual = norm;

@@ -89,6 +89,13 @@ pub struct CdParams {
     /// accuracy study has measured it: it changes every result with an overlap, so
     /// every recorded session stays as it was.
     pub split_correction: bool,
+    /// Step along a conjugate direction after each sweep: the nonsmooth nonlinear
+    /// conjugate gradient over the NLGS sweeps (`nncg` module docs; default false).
+    /// The stopping test is unchanged; the solve runs on one thread. Fewer sweeps per
+    /// step in shear and far fewer without friction (`benches/README.md`). Off by
+    /// default until the accuracy study has measured it: it changes every result, so
+    /// every recorded session stays as it was.
+    pub nncg: bool,
 }
 
 impl Default for CdParams {
@@ -107,6 +114,7 @@ impl Default for CdParams {
             overlap_budget: None,
             relaxation: 1.0,
             split_correction: false,
+            nncg: false,
         }
     }
 }

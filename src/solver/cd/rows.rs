@@ -129,11 +129,18 @@ pub(super) trait RowData: Copy + Send {
     fn normal_velocity(&self, vel: &[Vel]) -> Real;
     /// Applies the impulse `(dn, dt)` to the row's bodies (`+` on b, `−` on a).
     fn apply(&self, vel: &mut [Vel], dn: Real, dt: Real);
+    /// Sets the impulses, leaving the velocities alone (`nncg`, which moves them
+    /// itself).
+    fn set_impulses(&mut self, rn: Real, rt: Real);
 }
 
 impl RowData for Row {
     fn impulses(&self) -> (Real, Real) {
         (self.rn, self.rt)
+    }
+    fn set_impulses(&mut self, rn: Real, rt: Real) {
+        self.rn = rn;
+        self.rt = rt;
     }
     fn normal(&self) -> (Real, Real) {
         (self.nx, self.ny)
@@ -159,6 +166,10 @@ impl RowData for Row {
 impl RowData for DiskRow {
     fn impulses(&self) -> (Real, Real) {
         (self.rn, self.rt)
+    }
+    fn set_impulses(&mut self, rn: Real, rt: Real) {
+        self.rn = rn;
+        self.rt = rt;
     }
     fn normal(&self) -> (Real, Real) {
         (self.nx, self.ny)

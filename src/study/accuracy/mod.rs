@@ -50,6 +50,10 @@ pub enum Ladder {
     /// the velocities (the default, and the reference with the cap raised). Not in the
     /// default list; `--ladders cd-correction`.
     CdCorrection,
+    /// CD: a conjugate-gradient step after each sweep (`nncg`), 1 on, 0 off (the
+    /// default, and the reference with the cap raised): a speed knob, which should cost
+    /// no accuracy. Not in the default list; `--ladders cd-nncg`.
+    CdNncg,
 }
 
 /// What `grains accuracy` takes as the default list of ladders.
@@ -63,15 +67,16 @@ pub const ALL_LADDERS: [Ladder; 5] = [
 
 /// Every ladder, in the order of tables and figures: the default ones, then those run
 /// only when asked for.
-pub const LADDERS: [Ladder; 7] = [
+pub const LADDERS: [Ladder; 8] = [
     Ladder::CdTolerance,
     Ladder::CdTimeStep,
     Ladder::CdSweepCap,
     Ladder::CdRelaxation,
     Ladder::MdStiffness,
     Ladder::MdTimeStep,
-    // Last, so that the figures drawn before it keep their colours.
+    // Last, so that the figures drawn before them keep their colours.
     Ladder::CdCorrection,
+    Ladder::CdNncg,
 ];
 
 impl Ladder {
@@ -85,6 +90,7 @@ impl Ladder {
             Ladder::MdTimeStep => "md-dt",
             Ladder::CdRelaxation => "cd-relaxation",
             Ladder::CdCorrection => "cd-correction",
+            Ladder::CdNncg => "cd-nncg",
         }
     }
 
@@ -103,6 +109,7 @@ impl Ladder {
             Ladder::MdTimeStep => "MD time step (T_c)",
             Ladder::CdRelaxation => "CD relaxation (ω)",
             Ladder::CdCorrection => "CD overlap correction",
+            Ladder::CdNncg => "CD conjugate steps",
         }
     }
 
@@ -113,7 +120,8 @@ impl Ladder {
             | Ladder::CdTimeStep
             | Ladder::CdSweepCap
             | Ladder::CdRelaxation
-            | Ladder::CdCorrection => MethodKind::Cd,
+            | Ladder::CdCorrection
+            | Ladder::CdNncg => MethodKind::Cd,
             Ladder::MdStiffness | Ladder::MdTimeStep => MethodKind::Md,
         }
     }
@@ -139,6 +147,8 @@ impl Ladder {
             Ladder::CdRelaxation => vec![1.5, 1.3, 1.0],
             // On the velocities (the default) last: the reference, with the cap raised.
             Ladder::CdCorrection => vec![1.0, 0.0],
+            // Plain sweeps (the default) last: the reference, with the cap raised.
+            Ladder::CdNncg => vec![1.0, 0.0],
         }
     }
 
@@ -152,6 +162,7 @@ impl Ladder {
             (Ladder::MdTimeStep, Method::Md(p)) => Some(p.time_step_fraction),
             (Ladder::CdRelaxation, Method::Cd(p)) => Some(p.relaxation),
             (Ladder::CdCorrection, Method::Cd(p)) => Some(Real::from(u8::from(p.split_correction))),
+            (Ladder::CdNncg, Method::Cd(p)) => Some(Real::from(u8::from(p.nncg))),
             _ => None,
         }
     }
@@ -178,6 +189,7 @@ impl Ladder {
                 split_correction: v > 0.5,
                 ..p
             }),
+            (Ladder::CdNncg, Method::Cd(p)) => Method::Cd(CdParams { nncg: v > 0.5, ..p }),
             (_, m) => m,
         }
     }
@@ -190,6 +202,8 @@ impl Ladder {
             Ladder::CdTimeStep | Ladder::CdRelaxation => format!("{v}"),
             Ladder::CdCorrection if v > 0.5 => "positions".into(),
             Ladder::CdCorrection => "velocities".into(),
+            Ladder::CdNncg if v > 0.5 => "nncg".into(),
+            Ladder::CdNncg => "plain".into(),
             _ => format!("{v:e}"),
         }
     }
@@ -753,6 +767,33 @@ mod tests {
             seen[usize::from(c.split_correction)] = true;
             if e.reference {
                 assert!(!c.split_correction);
+                assert_eq!(c.max_iterations, 20_000);
+            }
+        }
+        assert_eq!(seen, [true, true]);
+    }
+
+    /// The NNCG ladder is asked for by name and measures the conjugate steps against
+    /// plain sweeps with the cap raised.
+    #[test]
+    fn the_nncg_ladder_is_opt_in_and_its_reference_sweeps_plainly() {
+        assert_eq!(Ladder::parse("cd-nncg"), Some(Ladder::CdNncg));
+        assert!(!ALL_LADDERS.contains(&Ladder::CdNncg));
+        let mut p = plan();
+        let before = p.layout().unwrap().cases.len();
+        p.ladders.push(Ladder::CdNncg);
+        let l = p.layout().unwrap();
+        // Per shape and seed: with the steps, and the reference.
+        assert_eq!(l.cases.len(), before + 2 * p.shapes.len() * p.seeds.len());
+        let mut seen = [false; 2];
+        for e in l.entries.iter().filter(|e| e.ladder == Ladder::CdNncg) {
+            let Method::Cd(c) = l.cases[e.case.unwrap()].scene.method else {
+                panic!("a CD ladder")
+            };
+            assert_eq!(c.nncg, e.value > 0.5);
+            seen[usize::from(c.nncg)] = true;
+            if e.reference {
+                assert!(!c.nncg);
                 assert_eq!(c.max_iterations, 20_000);
             }
         }
