@@ -43,8 +43,8 @@ pub struct BenchArgs {
     /// (1 ≤ ω < 2; default 1, none), to measure what it saves.
     #[arg(long, value_name = "W", value_parser = super::positive_arg)]
     pub relaxation: Option<f64>,
-    /// CD: a conjugate-gradient step after each sweep for the CD rows (NNCG; the solve
-    /// then runs on one thread), to measure what it saves.
+    /// CD: a conjugate-gradient step after each sweep for the CD rows (NNCG), to
+    /// measure what it saves.
     #[arg(long)]
     pub nncg: bool,
     /// CD steps timed per repeat (three repeats from the same start, median).

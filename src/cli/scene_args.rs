@@ -63,8 +63,8 @@ pub struct SceneArgs {
     #[arg(long)]
     pub split_correction: bool,
     /// CD: after each NLGS sweep, a step along a conjugate direction (the nonsmooth
-    /// nonlinear conjugate gradient): fewer sweeps per step for the same stopping test,
-    /// on one thread: `method.cd.nncg`. Off by default.
+    /// nonlinear conjugate gradient): fewer sweeps per step for the same stopping test:
+    /// `method.cd.nncg`. Off by default.
     #[arg(long)]
     pub nncg: bool,
     /// Time step instead of the scene's: CD in t0 = ⟨d⟩ √(ρ_s / p0); MD as a fraction

@@ -1554,6 +1554,28 @@ fn conjugate_steps_save_sweeps_and_solve_the_same_problem() {
     };
     let (p, p_again) = solve(false);
     let (c, c_again) = solve(true);
+    // The same bits with the two domains swept on two threads (the steps between
+    // sweeps on the calling one).
+    let impulses = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut s = CdSolver::new(params(true));
+            s.parallel_min_rows = if threads > 1 { 1 } else { usize::MAX };
+            s.prepare(&shear.world, &shear.contacts, &shear.effects);
+            let out = s.solve();
+            let mut r = Vec::new();
+            s.impulses(&mut r);
+            (out.iterations, r)
+        })
+    };
+    assert_eq!(
+        impulses(1),
+        impulses(2),
+        "nncg: one thread and two give other sweeps or impulses"
+    );
     eprintln!(
         "a shear step: {} sweeps plain, {} with nncg; one more sweep changes them by {p_again:.1e}, {c_again:.1e}",
         p.iterations, c.iterations

@@ -16,7 +16,7 @@
 //!   a full sweep is below [`CdParams::tolerance`] or [`CdParams::max_iterations`] is
 //!   reached (`kernels`: the local solves, the norm, partial sweeps; `parallel`: the
 //!   two domains on two threads; `nncg`, off by default: a conjugate-gradient step
-//!   after each sweep, on one thread);
+//!   after each sweep);
 //! * **update**: the θ-method for bodies and walls, the impulses kept for the next warm
 //!   start, the walls' reactions, the largest interpenetration (`update`).
 //!
@@ -286,11 +286,23 @@ impl CdSolver {
             params: p,
             before: self.sweeps,
         };
+        let cg = if p.nncg && self.kernel.is_some() {
+            if self.kernel.is_some_and(Kernel::disks) {
+                ws.nncg.start(&ws.disk_rows, &ws.vel);
+            } else {
+                ws.nncg.start(&ws.rows, &ws.vel);
+            }
+            Some(&mut ws.nncg)
+        } else {
+            None
+        };
         let (out, fallbacks) = match self.kernel {
-            Some(Kernel::FrictionlessDisks) => job.solve(&mut ws.disk_rows, sweep_disks::<false>),
-            Some(Kernel::FrictionDisks) => job.solve(&mut ws.disk_rows, sweep_disks::<true>),
-            Some(Kernel::Frictionless) => job.solve(&mut ws.rows, sweep_general::<false>),
-            Some(Kernel::Friction) => job.solve(&mut ws.rows, sweep_general::<true>),
+            Some(Kernel::FrictionlessDisks) => {
+                job.solve(&mut ws.disk_rows, sweep_disks::<false>, cg)
+            }
+            Some(Kernel::FrictionDisks) => job.solve(&mut ws.disk_rows, sweep_disks::<true>, cg),
+            Some(Kernel::Frictionless) => job.solve(&mut ws.rows, sweep_general::<false>, cg),
+            Some(Kernel::Friction) => job.solve(&mut ws.rows, sweep_general::<true>, cg),
             None => return self.solve_here(),
         };
         self.sweeps += out.iterations as u64;
@@ -302,7 +314,7 @@ impl CdSolver {
     fn parallel(&self) -> bool {
         let [s0, s1] = self.ws.split;
         let min = self.parallel_min_rows.max(1);
-        !self.params.nncg && s0 >= min && s1 - s0 >= min && rayon::current_num_threads() > 1
+        s0 >= min && s1 - s0 >= min && rayon::current_num_threads() > 1
     }
 
     fn solve_here(&mut self) -> SolveOutcome {

@@ -13,6 +13,7 @@
 //! the median split, or sweep the interface on more than one thread.
 
 use super::kernels::{KernelFn, Pass, Relaxation, Sums, Vels, norm};
+use super::nncg::Nncg;
 use super::params::CdParams;
 use super::rows::RowData;
 use crate::math::Real;
@@ -82,14 +83,23 @@ impl TwoThreads {
         &self,
         rows: &mut [R],
         kernel: KernelFn<R>,
+        mut cg: Option<&mut Nncg>,
     ) -> (SolveOutcome, u64) {
         use std::sync::atomic::{AtomicU64, Ordering::*};
         const STOP: u64 = u64::MAX;
-        let (d0, rest) = rows.split_at_mut(self.split[0]);
-        let (d1, iface) = rest.split_at_mut(self.split[1] - self.split[0]);
+        // The caller's parts (domain 0, the interface) are taken from `all` for each
+        // sweep, and all the rows for a conjugate step between sweeps, while the helper
+        // waits for the next sweep: never two live borrows of one row.
+        let (len, [s0, s1]) = (rows.len(), self.split);
+        assert!(s0 <= s1 && s1 <= len);
+        let all = Shared {
+            ptr: rows.as_mut_ptr(),
+            len,
+        };
         let d1 = Shared {
-            ptr: d1.as_mut_ptr(),
-            len: d1.len(),
+            // SAFETY: s0 ≤ len (checked above).
+            ptr: unsafe { all.ptr.add(s0) },
+            len: s1 - s0,
         };
         let vels = self.vels;
         // `go`: (sweep number << 3) | relaxed << 2 | partial << 1 | backward, published
@@ -113,6 +123,8 @@ impl TwoThreads {
         };
         let mut fallbacks = 0;
         rayon::scope(|scope| {
+            // The whole `Shared` (which is `Sync`), not its raw pointer field.
+            let all = &all;
             scope.spawn(|_| {
                 let mut last = 0;
                 loop {
@@ -142,8 +154,17 @@ impl TwoThreads {
             });
             let mut k = 0u64;
             let mut relax = Relaxation::new(self.params.relaxation);
-            while out.iterations < self.params.max_iterations.max(1) {
+            let cap = self.params.max_iterations.max(1);
+            while out.iterations < cap {
                 k += 1;
+                // SAFETY: disjoint ranges of `rows` (checked above); domain 1's rows are
+                // reached only through `d1`, under the claim.
+                let (d0, iface) = unsafe {
+                    (
+                        std::slice::from_raw_parts_mut(all.ptr, s0),
+                        std::slice::from_raw_parts_mut(all.ptr.add(s1), len - s1),
+                    )
+                };
                 let pass = Pass {
                     omega: relax.omega(),
                     ..Pass::of(k, self.before, &self.params)
@@ -186,6 +207,25 @@ impl TwoThreads {
                     if out.residual < self.params.tolerance {
                         out.converged = true;
                         break;
+                    }
+                }
+                // A conjugate step between sweeps (not after the last), on this thread:
+                // the helper has finished this sweep's domain 1 (`done`) and touches
+                // nothing before the next `go`.
+                if let Some(c) = cg.as_deref_mut()
+                    && out.iterations < cap
+                {
+                    // SAFETY: `d0` and `iface` are not used past this point of the
+                    // sweep, and the helper is idle (above); `vels` spans `vel`.
+                    let (rows, vel) = unsafe {
+                        (
+                            std::slice::from_raw_parts_mut(all.ptr, len),
+                            std::slice::from_raw_parts_mut(vels.ptr, vels.len),
+                        )
+                    };
+                    c.after_sweep(rows, vel, s, (!pass.partial).then_some(norm(s)));
+                    if c.off() {
+                        cg = None;
                     }
                 }
             }

@@ -91,10 +91,11 @@ pub struct CdParams {
     pub split_correction: bool,
     /// Step along a conjugate direction after each sweep: the nonsmooth nonlinear
     /// conjugate gradient over the NLGS sweeps (`nncg` module docs; default false).
-    /// The stopping test is unchanged; the solve runs on one thread. Fewer sweeps per
-    /// step in shear and far fewer without friction (`benches/README.md`). Off by
-    /// default until the accuracy study has measured it: it changes every result, so
-    /// every recorded session stays as it was.
+    /// The stopping test is unchanged; on two threads the step runs between sweeps on
+    /// the calling thread. Fewer sweeps per step in shear and far fewer without
+    /// friction (`benches/README.md`). Off by default until the accuracy study has
+    /// measured it: it changes every result, so every recorded session stays as it
+    /// was.
     pub nncg: bool,
 }
 
