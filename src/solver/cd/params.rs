@@ -93,9 +93,9 @@ pub struct CdParams {
     /// conjugate gradient over the NLGS sweeps (`nncg` module docs; default false).
     /// The stopping test is unchanged; on two threads the step runs between sweeps on
     /// the calling thread. Fewer sweeps per step in shear and far fewer without
-    /// friction (`benches/README.md`). Off by default until the accuracy study has
-    /// measured it: it changes every result, so every recorded session stays as it
-    /// was.
+    /// friction (`benches/README.md`). Off by default: the accuracy study's ladder
+    /// `cd-nncg` finds sheared trimers denser with it (ρ* beyond the 1e-3 goal, README),
+    /// and it changes every result, so every recorded session stays as it was.
     pub nncg: bool,
 }
 
