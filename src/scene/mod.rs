@@ -243,40 +243,37 @@ mod tests {
         }
     }
 
-    /// The correction on the positions is a scene key, kept through the canonical
-    /// text, and absent from the text of a scene that leaves it off (a study case's
-    /// name does not change).
-    #[test]
-    fn split_correction_is_a_scene_key_written_only_when_on() {
+    /// A CD switch `key` is a scene key, kept through the canonical text, and absent
+    /// from the text of a scene that leaves it off (a study case's name does not
+    /// change); `on` reads it from the parameters.
+    fn a_cd_switch_is_a_scene_key_written_only_when_on(
+        key: &str,
+        on: fn(&crate::solver::cd::CdParams) -> bool,
+    ) {
         let off = Scene::builtin("biaxial").unwrap();
-        assert!(!off.to_toml().contains("split_correction"));
+        assert!(!off.to_toml().contains(key));
         let text = off
             .to_toml()
-            .replace("[method.cd]\n", "[method.cd]\nsplit_correction = true\n");
-        let on = Scene::from_toml(&text, "split").unwrap();
-        let crate::solver::Method::Cd(p) = on.config.method else {
+            .replace("[method.cd]\n", &format!("[method.cd]\n{key} = true\n"));
+        let with = Scene::from_toml(&text, key).unwrap();
+        let crate::solver::Method::Cd(p) = with.config.method else {
             panic!("a CD scene")
         };
-        assert!(p.split_correction);
-        assert!(on.to_toml().contains("split_correction = true"));
-        assert_eq!(Scene::from_toml(&on.to_toml(), "again").unwrap(), on);
+        assert!(on(&p));
+        assert!(with.to_toml().contains(&format!("{key} = true")));
+        assert_eq!(Scene::from_toml(&with.to_toml(), "again").unwrap(), with);
     }
 
-    /// The conjugate steps are a scene key, written only when on (as above).
+    /// The correction on the positions is a scene key written only when on.
+    #[test]
+    fn split_correction_is_a_scene_key_written_only_when_on() {
+        a_cd_switch_is_a_scene_key_written_only_when_on("split_correction", |p| p.split_correction);
+    }
+
+    /// The conjugate steps are a scene key written only when on.
     #[test]
     fn nncg_is_a_scene_key_written_only_when_on() {
-        let off = Scene::builtin("biaxial").unwrap();
-        assert!(!off.to_toml().contains("nncg"));
-        let text = off
-            .to_toml()
-            .replace("[method.cd]\n", "[method.cd]\nnncg = true\n");
-        let on = Scene::from_toml(&text, "nncg").unwrap();
-        let crate::solver::Method::Cd(p) = on.config.method else {
-            panic!("a CD scene")
-        };
-        assert!(p.nncg);
-        assert!(on.to_toml().contains("nncg = true"));
-        assert_eq!(Scene::from_toml(&on.to_toml(), "again").unwrap(), on);
+        a_cd_switch_is_a_scene_key_written_only_when_on("nncg", |p| p.nncg);
     }
 
     #[test]

@@ -1361,41 +1361,46 @@ fn one_and_two_threads_are_bit_identical() {
 
 // ---------------------------------------------------------------- over-relaxation
 
+/// The effects of a packing pressed by its walls: their drives only.
+fn walls_only() -> Effects {
+    Effects {
+        wall_drives: true,
+        ..Effects::default()
+    }
+}
+
+/// 600 steps of a frictionless compaction of 200 disks pressed by the top and right
+/// walls at p0 = 1, with `params`: every step converged (`what` names the setting in
+/// the message), the sweeps counted.
+fn pressed_compaction(params: CdParams, what: &str) -> (u64, Sim) {
+    let mut w = disk_packing(200, Family::Disk, 0.0, 3);
+    w.walls[Side::Top as usize].drive = Drive::Pressure(1.0);
+    w.walls[Side::Right as usize].drive = Drive::Pressure(1.0);
+    let mut sim = Sim::new(w, params, walls_only());
+    let mut sweeps = 0u64;
+    for k in 0..600 {
+        let r = sim.step();
+        assert!(r.converged && !r.non_finite, "{what}, step {k}: {r:?}");
+        sweeps += r.iterations as u64;
+    }
+    (sweeps, sim)
+}
+
 /// `CdParams::relaxation` is adaptive over-relaxation: it must reach the same
 /// tolerance in fewer sweeps where Gauss–Seidel is slow (a frictionless packing pressed
 /// by its walls), and leave a solve that converges within its first sweeps (a packing
 /// at rest with friction) exactly as it was.
 #[test]
 fn over_relaxation_saves_sweeps_where_gauss_seidel_is_slow_and_changes_nothing_at_rest() {
-    let pressed = || {
-        let mut w = disk_packing(200, Family::Disk, 0.0, 3);
-        w.walls[Side::Top as usize].drive = Drive::Pressure(1.0);
-        w.walls[Side::Right as usize].drive = Drive::Pressure(1.0);
-        w
-    };
-    let walls = Effects {
-        wall_drives: true,
-        ..Effects::default()
-    };
+    let walls = walls_only();
     let params = |relaxation: Real| CdParams {
         dt: 1e-2,
         relaxation,
         ..CdParams::default()
     };
     // Frictionless compaction: every step converged, the sweeps counted.
-    let compaction = |relaxation: Real| {
-        let mut sim = Sim::new(pressed(), params(relaxation), walls);
-        let mut sweeps = 0u64;
-        for k in 0..600 {
-            let r = sim.step();
-            assert!(
-                r.converged && !r.non_finite,
-                "ω ≤ {relaxation}, step {k}: {r:?}"
-            );
-            sweeps += r.iterations as u64;
-        }
-        (sweeps, sim)
-    };
+    let compaction =
+        |relaxation: Real| pressed_compaction(params(relaxation), &format!("ω ≤ {relaxation}"));
     let (plain, a) = compaction(1.0);
     let (relaxed, b) = compaction(1.5);
     eprintln!(
@@ -1460,31 +1465,13 @@ fn over_relaxation_saves_sweeps_where_gauss_seidel_is_slow_and_changes_nothing_a
 /// than the tolerance).
 #[test]
 fn conjugate_steps_save_sweeps_and_solve_the_same_problem() {
-    let pressed = || {
-        let mut w = disk_packing(200, Family::Disk, 0.0, 3);
-        w.walls[Side::Top as usize].drive = Drive::Pressure(1.0);
-        w.walls[Side::Right as usize].drive = Drive::Pressure(1.0);
-        w
-    };
-    let walls = Effects {
-        wall_drives: true,
-        ..Effects::default()
-    };
+    let walls = walls_only();
     let params = |nncg: bool| CdParams {
         dt: 1e-2,
         nncg,
         ..CdParams::default()
     };
-    let compaction = |nncg: bool| {
-        let mut sim = Sim::new(pressed(), params(nncg), walls);
-        let mut sweeps = 0u64;
-        for k in 0..600 {
-            let r = sim.step();
-            assert!(r.converged && !r.non_finite, "nncg {nncg}, step {k}: {r:?}");
-            sweeps += r.iterations as u64;
-        }
-        (sweeps, sim)
-    };
+    let compaction = |nncg: bool| pressed_compaction(params(nncg), &format!("nncg {nncg}"));
     let (plain, a) = compaction(false);
     let (cg, b) = compaction(true);
     eprintln!("600 steps of a frictionless compaction: {plain} sweeps plain, {cg} with nncg");

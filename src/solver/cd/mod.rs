@@ -24,10 +24,10 @@
 //!
 //! **Determinism.** The schedule depends only on the world and the contact set, the
 //! convergence sums are combined in one fixed order, the relaxation and the
-//! conjugate steps (off by default) follow only those sums, and there is no randomised order: same inputs, same build
-//! ⇒ bit-identical results, on one thread or two. Inside a step nothing returns
-//! `Result`: an unconverged solve or a non-finite value is reported in the
-//! `StepReport`.
+//! conjugate steps (off by default) follow only those sums, and there is no
+//! randomised order: same inputs, same build ⇒ bit-identical results, on one thread
+//! or two. Inside a step nothing returns `Result`: an unconverged solve or a
+//! non-finite value is reported in the `StepReport`.
 //!
 //! This module does not detect contacts itself (`contact`), compute external forces
 //! (`effect`), measure stresses or coordination (`measure`), or decide when a phase
@@ -276,6 +276,7 @@ impl CdSolver {
             return self.solve_here();
         }
         let p = self.params;
+        let on = self.start_nncg();
         let ws = &mut self.ws;
         let job = TwoThreads {
             split: ws.split,
@@ -286,16 +287,7 @@ impl CdSolver {
             params: p,
             before: self.sweeps,
         };
-        let cg = if p.nncg && self.kernel.is_some() {
-            if self.kernel.is_some_and(Kernel::disks) {
-                ws.nncg.start(&ws.disk_rows, &ws.vel);
-            } else {
-                ws.nncg.start(&ws.rows, &ws.vel);
-            }
-            Some(&mut ws.nncg)
-        } else {
-            None
-        };
+        let cg = on.then_some(&mut ws.nncg);
         let (out, fallbacks) = match self.kernel {
             Some(Kernel::FrictionlessDisks) => {
                 job.solve(&mut ws.disk_rows, sweep_disks::<false>, cg)
@@ -317,21 +309,28 @@ impl CdSolver {
         s0 >= min && s1 - s0 >= min && rayon::current_num_threads() > 1
     }
 
+    /// Starts the conjugate steps of a solve from the prepared rows, if they are on
+    /// (`CdParams::nncg`); true if they are.
+    fn start_nncg(&mut self) -> bool {
+        if !self.params.nncg || self.kernel.is_none() {
+            return false;
+        }
+        let ws = &mut self.ws;
+        if self.kernel.is_some_and(Kernel::disks) {
+            ws.nncg.start(&ws.disk_rows, &ws.vel);
+        } else {
+            ws.nncg.start(&ws.rows, &ws.vel);
+        }
+        true
+    }
+
     fn solve_here(&mut self) -> SolveOutcome {
         let mut iterations = 0;
         let mut residual = Real::INFINITY;
         let cap = self.params.max_iterations.max(1);
         let before = self.sweeps;
         let mut relax = Relaxation::new(self.params.relaxation);
-        let mut cg = self.params.nncg && self.kernel.is_some();
-        if cg {
-            let ws = &mut self.ws;
-            if self.kernel.is_some_and(Kernel::disks) {
-                ws.nncg.start(&ws.disk_rows, &ws.vel);
-            } else {
-                ws.nncg.start(&ws.rows, &ws.vel);
-            }
-        }
+        let mut cg = self.start_nncg();
         while iterations < cap {
             let pass = Pass {
                 omega: relax.omega(),
