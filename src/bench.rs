@@ -18,7 +18,9 @@
 //! **Figures**: [`cd_figures`] replays the same steps from a state (after 10 that let
 //! the impulses adapt to the effects) and gives the median time per step over repeats,
 //! the sweeps per step, the share of steps at the sweep cap, and the time of one full
-//! NLGS sweep per contact point; [`md_figures`] the time per particle-step after 2 000
+//! NLGS sweep per contact point, with the sweep's rows by phase (spatial domains, then
+//! interfaces) and the bound they put on its speed-up on more threads
+//! ([`sweep_speedup_bound`]); [`md_figures`] the time per particle-step after 2 000
 //! steps that load the tangential springs. Times are wall clock, medians of repeats, on
 //! a rayon pool of the given size: on a shared machine, compare figures measured side
 //! by side. Nothing here changes what a step computes.
@@ -282,6 +284,48 @@ pub struct CdFigures {
     pub relaxation: f64,
     /// Conjugate-gradient steps after the sweeps (`CdParams::nncg`).
     pub nncg: bool,
+    /// The rows of each group of each phase of a sweep (the spatial domains first,
+    /// then the interfaces up to the root's), on the state the sweep was timed on.
+    pub phase_rows: Vec<Vec<usize>>,
+    /// What the rows by phase allow a sweep on more threads ([`sweep_speedup_bound`]),
+    /// for 2, 4, 8, 16, 32 and 64 threads.
+    pub sweep_speedup_bound: Vec<SpeedupBound>,
+}
+
+/// The bound of a sweep's speed-up on `threads` threads.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct SpeedupBound {
+    /// Threads.
+    pub threads: usize,
+    /// Upper bound of a sweep's speed-up against one thread.
+    pub speedup: f64,
+}
+
+/// Thread counts of [`CdFigures::sweep_speedup_bound`].
+pub const MODEL_THREADS: [usize; 6] = [2, 4, 8, 16, 32, 64];
+
+/// An upper bound of a sweep's speed-up on `threads` threads from its rows by phase
+/// (`CdSolver::phase_rows`), as work counts: the phases one after the other, each
+/// phase's groups claimed in order by whichever thread is free first, every row
+/// costing the same. Not counted: the hand-over between phases, memory bandwidth
+/// shared by the cores, and the conjugate steps (on one thread). The root's interface
+/// and the largest domain bound it whatever the threads.
+pub fn sweep_speedup_bound(phases: &[Vec<usize>], threads: usize) -> f64 {
+    let total: usize = phases.iter().flatten().sum();
+    let mut span = 0;
+    let mut load = vec![0usize; threads.max(1)];
+    for groups in phases {
+        load.fill(0);
+        for &rows in groups {
+            *load.iter_mut().min().expect("one thread at least") += rows;
+        }
+        span += load.iter().max().copied().unwrap_or(0);
+    }
+    if span == 0 {
+        1.0
+    } else {
+        total as f64 / span as f64
+    }
 }
 
 /// Median of a non-empty list.
@@ -329,7 +373,7 @@ pub fn cd_figures(
             times.push(t.elapsed().as_secs_f64() * 1e3 / steps as f64);
         }
         // One full sweep: from the last state, `solve` with a zero tolerance and full
-        // sweeps only, a fixed number of sweeps, so that two threads work as in a step.
+        // sweeps only, a fixed number of sweeps, so that the threads work as in a step.
         let (mut w, mut cs) = start.clone();
         let mut s = CdSolver::new(params);
         let mut det = Detector::new();
@@ -339,6 +383,7 @@ pub fn cd_figures(
         s.params.tolerance = 0.0;
         s.params.partial_sweeps = false;
         let rows = s.rows().max(1);
+        let phase_rows = s.phase_rows();
         // About 20 million point-sweeps per repeat.
         let k = (2e7 / rows as f64).clamp(5.0, 2000.0) as u32;
         s.params.max_iterations = k;
@@ -359,6 +404,14 @@ pub fn cd_figures(
             steps,
             relaxation: params.relaxation,
             nncg: params.nncg,
+            sweep_speedup_bound: MODEL_THREADS
+                .iter()
+                .map(|&threads| SpeedupBound {
+                    threads,
+                    speedup: sweep_speedup_bound(&phase_rows, threads),
+                })
+                .collect(),
+            phase_rows,
         }
     })
 }
@@ -446,6 +499,20 @@ mod tests {
         // The shear state's top wall moves down; the others are at rest.
         assert!(matches!(b[2].0.walls[Side::Top as usize].drive, Drive::Velocity(v) if v < 0.0));
         let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn the_speedup_bound_counts_the_phases_one_after_the_other() {
+        // Two domains of 10 rows and an interface of 1: 21 rows, 11 on the longer path.
+        let two = [vec![10, 10], vec![1]];
+        assert_eq!(sweep_speedup_bound(&two, 1), 1.0);
+        assert!((sweep_speedup_bound(&two, 2) - 21.0 / 11.0).abs() < 1e-12);
+        assert_eq!(sweep_speedup_bound(&two, 8), sweep_speedup_bound(&two, 2));
+        // Eight domains on three threads: three rounds of claims, 3 + 3 + 2.
+        let eight = [vec![5; 8], vec![1; 4], vec![1; 2], vec![1]];
+        let span = 15.0 + 2.0 + 1.0 + 1.0;
+        assert!((sweep_speedup_bound(&eight, 3) - 47.0 / span).abs() < 1e-12);
+        assert_eq!(sweep_speedup_bound(&[], 4), 1.0);
     }
 
     #[test]

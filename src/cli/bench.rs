@@ -268,5 +268,40 @@ fn table(rows: &[Row]) -> String {
         }
     }
     t.push_str("(ns/unit: CD per contact point and sweep, MD per particle-step; wall clock, medians of 3 repeats)\n");
+    t.push_str(&domains_lines(rows));
+    t
+}
+
+/// For each CD state: its spatial domains and interfaces (rows by phase of a sweep)
+/// and the bound they put on a sweep's speed-up on more threads.
+fn domains_lines(rows: &[Row]) -> String {
+    let mut t = String::new();
+    for r in rows {
+        let Some(f) = r.cd.first() else { continue };
+        let Some((leaves, interfaces)) = f.phase_rows.split_first() else {
+            continue;
+        };
+        let (lo, hi) = (
+            leaves.iter().min().copied().unwrap_or(0),
+            leaves.iter().max().copied().unwrap_or(0),
+        );
+        let levels: Vec<String> = interfaces
+            .iter()
+            .map(|g| g.iter().sum::<usize>().to_string())
+            .collect();
+        let bound: Vec<String> = f
+            .sweep_speedup_bound
+            .iter()
+            .map(|b| format!("{} {:.2}", b.threads, b.speedup))
+            .collect();
+        t.push_str(&format!(
+            "{} {}: {} domains of {lo}–{hi} rows, interfaces {} rows (up to the root); a sweep's speed-up on threads, bound by these work counts: {}\n",
+            r.state,
+            r.situation,
+            leaves.len(),
+            levels.join(" + "),
+            bound.join(", ")
+        ));
+    }
     t
 }

@@ -25,7 +25,7 @@ use grains::measure::{self, NetworkOptions};
 use grains::packing::{DEFAULT_RMIN, Packing, default_width, deposit, inscribe, sample_radii};
 use grains::shape::{Family, Geometry, Shape};
 use grains::solver::StepReport;
-use grains::solver::cd::{CdParams, CdSolver};
+use grains::solver::cd::{CdParams, CdSolver, DOMAIN_PARTICLES};
 use grains::world::{Drive, Side, World, is_wall};
 
 /// Relative threshold of a force-bearing contact (of the mean positive normal force).
@@ -1277,17 +1277,25 @@ fn two_runs_are_bit_identical() {
 /// threads.
 const MIN_ROWS: usize = 32;
 
+/// The bits of a run ([`run_in_pool`]), its `(domain 0, domain 1, interface)` rows and
+/// its rows by phase.
+type PoolRun = (Vec<u64>, (usize, usize, usize), Vec<Vec<usize>>);
+
 /// `steps` steps (dt = 1e-2) of `n` particles of `family` settling from their deposit
 /// under gravity, with friction and pressure-driven top and right walls, inside a rayon pool of `threads`
-/// threads. Returns the bits of every position, angle, velocity and spin, and the
-/// solver's `(domain 0, domain 1, interface)` row counts at the last step.
+/// threads, with at least `domain_particles` particles per spatial domain, the domains
+/// swept at once from `min_rows` rows on. Returns the
+/// bits of every position, angle, velocity and spin, the solver's `(domain 0,
+/// domain 1, interface)` row counts and its rows by phase at the last step.
 fn run_in_pool(
     family: Family,
     eta: Real,
     n: usize,
     steps: usize,
     threads: usize,
-) -> (Vec<u64>, (usize, usize, usize)) {
+    domain_particles: usize,
+    min_rows: usize,
+) -> PoolRun {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -1315,7 +1323,8 @@ fn run_in_pool(
         sim.world.walls[Side::Top as usize].drive = Drive::Pressure(1.0);
         sim.world.walls[Side::Right as usize].drive = Drive::Pressure(1.0);
         // Small packings: let two threads take the domains from 32 rows on.
-        sim.solver.parallel_min_rows = MIN_ROWS;
+        sim.solver.parallel_min_rows = min_rows;
+        sim.solver.domain_particles = domain_particles;
         for _ in 0..steps {
             let r = sim.step();
             assert!(!r.non_finite, "{r:?}");
@@ -1334,7 +1343,7 @@ fn run_in_pool(
             })
             .map(Real::to_bits)
             .collect();
-        (bits, sim.solver.domain_rows())
+        (bits, sim.solver.domain_rows(), sim.solver.phase_rows())
     })
 }
 
@@ -1348,14 +1357,42 @@ fn one_and_two_threads_are_bit_identical() {
         (Family::Disk, 0.0, 300),
         (Family::TruncatedTriangle, 0.3, 300),
     ] {
-        let (one, rows) = run_in_pool(family, eta, n, 100, 1);
-        let (two, _) = run_in_pool(family, eta, n, 100, 2);
+        let (one, rows, _) = run_in_pool(family, eta, n, 100, 1, DOMAIN_PARTICLES, MIN_ROWS);
+        let (two, _, _) = run_in_pool(family, eta, n, 100, 2, DOMAIN_PARTICLES, MIN_ROWS);
         // Both domains large enough that two threads really sweep them at once.
         assert!(
             rows.0 >= MIN_ROWS && rows.1 >= MIN_ROWS,
             "{family:?}: domain rows {rows:?}"
         );
         assert!(one == two, "{family:?}: 1 and 2 threads differ");
+    }
+}
+
+/// With several levels of spatial domains (the schedule of a packing of thousands,
+/// forced here on 300 particles: eight domains, then four, two and one interfaces) the
+/// groups of each phase are swept at once on as many threads as are given: one, two
+/// and three threads — more than a two-core machine has, so the sweep must not wait
+/// for a helper that is not running — give bit-identical trajectories, for the disk
+/// kernel and the general one; and every domain is large enough that the threads
+/// really share the phase.
+#[test]
+fn several_levels_of_domains_are_bit_identical_on_any_number_of_threads() {
+    for (family, eta) in [(Family::Disk, 0.0), (Family::TruncatedTriangle, 0.3)] {
+        let (one, _, phases) = run_in_pool(family, eta, 300, 200, 1, 32, 8);
+        let sizes: Vec<usize> = phases.iter().map(Vec::len).collect();
+        assert_eq!(
+            sizes,
+            [8, 4, 2, 1],
+            "{family:?}: groups by phase {phases:?}"
+        );
+        assert!(
+            phases[0].iter().all(|&r| r >= 8),
+            "{family:?}: every domain is swept in parallel: {phases:?}"
+        );
+        for threads in [2, 3] {
+            let (other, _, _) = run_in_pool(family, eta, 300, 200, threads, 32, 8);
+            assert!(one == other, "{family:?}: 1 and {threads} threads differ");
+        }
     }
 }
 

@@ -1,7 +1,8 @@
 //! The NLGS sweep kernels: one Gauss–Seidel pass over a slice of rows, each point's
 //! local 2×2 problem solved exactly (`law::cd`) with every other impulse frozen and the
 //! two bodies' velocities updated in place; and [`run`], one sweep of the fixed
-//! schedule (domain 0, domain 1, interface; backwards the reverse) on one thread.
+//! schedule (the domains, then the interfaces up the tree; backwards the reverse) on
+//! one thread.
 //!
 //! **Convergence norm** (LMGC90's "Quad" norm). After each sweep, with `Δr_α` the
 //! change of the local impulse of point α over that sweep and `W_α` its local Delassus
@@ -47,6 +48,7 @@
 
 use super::params::CdParams;
 use super::rows::{DiskRow, Row, RowData, Vel};
+use super::schedule::{MAX_NODES, groups, phase};
 use crate::law::cd as law;
 use crate::math::Real;
 
@@ -92,6 +94,14 @@ pub(super) struct Vels {
 // SAFETY: see the type's docs: concurrent kernels never touch the same body.
 unsafe impl Send for Vels {}
 unsafe impl Sync for Vels {}
+
+impl Vels {
+    /// Every velocity. SAFETY: no kernel may run on them meanwhile.
+    #[allow(clippy::mut_from_ref)]
+    pub(super) unsafe fn all(&self) -> &mut [Vel] {
+        unsafe { std::slice::from_raw_parts_mut(self.ptr, self.len) }
+    }
+}
 
 /// How one sweep goes through its rows.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -175,43 +185,53 @@ pub(super) type KernelFn<R> = fn(&mut [R], Vels, Pass) -> Sums;
 
 /// How [`run`] goes through the rows.
 #[derive(Clone, Copy, Debug)]
-pub(super) struct Schedule {
-    /// End of domain 0's rows, end of domain 1's rows (the interface follows).
-    pub(super) split: [usize; 2],
+pub(super) struct Schedule<'a> {
+    /// Levels of the domain tree and the row groups' bounds (`schedule`, "Domains").
+    pub(super) levels: u32,
+    pub(super) bounds: &'a [usize],
     pub(super) pass: Pass,
 }
 
-/// One sweep with the fixed schedule, on the calling thread: domain 0, domain 1, then
-/// the interface rows; backwards: the same in reverse. The sums are combined in the
-/// same fixed order as `parallel::TwoThreads` combines them.
+impl Schedule<'_> {
+    /// The phases of a sweep in order: the leaves first, the root last; backwards the
+    /// reverse.
+    pub(super) fn phases(&self) -> impl Iterator<Item = u32> + use<> {
+        let (levels, backward) = (self.levels, self.pass.backward);
+        (0..=levels).map(move |p| if backward { levels - p } else { p })
+    }
+}
+
+/// Sums of the row groups combined in group order, whatever order they were swept in:
+/// the one combination of the one-thread and the parallel sweeps.
+pub(super) fn combine(sums: impl Iterator<Item = Sums>) -> Sums {
+    sums.fold(Sums::default(), |acc, s| Sums {
+        dv2: acc.dv2 + s.dv2,
+        wr2: acc.wr2 + s.wr2,
+        fallbacks: acc.fallbacks + s.fallbacks,
+    })
+}
+
+/// One sweep with the fixed schedule, on the calling thread: the phases in order
+/// (`Schedule::phases`), each phase's groups left to right; the sums combined as
+/// `parallel::Domains` combines them ([`combine`]).
 pub(super) fn run<R: RowData>(
     rows: &mut [R],
     vel: &mut [Vel],
     how: Schedule,
     kernel: KernelFn<R>,
 ) -> Sums {
-    let Schedule { split, pass } = how;
     let vels = Vels {
         ptr: vel.as_mut_ptr(),
         len: vel.len(),
     };
-    let (d0, rest) = rows.split_at_mut(split[0]);
-    let (d1, iface) = rest.split_at_mut(split[1] - split[0]);
-    let (s0, s1, si);
-    if pass.backward {
-        si = kernel(iface, vels, pass);
-        s0 = kernel(d0, vels, pass);
-        s1 = kernel(d1, vels, pass);
-    } else {
-        s0 = kernel(d0, vels, pass);
-        s1 = kernel(d1, vels, pass);
-        si = kernel(iface, vels, pass);
+    let b = how.bounds;
+    let mut sums = [Sums::default(); MAX_NODES];
+    for p in how.phases() {
+        for g in phase(how.levels, p) {
+            sums[g] = kernel(&mut rows[b[g]..b[g + 1]], vels, how.pass);
+        }
     }
-    Sums {
-        dv2: (s0.dv2 + s1.dv2) + si.dv2,
-        wr2: (s0.wr2 + s1.wr2) + si.wr2,
-        fallbacks: s0.fallbacks + s1.fallbacks + si.fallbacks,
-    }
+    combine(sums[..groups(how.levels)].iter().copied())
 }
 
 /// The convergence norm from the sums of a sweep (module docs).

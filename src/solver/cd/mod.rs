@@ -12,11 +12,11 @@
 //!   budget of overlap in the explicit part of the step;
 //! * **contact solve**: one flat row per point, warm-started (`rows`: the Signorini law
 //!   with gap anticipation, the degrees of freedom, the warm start), in a fixed order
-//!   split between two domains (`schedule`); then sweeps until the convergence norm of
-//!   a full sweep is below [`CdParams::tolerance`] or [`CdParams::max_iterations`] is
-//!   reached (`kernels`: the local solves, the norm, partial sweeps; `parallel`: the
-//!   two domains on two threads; `nncg`, off by default: a conjugate-gradient step
-//!   after each sweep);
+//!   grouped by spatial domains and their interfaces (`schedule`); then sweeps until
+//!   the convergence norm of a full sweep is below [`CdParams::tolerance`] or
+//!   [`CdParams::max_iterations`] is reached (`kernels`: the local solves, the norm,
+//!   partial sweeps; `parallel`: the domains of each phase on several threads; `nncg`,
+//!   off by default: a conjugate-gradient step after each sweep);
 //! * **update**: the θ-method for bodies and walls, the impulses kept for the next warm
 //!   start, the walls' reactions, the largest interpenetration (`update`).
 //!
@@ -25,8 +25,8 @@
 //! **Determinism.** The schedule depends only on the world and the contact set, the
 //! convergence sums are combined in one fixed order, the relaxation and the
 //! conjugate steps (off by default) follow only those sums, and there is no
-//! randomised order: same inputs, same build ⇒ bit-identical results, on one thread
-//! or two. Inside a step nothing returns `Result`: an unconverged solve or a
+//! randomised order: same inputs, same build ⇒ bit-identical results, on any number
+//! of threads. Inside a step nothing returns `Result`: an unconverged solve or a
 //! non-finite value is reported in the `StepReport`.
 //!
 //! This module does not detect contacts itself (`contact`), compute external forces
@@ -49,6 +49,7 @@ pub use nncg::STALL_SWEEPS;
 #[doc(hidden)]
 pub use parallel::PARALLEL_MIN_ROWS;
 pub use params::{CdParams, Invalid, MAX_ITERATIONS};
+pub use schedule::{DOMAIN_PARTICLES, MAX_LEVELS};
 
 use crate::contact::{ContactForce, ContactSet, Detector};
 use crate::effect::{Effects, FreeMotion};
@@ -56,7 +57,7 @@ use crate::math::{Real, Vec2, perp};
 use crate::solver::{Integrator, Knob, SolveOutcome, StepReport, UpdateOutcome};
 use crate::world::{Side, World, is_wall};
 use kernels::{Pass, Relaxation, Schedule, Sums, Vels, norm, run, sweep_disks, sweep_general};
-use parallel::TwoThreads;
+use parallel::Domains;
 use rows::{DiskRow, Row, RowData, Vel};
 
 /// Scratch space of the solver, never saved: rebuilt from the world each step.
@@ -68,17 +69,26 @@ struct Workspace {
     disk_rows: Vec<DiskRow>,
     /// Row `k` (of whichever vector is in use) is contact point `order[k]` of the set.
     order: Vec<u32>,
-    /// Rows `..split[0]` are interior to domain 0, `split[0]..split[1]` to domain 1,
-    /// the rest are the interface rows.
-    split: [usize; 2],
-    keys: Vec<u64>,
-    /// Domain of each body (particles, then the four walls): 0, 1, or 2 = shared.
-    domain: Vec<u8>,
+    /// Levels of the domain tree (`schedule`, "Domains").
+    levels: u32,
+    /// The rows of group `g` (a domain's interior or a node's interface, in phase
+    /// order) are `bounds[g]..bounds[g + 1]`.
+    bounds: Vec<usize>,
+    keys: Vec<u128>,
+    /// Node of each body (particles, then the four walls) in the domain tree, heap
+    /// numbering (root 1).
+    node: Vec<u8>,
     /// Slot of each body (particles, then the four walls) in `vel` and `vel0`.
     slot: Vec<u32>,
-    /// Length of `vel` and `vel0` (bodies and the empty slots between domains).
+    /// Length of `vel` and `vel0` (bodies and the empty slots between groups).
     slots: usize,
-    coords: Vec<Real>,
+    /// Scratch of the bisection: particles by node, each node's range of them, its
+    /// region and cut axis; and a count per group.
+    perm: Vec<u32>,
+    range: Vec<(usize, usize)>,
+    region: Vec<[Real; 4]>,
+    axis: Vec<u8>,
+    count: Vec<usize>,
     colours: Vec<u64>,
     block: Vec<(u8, u32)>,
     /// Velocities of the bodies by slot (start of step, `vel0`; current iterate, `vel`).
@@ -114,12 +124,18 @@ pub struct CdSolver {
     /// Time step of the step being prepared or last done (time): `params.dt`, or less
     /// under [`CdParams::overlap_budget`].
     step_dt: Real,
-    /// Fewest rows in each spatial domain for the two domains to be swept on two
+    /// Fewest rows in each spatial domain for the domains to be swept on several
     /// threads at once (default [`PARALLEL_MIN_ROWS`]; `usize::MAX` never). It decides
     /// only *how* the fixed schedule runs, never the schedule, so it cannot change any
     /// result.
     #[doc(hidden)]
     pub parallel_min_rows: usize,
+    /// Fewest particles per spatial domain (default [`DOMAIN_PARTICLES`]): sets how
+    /// many domains the schedule bisects the particles into. Unlike the threshold
+    /// above it changes the schedule, hence the bits; for tests that need several
+    /// levels of domains on a small packing.
+    #[doc(hidden)]
+    pub domain_particles: usize,
     /// Scratch of [`CdSolver::step`] (the free motion of `solver::step`).
     motion: FreeMotion,
 }
@@ -135,6 +151,7 @@ impl Default for CdSolver {
             impulse_dt: None,
             step_dt: CdParams::default().dt,
             parallel_min_rows: PARALLEL_MIN_ROWS,
+            domain_particles: DOMAIN_PARTICLES,
             motion: FreeMotion::default(),
         }
     }
@@ -227,7 +244,7 @@ impl CdSolver {
 
     /// One full NLGS sweep over the prepared rows (every row), on the calling thread;
     /// returns the convergence norm (see the sweep kernels). Public for studies;
-    /// [`solve`] is the one that may use two threads.
+    /// [`solve`] is the one that may use several threads.
     ///
     /// [`solve`]: CdSolver::solve
     #[doc(hidden)]
@@ -248,7 +265,8 @@ impl CdSolver {
         let ws = &mut self.ws;
         self.sweeps += 1;
         let how = Schedule {
-            split: ws.split,
+            levels: ws.levels,
+            bounds: &ws.bounds,
             pass,
         };
         let vel = &mut ws.vel;
@@ -267,7 +285,7 @@ impl CdSolver {
 
     /// Sweeps until the norm is below the tolerance or the cap is reached.
     ///
-    /// When the two domains are to be swept on two threads and the caller is not one of
+    /// When the domains are to be swept on several threads and the caller is not one of
     /// rayon's workers, the whole loop runs inside the pool: one hand-over per solve,
     /// not one per sweep, because entering the pool from outside is expensive.
     #[doc(hidden)]
@@ -278,14 +296,17 @@ impl CdSolver {
         let p = self.params;
         let on = self.start_nncg();
         let ws = &mut self.ws;
-        let job = TwoThreads {
-            split: ws.split,
+        let job = Domains {
+            levels: ws.levels,
+            bounds: &ws.bounds,
             vels: Vels {
                 ptr: ws.vel.as_mut_ptr(),
                 len: ws.vel.len(),
             },
             params: p,
             before: self.sweeps,
+            threads: rayon::current_num_threads().min(1 << ws.levels),
+            min_rows: self.parallel_min_rows.max(1),
         };
         let cg = on.then_some(&mut ws.nncg);
         let (out, fallbacks) = match self.kernel {
@@ -302,11 +323,14 @@ impl CdSolver {
         out
     }
 
-    /// True if the sweeps of the prepared rows run the two domains on two threads.
+    /// True if the sweeps of the prepared rows run the domains on several threads:
+    /// every domain has at least `parallel_min_rows` rows.
     fn parallel(&self) -> bool {
-        let [s0, s1] = self.ws.split;
+        let ws = &self.ws;
         let min = self.parallel_min_rows.max(1);
-        s0 >= min && s1 - s0 >= min && rayon::current_num_threads() > 1
+        rayon::current_num_threads() > 1
+            && ws.bounds.len() > 1
+            && schedule::phase(ws.levels, 0).all(|g| ws.bounds[g + 1] - ws.bounds[g] >= min)
     }
 
     /// Starts the conjugate steps of a solve from the prepared rows, if they are on
@@ -404,13 +428,41 @@ impl CdSolver {
         self.ws.order.len()
     }
 
-    /// How the prepared rows are split between the two spatial domains and their
-    /// interface (see the schedule, "Two domains"): `(domain 0, domain 1, interface)`
-    /// row counts.
+    /// How the prepared rows are split between the spatial domains and their
+    /// interfaces (see the schedule, "Domains"): `(interior rows of the domains of the
+    /// first half of the tree, of the second half, interface rows)`; with two domains
+    /// (below 2 × [`DOMAIN_PARTICLES`] particles) the two domains' rows and the
+    /// interface's.
     #[doc(hidden)]
     pub fn domain_rows(&self) -> (usize, usize, usize) {
-        let [s0, s1] = self.ws.split;
-        (s0, s1 - s0, self.ws.order.len() - s1)
+        let ws = &self.ws;
+        let leaves = schedule::phase(ws.levels, 0);
+        let half = leaves.len() / 2;
+        let b = |g: usize| ws.bounds.get(g).copied().unwrap_or(0);
+        (
+            b(half),
+            b(leaves.end) - b(half),
+            ws.order.len() - b(leaves.end),
+        )
+    }
+
+    /// The rows of each group of each phase of a sweep (see the schedule, "Domains"):
+    /// the domains first, then each level of interfaces up to the root's. As work
+    /// counts, what limits a sweep on many threads: a phase takes at least as long as
+    /// its largest group.
+    #[doc(hidden)]
+    pub fn phase_rows(&self) -> Vec<Vec<usize>> {
+        let ws = &self.ws;
+        if ws.bounds.len() < 2 {
+            return Vec::new();
+        }
+        (0..=ws.levels)
+            .map(|p| {
+                schedule::phase(ws.levels, p)
+                    .map(|g| ws.bounds[g + 1] - ws.bounds[g])
+                    .collect()
+            })
+            .collect()
     }
 
     /// The current iterate's impulses `(r_n, r_t)` (force × time) of each prepared

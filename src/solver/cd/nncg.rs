@@ -21,10 +21,10 @@
 //! plain Gauss–Seidel's. **A guard**: when [`STALL_SWEEPS`] sweeps pass without a new
 //! lowest norm of a full sweep (the direction cycling on a frictional network), the
 //! solve goes on with plain sweeps. Deterministic like the sweeps: the steps follow
-//! only the sweeps' sums, and each pass is element by element, so one thread and two
-//! give the same bits. On two threads (`parallel`) the step runs on the calling thread
-//! between two sweeps, while the helper waits for the next; the measured figures are
-//! in `benches/README.md`.
+//! only the sweeps' sums, and each pass is element by element, so any number of
+//! threads gives the same bits. On several threads (`parallel`) the step runs on the
+//! calling thread between two sweeps, while the helpers wait for the next; the
+//! measured figures are in `benches/README.md`.
 
 use super::kernels::Sums;
 use super::rows::{RowData, Vel};

@@ -1,23 +1,30 @@
-//! The NLGS solve on two threads ([`TwoThreads`]): the two domains' interior rows (see
-//! `schedule`) swept at once, with the same schedule and the same combination of the
-//! sums as the one-thread sweep (`kernels::run`), so the same bits.
+//! The NLGS solve on several threads ([`Domains`]): the groups of rows of each phase
+//! of the schedule (`schedule`, "Domains": the domains' interiors, then the interfaces
+//! up the tree) swept at once, with the same schedule and the same combination of the
+//! sums as the one-thread sweep (`kernels::run`), so the same bits on any number of
+//! threads.
 //!
-//! It runs when rayon has more than one thread and both domains have at least
+//! It runs when rayon has more than one thread and every domain has at least
 //! `CdSolver::parallel_min_rows` rows (default [`PARALLEL_MIN_ROWS`]); that threshold
-//! decides only how the fixed schedule runs, never the schedule. The helper thread
-//! spins only during a solve, and the solve never waits for a helper that is not
+//! decides only how the fixed schedule runs, never the schedule. The helper threads
+//! spin only during a solve, and the solve never waits for a helper that is not
 //! running.
 //!
-//! What it does not do: use more than two threads (more cores would need more domains
-//! or a colouring, which would change the schedule), balance the two domains beyond
-//! the median split, or sweep the interface on more than one thread.
+//! What it does not do: use more threads than there are domains (the schedule fixes
+//! them by the particle count, not by the threads), balance the domains beyond the
+//! median cuts, or split a phase with a single group (the root's interface) between
+//! threads: those rows, the phases of small groups only (the interfaces low in the
+//! tree, where handing over would cost more than it saves), and the conjugate steps
+//! (`nncg`) run on the calling thread while the helpers wait.
 
-use super::kernels::{KernelFn, Pass, Relaxation, Sums, Vels, norm};
+use super::kernels::{KernelFn, Pass, Relaxation, Schedule, Sums, Vels, combine, norm};
 use super::nncg::Nncg;
 use super::params::CdParams;
 use super::rows::RowData;
+use super::schedule::{MAX_NODES, groups, phase};
 use crate::math::Real;
 use crate::solver::SolveOutcome;
+use std::sync::atomic::{AtomicU64, Ordering::*};
 
 /// Default of [`CdSolver::parallel_min_rows`]: 512 rows take a few microseconds to
 /// sweep, well above what handing a sweep to the spinning helper costs.
@@ -25,40 +32,52 @@ use crate::solver::SolveOutcome;
 /// [`CdSolver::parallel_min_rows`]: super::CdSolver::parallel_min_rows
 pub const PARALLEL_MIN_ROWS: usize = 512;
 
-/// A whole NLGS solve on two threads, with the same schedule as `kernels::run`.
+/// A whole NLGS solve on `threads` threads, with the same schedule as `kernels::run`.
 ///
-/// The calling thread sweeps domain 0, a helper task on another rayon worker sweeps
-/// domain 1, then the caller sweeps the interface and evaluates the norm. The helper
-/// lives for the whole solve and spins between sweeps, so each sweep costs one
-/// hand-over of a few atomics instead of a thread wake-up. Domain 1's part of a sweep
-/// is *claimed* (compare-and-swap) by whichever thread gets to it first: if the helper
-/// has not started (the other worker is busy) or lags, the caller sweeps domain 1
-/// itself, so the solve never waits for a thread that is not running. Either way each
-/// part is swept exactly once per sweep on the same data: the bits do not depend on
-/// which thread did it.
-pub(super) struct TwoThreads {
-    pub(super) split: [usize; 2],
+/// For each phase of a sweep with more than one group, the calling thread publishes
+/// the phase; it and the helper tasks (on other rayon workers, alive for the whole
+/// solve and spinning between phases, so a phase costs a few atomics rather than a
+/// thread wake-up) then *claim* its groups one at a time (compare-and-swap on a
+/// counter tagged with the phase's number) and sweep them, and the caller waits until
+/// every group is done. A phase of one group, or of small groups only, the caller
+/// sweeps alone. If a helper has
+/// not started (its worker is busy) or lags, the caller claims the groups itself, so
+/// the solve never waits for a thread that is not running. Either way each group is
+/// swept exactly once per sweep on the same data, and the sums are combined in group
+/// order: the bits do not depend on which thread did what.
+pub(super) struct Domains<'a> {
+    /// Levels of the domain tree and the groups' bounds (`schedule`).
+    pub(super) levels: u32,
+    pub(super) bounds: &'a [usize],
     pub(super) vels: Vels,
     pub(super) params: CdParams,
     /// Sweeps done before this solve (the parity of the symmetric sweeps).
     pub(super) before: u64,
+    /// Threads to sweep with, the caller included (at least 2).
+    pub(super) threads: usize,
+    /// A phase is shared between the threads only if one of its groups has at least
+    /// this many rows (`CdSolver::parallel_min_rows`); the calling thread sweeps a
+    /// smaller one alone, its groups in order.
+    pub(super) min_rows: usize,
 }
 
-/// Domain 1's rows as the helper and the caller share them (see [`TwoThreads`]).
+/// The rows as the threads share them (see [`Domains`]).
 struct Shared<R> {
     ptr: *mut R,
     len: usize,
 }
 
-// SAFETY: the claim protocol of `TwoThreads` gives one thread at a time access.
+// SAFETY: the claim protocol of `Domains` gives each group to one thread at a time.
 unsafe impl<R: Send> Send for Shared<R> {}
 unsafe impl<R: Send> Sync for Shared<R> {}
 
 impl<R> Shared<R> {
-    /// SAFETY: the caller must hold the claim of the current sweep.
+    /// Rows `a..b`. SAFETY: the caller must hold the claim of a group with these rows
+    /// (or be the only thread at work), and `a ≤ b ≤ len`.
     #[allow(clippy::mut_from_ref)]
-    unsafe fn rows(&self) -> &mut [R] {
-        unsafe { std::slice::from_raw_parts_mut(self.ptr, self.len) }
+    unsafe fn rows(&self, a: usize, b: usize) -> &mut [R] {
+        debug_assert!(a <= b && b <= self.len);
+        unsafe { std::slice::from_raw_parts_mut(self.ptr.add(a), b - a) }
     }
 }
 
@@ -77,7 +96,20 @@ fn spin_until(mut f: impl FnMut() -> bool) {
     }
 }
 
-impl TwoThreads {
+/// The word a phase is published with: its number (from 1) << 8, the phase << 3,
+/// relaxed << 2, partial << 1, backward (relaxed: the sweep's ω is
+/// `params.relaxation`, else 1).
+fn publish(number: u64, p: u32, pass: Pass) -> u64 {
+    (number << 8)
+        | (p as u64) << 3
+        | ((pass.omega != 1.0) as u64) << 2
+        | (pass.partial as u64) << 1
+        | pass.backward as u64
+}
+
+const STOP: u64 = u64::MAX;
+
+impl Domains<'_> {
     /// Sweeps until converged or the cap; returns the outcome and the local fallbacks.
     pub(super) fn solve<R: RowData + Send>(
         &self,
@@ -85,37 +117,47 @@ impl TwoThreads {
         kernel: KernelFn<R>,
         mut cg: Option<&mut Nncg>,
     ) -> (SolveOutcome, u64) {
-        use std::sync::atomic::{AtomicU64, Ordering::*};
-        const STOP: u64 = u64::MAX;
-        // The caller's parts (domain 0, the interface) are taken from `all` for each
-        // sweep, and all the rows for a conjugate step between sweeps, while the helper
-        // waits for the next sweep: never two live borrows of one row.
-        let (len, [s0, s1]) = (rows.len(), self.split);
-        assert!(s0 <= s1 && s1 <= len);
+        let (levels, bounds) = (self.levels, self.bounds);
+        let ngroups = groups(levels);
+        assert!(bounds.len() == ngroups + 1 && bounds.windows(2).all(|w| w[0] <= w[1]));
+        assert!(bounds[ngroups] <= rows.len());
+        // Groups are taken from `all` under their claim, and all the rows for a
+        // conjugate step between sweeps, while the helpers wait for the next phase:
+        // never two live borrows of one row.
         let all = Shared {
             ptr: rows.as_mut_ptr(),
-            len,
-        };
-        let d1 = Shared {
-            // SAFETY: s0 ≤ len (checked above).
-            ptr: unsafe { all.ptr.add(s0) },
-            len: s1 - s0,
+            len: rows.len(),
         };
         let vels = self.vels;
-        // `go`: (sweep number << 3) | relaxed << 2 | partial << 1 | backward, published
-        // by the caller (relaxed: the sweep's ω is `params.relaxation`, else 1);
-        // `claimed` and `done`: the last sweep whose domain-1 part was claimed, finished.
-        let (go, claimed, done) = (AtomicU64::new(0), AtomicU64::new(0), AtomicU64::new(0));
-        let sums1 = [AtomicU64::new(0), AtomicU64::new(0), AtomicU64::new(0)];
-        let sweep_d1 = |k: u64, pass: Pass| {
-            // SAFETY: called only by the thread whose compare-and-swap claimed sweep k.
-            let s = kernel(unsafe { d1.rows() }, vels, pass);
-            sums1[0].store(s.dv2.to_bits(), Relaxed);
-            sums1[1].store(s.wr2.to_bits(), Relaxed);
-            sums1[2].store(s.fallbacks, Relaxed);
-            done.store(k, Release);
+        // `go`: the current phase's word (`publish`); `claim`: its number << 32 and
+        // the groups claimed so far; `done`: its groups finished.
+        let (go, claim, done) = (AtomicU64::new(0), AtomicU64::new(0), AtomicU64::new(0));
+        let sums: [[AtomicU64; 3]; MAX_NODES] =
+            std::array::from_fn(|_| std::array::from_fn(|_| AtomicU64::new(0)));
+        let sweep_group = |g: usize, pass: Pass| {
+            // SAFETY: group g's rows (bounds checked above), claimed by this thread.
+            let s = kernel(unsafe { all.rows(bounds[g], bounds[g + 1]) }, vels, pass);
+            sums[g][0].store(s.dv2.to_bits(), Relaxed);
+            sums[g][1].store(s.wr2.to_bits(), Relaxed);
+            sums[g][2].store(s.fallbacks, Relaxed);
         };
-        let claim = |k: u64| claimed.compare_exchange(k - 1, k, AcqRel, Acquire).is_ok();
+        // Claims and sweeps the groups of phase `p` published as `number` until none
+        // is left.
+        let work = |number: u64, p: u32, pass: Pass| {
+            let groups = phase(levels, p);
+            let total = groups.len() as u64;
+            loop {
+                let c = claim.load(Acquire);
+                if c >> 32 != number || c & 0xffff_ffff >= total {
+                    break;
+                }
+                if claim.compare_exchange(c, c + 1, AcqRel, Acquire).is_ok() {
+                    sweep_group(groups.start + (c & 0xffff_ffff) as usize, pass);
+                    done.fetch_add(1, Release);
+                }
+            }
+        };
+        let relaxation = self.params.relaxation;
         let mut out = SolveOutcome {
             iterations: 0,
             residual: Real::INFINITY,
@@ -123,82 +165,65 @@ impl TwoThreads {
         };
         let mut fallbacks = 0;
         rayon::scope(|scope| {
-            // The whole `Shared` (which is `Sync`), not its raw pointer field.
-            let all = &all;
-            scope.spawn(|_| {
-                let mut last = 0;
-                loop {
-                    let mut g = 0;
-                    spin_until(|| {
-                        g = go.load(Acquire);
-                        g != last
-                    });
-                    if g == STOP {
-                        break;
+            let work = &work;
+            let go = &go;
+            for _ in 1..self.threads {
+                scope.spawn(move |_| {
+                    let mut last = 0;
+                    loop {
+                        let mut g = 0;
+                        spin_until(|| {
+                            g = go.load(Acquire);
+                            g != last
+                        });
+                        if g == STOP {
+                            break;
+                        }
+                        last = g;
+                        let pass = Pass {
+                            backward: g & 1 == 1,
+                            partial: g & 2 == 2,
+                            omega: if g & 4 == 4 { relaxation } else { 1.0 },
+                        };
+                        work(g >> 8, ((g >> 3) & 7) as u32, pass);
                     }
-                    last = g;
-                    let k = g >> 3;
-                    let pass = Pass {
-                        backward: g & 1 == 1,
-                        partial: g & 2 == 2,
-                        omega: if g & 4 == 4 {
-                            self.params.relaxation
-                        } else {
-                            1.0
-                        },
-                    };
-                    if claim(k) {
-                        sweep_d1(k, pass);
-                    }
-                }
-            });
-            let mut k = 0u64;
+                });
+            }
+            let mut number = 0u64;
             let mut relax = Relaxation::new(self.params.relaxation);
             let cap = self.params.max_iterations.max(1);
+            let mut k = 0u64;
             while out.iterations < cap {
                 k += 1;
-                // SAFETY: disjoint ranges of `rows` (checked above); domain 1's rows are
-                // reached only through `d1`, under the claim.
-                let (d0, iface) = unsafe {
-                    (
-                        std::slice::from_raw_parts_mut(all.ptr, s0),
-                        std::slice::from_raw_parts_mut(all.ptr.add(s1), len - s1),
-                    )
-                };
                 let pass = Pass {
                     omega: relax.omega(),
                     ..Pass::of(k, self.before, &self.params)
                 };
-                let si_back = if pass.backward {
-                    Some(kernel(iface, vels, pass))
-                } else {
-                    None
+                let how = Schedule {
+                    levels,
+                    bounds,
+                    pass,
                 };
-                let relaxed = pass.omega != 1.0;
-                go.store(
-                    (k << 3)
-                        | (relaxed as u64) << 2
-                        | (pass.partial as u64) << 1
-                        | pass.backward as u64,
-                    Release,
-                );
-                let s0 = kernel(d0, vels, pass);
-                if claim(k) {
-                    sweep_d1(k, pass);
-                } else {
-                    spin_until(|| done.load(Acquire) == k);
+                for p in how.phases() {
+                    let groups = phase(levels, p);
+                    let largest = groups.clone().map(|g| bounds[g + 1] - bounds[g]).max();
+                    if groups.len() == 1 || largest < Some(self.min_rows) {
+                        groups.for_each(|g| sweep_group(g, pass));
+                        continue;
+                    }
+                    number += 1;
+                    done.store(0, Relaxed);
+                    claim.store(number << 32, Relaxed);
+                    go.store(publish(number, p, pass), Release);
+                    work(number, p, pass);
+                    let total = groups.len() as u64;
+                    spin_until(|| done.load(Acquire) == total);
                 }
-                let s1 = Sums {
-                    dv2: Real::from_bits(sums1[0].load(Relaxed)),
-                    wr2: Real::from_bits(sums1[1].load(Relaxed)),
-                    fallbacks: sums1[2].load(Relaxed),
-                };
-                let si = si_back.unwrap_or_else(|| kernel(iface, vels, pass));
-                let s = Sums {
-                    dv2: (s0.dv2 + s1.dv2) + si.dv2,
-                    wr2: (s0.wr2 + s1.wr2) + si.wr2,
-                    fallbacks: s0.fallbacks + s1.fallbacks + si.fallbacks,
-                };
+                let s: Sums = combine((0..ngroups).map(|g| Sums {
+                    dv2: Real::from_bits(sums[g][0].load(Relaxed)),
+                    wr2: Real::from_bits(sums[g][1].load(Relaxed)),
+                    fallbacks: sums[g][2].load(Relaxed),
+                }));
                 fallbacks += s.fallbacks;
                 out.iterations += 1;
                 if !pass.partial {
@@ -210,19 +235,13 @@ impl TwoThreads {
                     }
                 }
                 // A conjugate step between sweeps (not after the last), on this thread:
-                // the helper has finished this sweep's domain 1 (`done`) and touches
-                // nothing before the next `go`.
+                // every group of this sweep is done and the helpers touch nothing
+                // before the next phase is published.
                 if let Some(c) = cg.as_deref_mut()
                     && out.iterations < cap
                 {
-                    // SAFETY: `d0` and `iface` are not used past this point of the
-                    // sweep, and the helper is idle (above); `vels` spans `vel`.
-                    let (rows, vel) = unsafe {
-                        (
-                            std::slice::from_raw_parts_mut(all.ptr, len),
-                            std::slice::from_raw_parts_mut(vels.ptr, vels.len),
-                        )
-                    };
+                    // SAFETY: no group is claimed now (above); `vels` spans `vel`.
+                    let (rows, vel) = unsafe { (all.rows(0, all.len), vels.all()) };
                     c.after_sweep(rows, vel, s, (!pass.partial).then_some(norm(s)));
                     if c.off() {
                         cg = None;

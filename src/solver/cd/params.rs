@@ -91,8 +91,8 @@ pub struct CdParams {
     pub split_correction: bool,
     /// Step along a conjugate direction after each sweep: the nonsmooth nonlinear
     /// conjugate gradient over the NLGS sweeps (`nncg` module docs; default false).
-    /// The stopping test is unchanged; on two threads the step runs between sweeps on
-    /// the calling thread. Fewer sweeps per step in shear and far fewer without
+    /// The stopping test is unchanged; on several threads the step runs between
+    /// sweeps on the calling thread. Fewer sweeps per step in shear and far fewer without
     /// friction (`benches/README.md`). Off by default: the accuracy study's ladder
     /// `cd-nncg` finds sheared trimers denser with it (ρ* beyond the 1e-3 goal, README),
     /// and it changes every result, so every recorded session stays as it was.

@@ -204,7 +204,7 @@ impl CdSolver {
     ) {
         let b = &world.bodies;
         // Sweep order and velocity slots (needs positions only).
-        schedule(world, contacts, &mut self.ws);
+        schedule(world, contacts, &mut self.ws, self.domain_particles);
         let wall_im = free_velocities(world, motion, &mut self.ws);
 
         // Kernel.
