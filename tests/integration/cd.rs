@@ -1578,9 +1578,9 @@ fn conjugate_steps_save_sweeps_and_solve_the_same_problem() {
     };
     let (p, p_again) = solve(false);
     let (c, c_again) = solve(true);
-    // The same bits with the two domains swept on two threads (the steps between
-    // sweeps on the calling one).
-    let impulses = |threads: usize| {
+    // The same bits with the two domains swept on two threads, and with eight domains
+    // on three (the steps between sweeps shared in chunks like the sweeps' phases).
+    let impulses = |threads: usize, domain_particles: usize| {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
@@ -1588,6 +1588,7 @@ fn conjugate_steps_save_sweeps_and_solve_the_same_problem() {
         pool.install(|| {
             let mut s = CdSolver::new(params(true));
             s.parallel_min_rows = if threads > 1 { 1 } else { usize::MAX };
+            s.domain_particles = domain_particles;
             s.prepare(&shear.world, &shear.contacts, &shear.effects);
             let out = s.solve();
             let mut r = Vec::new();
@@ -1596,9 +1597,14 @@ fn conjugate_steps_save_sweeps_and_solve_the_same_problem() {
         })
     };
     assert_eq!(
-        impulses(1),
-        impulses(2),
+        impulses(1, DOMAIN_PARTICLES),
+        impulses(2, DOMAIN_PARTICLES),
         "nncg: one thread and two give other sweeps or impulses"
+    );
+    assert_eq!(
+        impulses(1, 16),
+        impulses(3, 16),
+        "nncg, eight domains: one thread and three give other sweeps or impulses"
     );
     eprintln!(
         "a shear step: {} sweeps plain, {} with nncg; one more sweep changes them by {p_again:.1e}, {c_again:.1e}",

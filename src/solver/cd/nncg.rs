@@ -88,6 +88,19 @@ impl Nncg {
         s: Sums,
         full: Option<Real>,
     ) {
+        if let Some(step) = self.plan(s, full) {
+            let mut parts = self.parts();
+            // SAFETY: the whole of every array, on this thread alone.
+            unsafe {
+                parts.rows(rows, 0, rows.len(), step);
+                parts.vels(vel, 0, vel.len(), step);
+            }
+        }
+    }
+
+    /// The step after a sweep with sums `s` (`full` as in [`Nncg::after_sweep`]), or
+    /// `None` when the guard drops the steps ([`Nncg::off`] is then true).
+    pub(super) fn plan(&mut self, s: Sums, full: Option<Real>) -> Option<Step> {
         if let Some(norm) = full {
             if norm < self.best {
                 self.best = norm;
@@ -96,19 +109,90 @@ impl Nncg {
                 self.since += 1;
                 if self.since > STALL_SWEEPS {
                     self.off = true;
-                    return;
+                    return None;
                 }
             }
         }
         let step = s.dv2 <= self.last;
         let beta = if step { s.dv2 / self.last } else { 0.0 };
         self.last = s.dv2;
-        debug_assert_eq!(rows.len(), self.p.len());
-        for ((r, p), b) in rows.iter_mut().zip(&mut self.p).zip(&mut self.before) {
+        Some(Step { step, beta })
+    }
+
+    /// The per-row and per-slot arrays, for a step split between threads.
+    pub(super) fn parts(&mut self) -> Parts {
+        debug_assert_eq!(self.p.len(), self.before.len());
+        debug_assert_eq!(self.dir.len(), self.vel_before.len());
+        Parts {
+            p: self.p.as_mut_ptr(),
+            before: self.before.as_mut_ptr(),
+            rows: self.p.len(),
+            vel_before: self.vel_before.as_mut_ptr(),
+            dir: self.dir.as_mut_ptr(),
+            slots: self.dir.len(),
+        }
+    }
+}
+
+/// One step's coefficients ([`Nncg::plan`]): whether to step (else the direction
+/// restarts) and β.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Step {
+    pub(super) step: bool,
+    pub(super) beta: Real,
+}
+
+/// The conjugate-gradient arrays as raw parts, so that threads can step disjoint
+/// ranges of rows and slots at once: the step is element by element, so any split
+/// gives the same bits.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Parts {
+    p: *mut [Real; 2],
+    before: *mut [Real; 2],
+    rows: usize,
+    vel_before: *mut Vel,
+    dir: *mut Vel,
+    slots: usize,
+}
+
+// SAFETY: threads touch disjoint ranges only (see the methods' contracts).
+unsafe impl Send for Parts {}
+unsafe impl Sync for Parts {}
+
+impl Parts {
+    /// Rows of the solve.
+    pub(super) fn row_count(&self) -> usize {
+        self.rows
+    }
+
+    /// Velocity slots of the solve.
+    pub(super) fn slot_count(&self) -> usize {
+        self.slots
+    }
+
+    /// The step of rows `lo..hi`, whose rows are `rows` (`rows.len() == hi − lo`).
+    /// SAFETY: no other thread may touch rows `lo..hi` meanwhile, `hi ≤ row_count()`,
+    /// and the arrays must still be those of [`Nncg::parts`].
+    pub(super) unsafe fn rows<R: RowData>(
+        &mut self,
+        rows: &mut [R],
+        lo: usize,
+        hi: usize,
+        st: Step,
+    ) {
+        assert!(lo <= hi && hi <= self.rows && rows.len() == hi - lo);
+        // SAFETY: in bounds (above), and ours alone (the contract).
+        let (p, before) = unsafe {
+            (
+                std::slice::from_raw_parts_mut(self.p.add(lo), hi - lo),
+                std::slice::from_raw_parts_mut(self.before.add(lo), hi - lo),
+            )
+        };
+        for ((r, p), b) in rows.iter_mut().zip(p).zip(before) {
             let (n, t) = r.impulses();
             let q = [n - b[0], t - b[1]];
-            if step {
-                let m = [beta * p[0], beta * p[1]];
+            if st.step {
+                let m = [st.beta * p[0], st.beta * p[1]];
                 *p = [m[0] + q[0], m[1] + q[1]];
                 if m != [0.0, 0.0] {
                     r.set_impulses(n + m[0], t + m[1]);
@@ -119,10 +203,23 @@ impl Nncg {
             let (n, t) = r.impulses();
             *b = [n, t];
         }
-        for ((v, v0), d) in vel.iter_mut().zip(&mut self.vel_before).zip(&mut self.dir) {
+    }
+
+    /// The step of slots `lo..hi`, whose velocities are `vel`. SAFETY: as for
+    /// [`Parts::rows`], with slots.
+    pub(super) unsafe fn vels(&mut self, vel: &mut [Vel], lo: usize, hi: usize, st: Step) {
+        assert!(lo <= hi && hi <= self.slots && vel.len() == hi - lo);
+        // SAFETY: in bounds (above), and ours alone (the contract).
+        let (v0, dir) = unsafe {
+            (
+                std::slice::from_raw_parts_mut(self.vel_before.add(lo), hi - lo),
+                std::slice::from_raw_parts_mut(self.dir.add(lo), hi - lo),
+            )
+        };
+        for ((v, v0), d) in vel.iter_mut().zip(v0).zip(dir) {
             let q = [v.x - v0.x, v.y - v0.y, v.w - v0.w];
-            if step {
-                let m = [beta * d.x, beta * d.y, beta * d.w];
+            if st.step {
+                let m = [st.beta * d.x, st.beta * d.y, st.beta * d.w];
                 v.x += m[0];
                 v.y += m[1];
                 v.w += m[2];

@@ -14,11 +14,12 @@
 //! them by the particle count, not by the threads), balance the domains beyond the
 //! median cuts, or split a phase with a single group (the root's interface) between
 //! threads: those rows, the phases of small groups only (the interfaces low in the
-//! tree, where handing over would cost more than it saves), and the conjugate steps
-//! (`nncg`) run on the calling thread while the helpers wait.
+//! tree, where handing over would cost more than it saves) run on the calling thread
+//! while the helpers wait. A conjugate step (`nncg`) between two sweeps is shared
+//! like a phase, in as many chunks of rows and slots as there are threads.
 
 use super::kernels::{KernelFn, Pass, Relaxation, Schedule, Sums, Vels, combine, norm};
-use super::nncg::Nncg;
+use super::nncg::{Nncg, Step};
 use super::params::CdParams;
 use super::rows::RowData;
 use super::schedule::{MAX_NODES, groups, phase};
@@ -109,6 +110,14 @@ fn publish(number: u64, p: u32, pass: Pass) -> u64 {
 
 const STOP: u64 = u64::MAX;
 
+/// The phase number that publishes a conjugate step (the sweeps' phases are 0..=6).
+const STEP_PHASE: u32 = 7;
+
+/// The `k`-th of `parts` near-equal consecutive ranges of `0..len`.
+fn chunk(k: usize, parts: usize, len: usize) -> std::ops::Range<usize> {
+    (k * len / parts)..((k + 1) * len / parts)
+}
+
 impl Domains<'_> {
     /// Sweeps until converged or the cap; returns the outcome and the local fallbacks.
     pub(super) fn solve<R: RowData + Send>(
@@ -134,6 +143,26 @@ impl Domains<'_> {
         let (go, claim, done) = (AtomicU64::new(0), AtomicU64::new(0), AtomicU64::new(0));
         let sums: [[AtomicU64; 3]; MAX_NODES] =
             std::array::from_fn(|_| std::array::from_fn(|_| AtomicU64::new(0)));
+        // The conjugate step's arrays, and the step to take (β's bits, and 1 to step or
+        // 0 to restart), read by the helpers under the published phase.
+        let parts = cg.as_deref_mut().map(Nncg::parts);
+        let (beta, stepping) = (AtomicU64::new(0), AtomicU64::new(0));
+        let step_chunk = |k: usize| {
+            let Some(mut parts) = parts else { return };
+            let st = Step {
+                step: stepping.load(Relaxed) == 1,
+                beta: Real::from_bits(beta.load(Relaxed)),
+            };
+            let rows = chunk(k, self.threads, parts.row_count());
+            let slots = chunk(k, self.threads, parts.slot_count());
+            // SAFETY: chunk k of the rows and of the slots, claimed by this thread
+            // while no group is swept; both arrays are those of the solve.
+            unsafe {
+                parts.rows(all.rows(rows.start, rows.end), rows.start, rows.end, st);
+                let vel = vels.all();
+                parts.vels(&mut vel[slots.clone()], slots.start, slots.end, st);
+            }
+        };
         let sweep_group = |g: usize, pass: Pass| {
             // SAFETY: group g's rows (bounds checked above), claimed by this thread.
             let s = kernel(unsafe { all.rows(bounds[g], bounds[g + 1]) }, vels, pass);
@@ -143,16 +172,26 @@ impl Domains<'_> {
         };
         // Claims and sweeps the groups of phase `p` published as `number` until none
         // is left.
+        // (`STEP_PHASE`: the chunks of a conjugate step.)
         let work = |number: u64, p: u32, pass: Pass| {
-            let groups = phase(levels, p);
-            let total = groups.len() as u64;
+            let (first, total) = if p == STEP_PHASE {
+                (0, self.threads as u64)
+            } else {
+                let groups = phase(levels, p);
+                (groups.start, groups.len() as u64)
+            };
             loop {
                 let c = claim.load(Acquire);
                 if c >> 32 != number || c & 0xffff_ffff >= total {
                     break;
                 }
                 if claim.compare_exchange(c, c + 1, AcqRel, Acquire).is_ok() {
-                    sweep_group(groups.start + (c & 0xffff_ffff) as usize, pass);
+                    let k = first + (c & 0xffff_ffff) as usize;
+                    if p == STEP_PHASE {
+                        step_chunk(k);
+                    } else {
+                        sweep_group(k, pass);
+                    }
                     done.fetch_add(1, Release);
                 }
             }
@@ -189,6 +228,15 @@ impl Domains<'_> {
                     }
                 });
             }
+            // Publishes phase `p` as `number`, takes part, and waits for its `total`
+            // tasks.
+            let share = |number: u64, p: u32, pass: Pass, total: u64| {
+                done.store(0, Relaxed);
+                claim.store(number << 32, Relaxed);
+                go.store(publish(number, p, pass), Release);
+                work(number, p, pass);
+                spin_until(|| done.load(Acquire) == total);
+            };
             let mut number = 0u64;
             let mut relax = Relaxation::new(self.params.relaxation);
             let cap = self.params.max_iterations.max(1);
@@ -212,12 +260,7 @@ impl Domains<'_> {
                         continue;
                     }
                     number += 1;
-                    done.store(0, Relaxed);
-                    claim.store(number << 32, Relaxed);
-                    go.store(publish(number, p, pass), Release);
-                    work(number, p, pass);
-                    let total = groups.len() as u64;
-                    spin_until(|| done.load(Acquire) == total);
+                    share(number, p, pass, groups.len() as u64);
                 }
                 let s: Sums = combine((0..ngroups).map(|g| Sums {
                     dv2: Real::from_bits(sums[g][0].load(Relaxed)),
@@ -234,17 +277,19 @@ impl Domains<'_> {
                         break;
                     }
                 }
-                // A conjugate step between sweeps (not after the last), on this thread:
-                // every group of this sweep is done and the helpers touch nothing
-                // before the next phase is published.
+                // A conjugate step between sweeps (not after the last), in chunks shared
+                // like a phase: every group of this sweep is done.
                 if let Some(c) = cg.as_deref_mut()
                     && out.iterations < cap
                 {
-                    // SAFETY: no group is claimed now (above); `vels` spans `vel`.
-                    let (rows, vel) = unsafe { (all.rows(0, all.len), vels.all()) };
-                    c.after_sweep(rows, vel, s, (!pass.partial).then_some(norm(s)));
-                    if c.off() {
-                        cg = None;
+                    match c.plan(s, (!pass.partial).then_some(norm(s))) {
+                        Some(st) => {
+                            beta.store(st.beta.to_bits(), Relaxed);
+                            stepping.store(st.step as u64, Relaxed);
+                            number += 1;
+                            share(number, STEP_PHASE, pass, self.threads as u64);
+                        }
+                        None => cg = None,
                     }
                 }
             }
