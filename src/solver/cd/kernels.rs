@@ -96,10 +96,11 @@ unsafe impl Send for Vels {}
 unsafe impl Sync for Vels {}
 
 impl Vels {
-    /// Every velocity. SAFETY: no kernel may run on them meanwhile.
+    /// Slots `lo..hi`. SAFETY: no other thread may touch them meanwhile.
     #[allow(clippy::mut_from_ref)]
-    pub(super) unsafe fn all(&self) -> &mut [Vel] {
-        unsafe { std::slice::from_raw_parts_mut(self.ptr, self.len) }
+    pub(super) unsafe fn range(&self, lo: usize, hi: usize) -> &mut [Vel] {
+        assert!(lo <= hi && hi <= self.len);
+        unsafe { std::slice::from_raw_parts_mut(self.ptr.add(lo), hi - lo) }
     }
 }
 

@@ -159,8 +159,12 @@ impl Domains<'_> {
             // while no group is swept; both arrays are those of the solve.
             unsafe {
                 parts.rows(all.rows(rows.start, rows.end), rows.start, rows.end, st);
-                let vel = vels.all();
-                parts.vels(&mut vel[slots.clone()], slots.start, slots.end, st);
+                parts.vels(
+                    vels.range(slots.start, slots.end),
+                    slots.start,
+                    slots.end,
+                    st,
+                );
             }
         };
         let sweep_group = |g: usize, pass: Pass| {
@@ -171,8 +175,7 @@ impl Domains<'_> {
             sums[g][2].store(s.fallbacks, Relaxed);
         };
         // Claims and sweeps the groups of phase `p` published as `number` until none
-        // is left.
-        // (`STEP_PHASE`: the chunks of a conjugate step.)
+        // is left (for `STEP_PHASE`, steps the chunks of a conjugate step).
         let work = |number: u64, p: u32, pass: Pass| {
             let (first, total) = if p == STEP_PHASE {
                 (0, self.threads as u64)
