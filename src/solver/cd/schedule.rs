@@ -40,11 +40,12 @@ use crate::world::{Side, World, is_wall};
 /// all in cache), large enough that each colour holds several independent rows.
 const COLOUR_BLOCK: usize = 64;
 
-/// Fewest particles per domain (default of `CdSolver::domain_particles`): a level of
-/// bisection is added only while every domain keeps at least this many. **(choice)**
-/// 512 particles carry about 1 200 rows in a dense frictional packing, well above what
-/// a parallel sweep needs per thread (`parallel::PARALLEL_MIN_ROWS`); and every packing
-/// below 1 024 particles keeps the two domains (and the bits) of earlier versions.
+/// Fewest particles per domain (default of `CdSolver::domain_particles`): beyond the
+/// first cut (always made), a level of bisection is added only while every domain
+/// keeps about this many. **(choice)** 512 particles carry about 1 200 rows in a dense
+/// frictional packing, well above what a parallel sweep needs per thread
+/// (`parallel::PARALLEL_MIN_ROWS`); and every packing below 2 048 particles keeps the
+/// two domains (and the bits) of earlier versions.
 pub const DOMAIN_PARTICLES: usize = 512;
 
 /// Most levels of bisection: 2⁶ = 64 domains, as many threads as a sweep can use.
