@@ -1596,15 +1596,27 @@ fn conjugate_steps_save_sweeps_and_solve_the_same_problem() {
             (out.iterations, r)
         })
     };
-    assert_eq!(
+    // The first difference, not the whole vectors, in the message.
+    let same =
+        |what: &str, (s1, r1): (u32, Vec<(Real, Real)>), (s2, r2): (u32, Vec<(Real, Real)>)| {
+            assert_eq!(s1, s2, "{what}: other sweeps");
+            assert_eq!(r1.len(), r2.len(), "{what}: other rows");
+            if let Some(k) = (0..r1.len()).find(|&k| r1[k] != r2[k]) {
+                panic!(
+                    "{what}: impulses of point {k} differ: {:?} against {:?}",
+                    r1[k], r2[k]
+                );
+            }
+        };
+    same(
+        "nncg, one thread and two",
         impulses(1, DOMAIN_PARTICLES),
         impulses(2, DOMAIN_PARTICLES),
-        "nncg: one thread and two give other sweeps or impulses"
     );
-    assert_eq!(
+    same(
+        "nncg, eight domains, one thread and three",
         impulses(1, 16),
         impulses(3, 16),
-        "nncg, eight domains: one thread and three give other sweeps or impulses"
     );
     eprintln!(
         "a shear step: {} sweeps plain, {} with nncg; one more sweep changes them by {p_again:.1e}, {c_again:.1e}",
