@@ -22,7 +22,7 @@ use super::kernels::{KernelFn, Pass, Relaxation, Schedule, Sums, Vels, combine, 
 use super::nncg::{Nncg, Step};
 use super::params::CdParams;
 use super::rows::RowData;
-use super::schedule::{MAX_NODES, groups, phase};
+use super::schedule::{MAX_LEVELS, MAX_NODES, groups, phase};
 use crate::math::Real;
 use crate::solver::SolveOutcome;
 use std::sync::atomic::{AtomicU64, Ordering::*};
@@ -199,6 +199,14 @@ impl Domains<'_> {
                 }
             }
         };
+        // Whether each phase is shared between the threads (fixed for the solve): more
+        // than one group, and one of at least `min_rows` rows.
+        let mut shared = [false; MAX_LEVELS as usize + 1];
+        for (p, sh) in shared.iter_mut().enumerate().take(levels as usize + 1) {
+            let groups = phase(levels, p as u32);
+            let largest = groups.clone().map(|g| bounds[g + 1] - bounds[g]).max();
+            *sh = groups.len() > 1 && largest >= Some(self.min_rows);
+        }
         let relaxation = self.params.relaxation;
         let mut out = SolveOutcome {
             iterations: 0,
@@ -257,8 +265,7 @@ impl Domains<'_> {
                 };
                 for p in how.phases() {
                     let groups = phase(levels, p);
-                    let largest = groups.clone().map(|g| bounds[g + 1] - bounds[g]).max();
-                    if groups.len() == 1 || largest < Some(self.min_rows) {
+                    if !shared[p as usize] {
                         groups.for_each(|g| sweep_group(g, pass));
                         continue;
                     }
