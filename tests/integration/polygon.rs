@@ -42,7 +42,7 @@ fn scene_of(n: usize) -> Scene {
 }
 
 /// Frictionless pentagons compacted by CD (N = 150) are isostatic up to their flush
-/// cycles, as C is (tests/integration/cd.rs): the independent constraints (force-bearing
+/// cycles, as C is (tests/integration/cd/isostatic.rs): the independent constraints (force-bearing
 /// points, walls included, less one per cycle of side-to-side contacts) number at least
 /// 0.95 of the degrees of freedom (3 per non-rattler, one per pressure wall), and not
 /// more than them beyond the odd self-stress held in the solver's overlap slop.
