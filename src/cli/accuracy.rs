@@ -149,6 +149,7 @@ fn plan(a: &AccuracyArgs) -> Result<AccuracyPlan, CliError> {
         seeds,
         ladders,
         reference_cap: a.reference_cap,
+        tolerance_fallback: true,
         check_fractions: vec![0.1, 0.5, 0.9],
         max_time: a.max_time,
     })
@@ -162,6 +163,7 @@ fn args_json(a: &AccuracyArgs, p: &AccuracyPlan) -> serde_json::Value {
         "seeds": p.seeds,
         "ladders": p.ladders.iter().map(|l| l.key()).collect::<Vec<_>>(),
         "reference_cap": p.reference_cap,
+        "tolerance_fallback": p.tolerance_fallback,
         "check_fractions": p.check_fractions,
         "max_time": p.max_time,
         "sample_every": a.runner.sample_every,
@@ -202,6 +204,8 @@ fn plan_of(manifest: &Manifest, path: &Path) -> Result<AccuracyPlan, CliError> {
         reference_cap: a["reference_cap"]
             .as_u64()
             .ok_or_else(|| bad("no reference cap"))? as u32,
+        // A study planned before the fallback reference ran the tightest only.
+        tolerance_fallback: a["tolerance_fallback"].as_bool().unwrap_or(false),
         check_fractions,
         // A study recorded before phases were cut in time has no cut.
         max_time: a["max_time"].as_f64().unwrap_or(f64::INFINITY),
@@ -292,7 +296,12 @@ fn finish(
         if plan.seeds.len() == 1 { "" } else { "s" }
     );
     let mut text = format!("{head}\n{}\n", accuracy::text_table(&rows));
-    text.push_str("(* the scene's setting; ref the ladder's reference, CD with the sweep cap raised; s/ε/1k: shear wall seconds per unit strain per 1 000 particles; impulses: ‖p − p*‖/‖p*‖ of checked steps against a converged solve)\n\n");
+    let unused = if rows.iter().any(|r| r.reference && !r.reference_used) {
+        " (ref) the ladder's other candidate reference, not used (the tightest is, unless 5 % or more of its steps stopped at the cap);"
+    } else {
+        ""
+    };
+    text.push_str(&format!("(* the scene's setting; ref the ladder's reference, CD with the sweep cap raised;{unused} s/ε/1k: shear wall seconds per unit strain per 1 000 particles; impulses: ‖p − p*‖/‖p*‖ of checked steps against a converged solve)\n\n"));
     for line in accuracy::recommendation(&rows) {
         text.push_str(&line);
         text.push('\n');

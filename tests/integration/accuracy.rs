@@ -61,18 +61,23 @@ fn a_tiny_study_writes_its_table_and_figure_and_resumes_without_rerunning() {
     let o = grains(&tiny(&out, "1,2", &[]));
     let (so, se) = (text(&o.stdout), text(&o.stderr));
     assert_eq!(o.status.code(), Some(0), "{so}\n{se}");
-    // Six tolerances and the reference with the raised cap, for each of two seeds.
-    assert!(se.contains("14 cases"), "{se}");
+    // Six tolerances and the two candidate references with the raised cap (1e-6 and
+    // 1e-5), for each of two seeds.
+    assert!(se.contains("16 cases"), "{se}");
     assert!(
         so.contains("CD tolerance") && so.contains("1e-6 ref"),
         "{so}"
     );
     let rows = csv_rows(&out.join("accuracy.csv"));
-    assert_eq!(rows.len(), 7, "one row per setting");
-    let reference = rows
-        .iter()
-        .find(|r| r["role"] == "reference")
-        .expect("a reference row");
+    assert_eq!(rows.len(), 8, "one row per setting");
+    let role = |name: &str| {
+        rows.iter()
+            .filter(|r| r["role"] == name)
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(role("reference").len(), 1, "one reference is used");
+    assert_eq!(role("unused reference").len(), 1, "the other candidate");
+    let reference = role("reference")[0];
     // The reference against itself: no bias, on every seed.
     assert_eq!(reference["sin_phi_star_bias"].parse::<f64>().unwrap(), 0.0);
     assert_eq!(reference["seeds"], "2");
@@ -91,8 +96,8 @@ fn a_tiny_study_writes_its_table_and_figure_and_resumes_without_rerunning() {
     let again = grains(&tiny(&out, "1,2", &[]));
     let se2 = text(&again.stderr);
     assert_eq!(again.status.code(), Some(0), "{se2}");
-    assert!(se2.contains("ran 0, 14 already done"), "{se2}");
-    assert_eq!(csv_rows(&out.join("accuracy.csv")).len(), 7);
+    assert!(se2.contains("ran 0, 16 already done"), "{se2}");
+    assert_eq!(csv_rows(&out.join("accuracy.csv")).len(), 8);
     let _ = std::fs::remove_dir_all(&out);
 }
 

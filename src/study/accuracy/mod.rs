@@ -3,7 +3,9 @@
 //! run on ladders of settings, one knob varied at a time with the others at the
 //! scene's values ([`Ladder`]); each setting is compared with the reference of its
 //! seed — the tightest value of its ladder, run with the sweep cap raised so that it
-//! converges — and the differences are averaged over the seeds as a bias with its
+//! converges (for the tolerance, the next value too, used when the tightest still
+//! stopped too many steps at the cap: [`AccuracyPlan::tolerance_fallback`]) — and the
+//! differences are averaged over the seeds as a bias with its
 //! standard error (paired by seed, so the sample's noise largely cancels).
 //!
 //! The cases are a study's like the sweep's ([`super::runner`]): one case per distinct
@@ -57,6 +59,15 @@ pub struct AccuracyPlan {
     pub ladders: Vec<Ladder>,
     /// The sweep cap of CD's references (the tightest tolerance and time step).
     pub reference_cap: u32,
+    /// The tolerance ladder runs its next-tightest value as a reference too (with the
+    /// cap raised), used when the tightest stopped [`REFERENCE_CAP_SHARE`] or more of
+    /// its steps at the cap on some seed: on some steps of a sheared packing of
+    /// trimers Gauss–Seidel stagnates at 1e-6 (its norm stays between 1e-6 and 1e-4
+    /// from 20 000 to 400 000 sweeps), so no cap brings that share down, while at
+    /// 1e-5 the same packing converges on nearly every step. Off only for a study
+    /// planned before this fallback existed (read from its manifest), whose case list
+    /// it keeps.
+    pub tolerance_fallback: bool,
     /// The shear strains, as fractions of the final strain, after which a CD case's
     /// step is checked against a converged solve of the same step.
     pub check_fractions: Vec<Real>,
@@ -80,7 +91,7 @@ pub struct Entry {
     pub ladder: Ladder,
     /// The knob's value.
     pub value: Real,
-    /// True for the ladder's reference (its tightest value, CD with the raised cap).
+    /// True for the ladder's references (its tightest values, CD with the raised cap).
     pub reference: bool,
     /// The case's id (None when refused).
     pub case: Option<usize>,
@@ -138,20 +149,27 @@ impl AccuracyPlan {
         v
     }
 
-    /// A ladder's settings: each value, then the reference (its tightest value).
+    /// A ladder's settings: each value, then its references (tightest first).
     pub fn settings(&self, ladder: Ladder) -> Vec<(Real, bool)> {
         let mut s: Vec<(Real, bool)> = self
             .ladder_values(ladder)
             .iter()
             .map(|&v| (v, false))
             .collect();
-        s.push((self.tightest(ladder), true));
+        s.extend(self.references(ladder).into_iter().map(|v| (v, true)));
         s
     }
 
-    /// A ladder's tightest value: its reference.
-    pub fn tightest(&self, ladder: Ladder) -> Real {
-        self.ladder_values(ladder).last().copied().unwrap_or(0.0)
+    /// A ladder's candidate references: its tightest value, and for the tolerance the
+    /// next one too ([`AccuracyPlan::tolerance_fallback`]), tightest first.
+    pub fn references(&self, ladder: Ladder) -> Vec<Real> {
+        let k = if ladder == Ladder::CdTolerance && self.tolerance_fallback {
+            2
+        } else {
+            1
+        };
+        let v = self.ladder_values(ladder);
+        v.iter().rev().take(k).copied().collect()
     }
 
     fn final_strain(&self) -> Real {
@@ -346,8 +364,12 @@ pub struct AccuracyRow {
     pub sweeps_per_step: Option<Real>,
     /// Share of all steps that ended at the sweep cap.
     pub cap_share: Option<Real>,
-    /// Largest share at the cap among the seeds' references.
+    /// Largest share at the cap among the seeds' runs of the reference used.
     pub reference_cap_share: Option<Real>,
+    /// For a reference row: the ladder's differences are taken against it (the
+    /// tightest candidate with less than [`REFERENCE_CAP_SHARE`] of its steps at the
+    /// cap on every seed, or failing that the tightest).
+    pub reference_used: bool,
     /// Mean wall seconds of a whole case.
     pub wall_seconds: Option<Real>,
     /// Seeds whose case was cut short: a phase stopped at its cap
@@ -407,23 +429,42 @@ pub fn table(plan: &AccuracyPlan, layout: &Layout, summaries: &[Value]) -> Vec<A
     for (si, &shape) in plan.shapes.iter().enumerate() {
         for &ladder in &plan.ladders {
             let start = plan.start(ladder);
-            let tightest = plan.tightest(ladder);
+            let of = |seed: u64, value: Real, reference: bool| {
+                layout.entries.iter().find(|e| {
+                    e.shape == si
+                        && e.seed == seed
+                        && e.ladder == ladder
+                        && e.value == value
+                        && e.reference == reference
+                })
+            };
+            let summary = |seed: u64, value: Real| {
+                of(seed, value, true)
+                    .and_then(|e| e.case)
+                    .and_then(|id| summaries.get(id))
+            };
+            // The largest share at the cap of a reference over the seeds, if every
+            // seed has run it.
+            let share = |value: Real| -> Option<Real> {
+                plan.seeds.iter().try_fold(0.0, |m: Real, &seed| {
+                    Some(m.max(num(summary(seed, value)?, "unconverged_fraction")?))
+                })
+            };
+            let candidates = plan.references(ladder);
+            let used = candidates
+                .iter()
+                .copied()
+                .find(|&v| share(v).is_some_and(|s| s < REFERENCE_CAP_SHARE))
+                .or(candidates.first().copied())
+                .unwrap_or(0.0);
             for (value, reference) in plan.settings(ladder) {
-                let of = |seed: u64, value: Real, reference: bool| {
-                    layout.entries.iter().find(|e| {
-                        e.shape == si
-                            && e.seed == seed
-                            && e.ladder == ladder
-                            && e.value == value
-                            && e.reference == reference
-                    })
-                };
                 let mut row = AccuracyRow {
                     shape,
                     ladder,
                     value,
                     reference,
                     default: !reference && ladder.value_in(&start) == Some(value),
+                    reference_used: reference && value == used,
                     refused: None,
                     values: Vec::new(),
                     bias: Vec::new(),
@@ -449,10 +490,7 @@ pub fn table(plan: &AccuracyPlan, layout: &Layout, summaries: &[Value]) -> Vec<A
                     let Some(s) = e.case.and_then(|id| summaries.get(id)) else {
                         continue;
                     };
-                    let r = of(seed, tightest, true)
-                        .and_then(|e| e.case)
-                        .and_then(|id| summaries.get(id));
-                    pairs.push((s, r));
+                    pairs.push((s, summary(seed, used)));
                 }
                 if pairs.is_empty() {
                     rows.push(row);
@@ -501,6 +539,7 @@ mod tests {
             seeds: vec![1, 2],
             ladders: ALL_LADDERS.to_vec(),
             reference_cap: 20_000,
+            tolerance_fallback: true,
             check_fractions: vec![0.5],
             max_time: 1000.0,
         }
@@ -671,6 +710,91 @@ mod tests {
             })
             .and_then(|e| e.case);
         assert_eq!(cap_ref, cap_top);
+    }
+
+    /// The tolerance ladder runs its two tightest values as references, both with the
+    /// cap raised, and measures against the tightest whose steps stopped at the cap
+    /// less than 5 % of the time on every seed; failing both, against the tightest.
+    #[test]
+    fn the_tolerance_is_measured_against_the_tightest_reference_that_converged() {
+        let mut p = plan();
+        p.shapes.truncate(1);
+        p.ladders = vec![Ladder::CdTolerance];
+        let l = p.layout().unwrap();
+        let refs: Vec<&Entry> = l.entries.iter().filter(|e| e.reference).collect();
+        assert_eq!(refs.len(), 2 * p.seeds.len(), "{refs:?}");
+        for e in &refs {
+            assert!([1e-6, 1e-5].contains(&e.value), "{e:?}");
+            let Method::Cd(c) = l.cases[e.case.unwrap()].scene.method else {
+                panic!("CD")
+            };
+            assert_eq!((c.tolerance, c.max_iterations), (e.value, 20_000));
+        }
+        // Every case reads sin φ* = its tolerance × 1000, so a difference names the
+        // reference it was taken against; `capped` (tolerance, seed) stopped 10 % of
+        // its steps at the cap.
+        let summaries = |capped: &[(Real, u64)]| -> Vec<Value> {
+            l.cases
+                .iter()
+                .map(|c| {
+                    let Method::Cd(m) = c.scene.method else {
+                        panic!("CD")
+                    };
+                    let raised = m.max_iterations == 20_000;
+                    let at_cap = if raised && capped.contains(&(m.tolerance, c.scene.seed)) {
+                        0.10
+                    } else {
+                        0.01
+                    };
+                    serde_json::json!({
+                        "n": 20.0,
+                        "sin_phi_star": m.tolerance * 1000.0,
+                        "unconverged_fraction": at_cap,
+                    })
+                })
+                .collect()
+        };
+        let against = |capped: &[(Real, u64)]| -> (Real, Vec<(Real, bool)>) {
+            let rows = table(&p, &l, &summaries(capped));
+            let loosest = rows
+                .iter()
+                .find(|r| r.value == 1e-2 && !r.reference)
+                .unwrap();
+            let bias = loosest.bias[0].unwrap().mean;
+            let refs = rows
+                .iter()
+                .filter(|r| r.reference)
+                .map(|r| (r.value, r.reference_used))
+                .collect();
+            (10.0 - bias, refs)
+        };
+        let close = |a: Real, b: Real| (a - b).abs() < 1e-9;
+        // Both converged: the tightest.
+        let (r, used) = against(&[]);
+        assert!(close(r, 1e-3), "measured against sin φ* {r}");
+        assert_eq!(used, vec![(1e-6, true), (1e-5, false)]);
+        // The tightest at the cap on one seed: the next.
+        let (r, used) = against(&[(1e-6, 2)]);
+        assert!(close(r, 1e-2), "measured against sin φ* {r}");
+        assert_eq!(used, vec![(1e-6, false), (1e-5, true)]);
+        // Both at the cap: the tightest, and the report warns.
+        let (r, used) = against(&[(1e-6, 1), (1e-5, 1)]);
+        assert!(close(r, 1e-3), "measured against sin φ* {r}");
+        assert_eq!(used, vec![(1e-6, true), (1e-5, false)]);
+        let rows = table(&p, &l, &summaries(&[(1e-6, 1), (1e-5, 1)]));
+        let words = report::recommendation(&rows).join("\n");
+        assert!(words.contains("warning: the reference (1e-6)"), "{words}");
+        let rows = table(&p, &l, &summaries(&[(1e-6, 1)]));
+        let words = report::recommendation(&rows).join("\n");
+        assert!(
+            words.contains("the reference is 1e-5: 1e-6, its cap raised too, stopped 5 % or more"),
+            "{words}"
+        );
+        // A study planned before the fallback keeps its one reference per seed.
+        p.tolerance_fallback = false;
+        let old = p.layout().unwrap();
+        assert_eq!(old.cases.len(), l.cases.len() - p.seeds.len());
+        assert!(old.entries.iter().filter(|e| e.reference).all(|e| e.value == 1e-6));
     }
 
     #[test]

@@ -44,8 +44,10 @@ pub fn csv(rows: &[AccuracyRow]) -> String {
     out.push('\n');
     let f = |x: Option<Real>| x.map_or(String::new(), |v| v.to_string());
     for r in rows {
-        let role = if r.reference {
+        let role = if r.reference_used {
             "reference"
+        } else if r.reference {
+            "unused reference"
         } else if r.default {
             "default"
         } else {
@@ -123,8 +125,10 @@ pub fn text_table(rows: &[AccuracyRow]) -> String {
                 "at cap"
             ));
         }
-        let tag = if r.reference {
+        let tag = if r.reference_used {
             " ref"
+        } else if r.reference {
+            " (ref)"
         } else if r.default {
             " *"
         } else {
@@ -347,9 +351,22 @@ pub fn recommendation(rows: &[AccuracyRow]) -> Vec<String> {
                 q.cut
             ));
         }
-        if let Some((value, share)) = ladder
-            .iter()
-            .find(|q| q.reference)
+        // The candidate references come tightest first: one before the one used was
+        // passed over for its steps at the cap.
+        let at = ladder.iter().position(|q| q.reference_used);
+        let used = at.map(|k| ladder[k]);
+        for q in ladder[..at.unwrap_or(0)].iter().filter(|q| q.reference) {
+            if let (Some(u), Some(share)) = (used, q.cap_share) {
+                out.push(format!(
+                    "{name}: the reference is {}: {}, its cap raised too, stopped {:.0} % or more of its steps at the cap on some seed ({:.1} % on average)",
+                    r.ladder.show(u.value),
+                    r.ladder.show(q.value),
+                    100.0 * REFERENCE_CAP_SHARE,
+                    100.0 * share
+                ));
+            }
+        }
+        if let Some((value, share)) = used
             .and_then(|q| Some((q.value, q.reference_cap_share?)))
             .filter(|&(_, s)| s >= REFERENCE_CAP_SHARE)
         {
@@ -466,6 +483,7 @@ mod tests {
             ladder: Ladder::CdTolerance,
             value,
             reference: false,
+            reference_used: false,
             default: value == 1.666e-4,
             refused: None,
             values: vec![Some(0.0); COMPARED.len()],
