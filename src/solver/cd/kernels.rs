@@ -270,67 +270,89 @@ fn disk_loop<const FRICTION: bool, const PARTIAL: bool>(
     backward: bool,
     omega: Real,
 ) -> Sums {
-    let mut dv2 = 0.0;
-    let mut wr2 = 0.0;
+    #[cfg(target_arch = "x86_64")]
+    if FRICTION && !backward {
+        return super::paired::disk_loop::<PARTIAL>(rows, vel, omega);
+    }
+    disk_loop_one_by_one::<FRICTION, PARTIAL>(rows, vel, backward, omega)
+}
+
+/// [`disk_loop`] one row after the other: the backward sweeps, processors without
+/// the paired kernel, and the paired kernel's tests.
+pub(super) fn disk_loop_one_by_one<const FRICTION: bool, const PARTIAL: bool>(
+    rows: &mut [DiskRow],
+    vel: Vels,
+    backward: bool,
+    omega: Real,
+) -> Sums {
+    let mut sums = Sums::default();
     let len = rows.len();
     for k in 0..len {
         let r = &mut rows[if backward { len - 1 - k } else { k }];
         if PARTIAL && r.rn == 0.0 && r.rt == 0.0 {
             continue;
         }
-        let (ia, ib) = (r.a as usize, r.b as usize);
-        assert!(ia < vel.len && ib < vel.len && ia != ib);
-        // SAFETY: both indices were checked just above and differ; no other thread
-        // touches these bodies (see `Vels`).
-        let (va, vb) = unsafe { (*vel.ptr.add(ia), *vel.ptr.add(ib)) };
-        let (dx, dy) = (vb.x - va.x, vb.y - va.y);
-        let un = r.nx * dx + r.ny * dy + r.bias;
-        let (rn0, rt0) = (r.rn, r.rt);
-        // Stick impulses from the current local velocity: x = r⁰ − ω U / w.
-        let xn = rn0 - omega * (un * r.inv_nn);
-        // SAFETY: as above.
-        unsafe {
-            let a = &mut *vel.ptr.add(ia);
-            let b = &mut *vel.ptr.add(ib);
-            if FRICTION {
-                let ut = r.nx * dy - r.ny * dx + r.cb_t * vb.w - r.ca_t * va.w;
-                let xt = rt0 - omega * (ut * r.inv_tt);
-                let (rn, rt) = law::decoupled_from_stick(xn, xt, r.mu);
-                let dn = rn - rn0;
-                r.rn = rn;
-                let dtg = rt - rt0;
-                r.rt = rt;
-                let (px, py) = (dn * r.nx - dtg * r.ny, dn * r.ny + dtg * r.nx);
-                a.x -= r.ima * px;
-                a.y -= r.ima * py;
-                a.w -= r.ka_t * dtg;
-                let (bn, bt) = (r.imb_n * dn, r.imb_t * dtg);
-                b.x += bn * r.nx - bt * r.ny;
-                b.y += bn * r.ny + bt * r.nx;
-                b.w += r.kb_t * dtg;
-                let (en, et) = (r.w_nn * dn, r.w_tt * dtg);
-                let (fn_, ft) = (r.w_nn * rn, r.w_tt * rt);
-                dv2 += en * en + et * et;
-                wr2 += fn_ * fn_ + ft * ft;
-            } else {
-                let rn = law::decoupled_from_stick(xn, 0.0, 0.0).0;
-                let dn = rn - rn0;
-                r.rn = rn;
-                a.x -= r.ima * dn * r.nx;
-                a.y -= r.ima * dn * r.ny;
-                let bn = r.imb_n * dn;
-                b.x += bn * r.nx;
-                b.y += bn * r.ny;
-                let (en, fn_) = (r.w_nn * dn, r.w_nn * rn);
-                dv2 += en * en;
-                wr2 += fn_ * fn_;
-            }
-        }
+        disk_row::<FRICTION>(r, vel, omega, &mut sums);
     }
-    Sums {
-        dv2,
-        wr2,
-        fallbacks: 0,
+    sums
+}
+
+/// One disk row's exact local solve, its impulses and its two bodies' velocities
+/// updated, its terms added to the norm's sums.
+#[inline(always)]
+pub(super) fn disk_row<const FRICTION: bool>(
+    r: &mut DiskRow,
+    vel: Vels,
+    omega: Real,
+    sums: &mut Sums,
+) {
+    let (ia, ib) = (r.a as usize, r.b as usize);
+    assert!(ia < vel.len && ib < vel.len && ia != ib);
+    // SAFETY: both indices were checked just above and differ; no other thread
+    // touches these bodies (see `Vels`).
+    let (va, vb) = unsafe { (*vel.ptr.add(ia), *vel.ptr.add(ib)) };
+    let (dx, dy) = (vb.x - va.x, vb.y - va.y);
+    let un = r.nx * dx + r.ny * dy + r.bias;
+    let (rn0, rt0) = (r.rn, r.rt);
+    // Stick impulses from the current local velocity: x = r⁰ − ω U / w.
+    let xn = rn0 - omega * (un * r.inv_nn);
+    // SAFETY: as above.
+    unsafe {
+        let a = &mut *vel.ptr.add(ia);
+        let b = &mut *vel.ptr.add(ib);
+        if FRICTION {
+            let ut = r.nx * dy - r.ny * dx + r.cb_t * vb.w - r.ca_t * va.w;
+            let xt = rt0 - omega * (ut * r.inv_tt);
+            let (rn, rt) = law::decoupled_from_stick(xn, xt, r.mu);
+            let dn = rn - rn0;
+            r.rn = rn;
+            let dtg = rt - rt0;
+            r.rt = rt;
+            let (px, py) = (dn * r.nx - dtg * r.ny, dn * r.ny + dtg * r.nx);
+            a.x -= r.ima * px;
+            a.y -= r.ima * py;
+            a.w -= r.ka_t * dtg;
+            let (bn, bt) = (r.imb_n * dn, r.imb_t * dtg);
+            b.x += bn * r.nx - bt * r.ny;
+            b.y += bn * r.ny + bt * r.nx;
+            b.w += r.kb_t * dtg;
+            let (en, et) = (r.w_nn * dn, r.w_tt * dtg);
+            let (fn_, ft) = (r.w_nn * rn, r.w_tt * rt);
+            sums.dv2 += en * en + et * et;
+            sums.wr2 += fn_ * fn_ + ft * ft;
+        } else {
+            let rn = law::decoupled_from_stick(xn, 0.0, 0.0).0;
+            let dn = rn - rn0;
+            r.rn = rn;
+            a.x -= r.ima * dn * r.nx;
+            a.y -= r.ima * dn * r.ny;
+            let bn = r.imb_n * dn;
+            b.x += bn * r.nx;
+            b.y += bn * r.ny;
+            let (en, fn_) = (r.w_nn * dn, r.w_nn * rn);
+            sums.dv2 += en * en;
+            sums.wr2 += fn_ * fn_;
+        }
     }
 }
 

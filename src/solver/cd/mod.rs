@@ -36,6 +36,8 @@
 mod correction;
 mod kernels;
 mod nncg;
+#[cfg(target_arch = "x86_64")]
+mod paired;
 mod parallel;
 mod params;
 mod rows;
