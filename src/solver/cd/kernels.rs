@@ -376,78 +376,106 @@ fn general_loop<const FRICTION: bool, const PARTIAL: bool>(
     backward: bool,
     omega: Real,
 ) -> Sums {
-    let mut dv2 = 0.0;
-    let mut wr2 = 0.0;
-    let mut fallbacks = 0;
+    #[cfg(target_arch = "x86_64")]
+    if FRICTION && !backward {
+        return super::paired::general_loop::<PARTIAL>(rows, vel, omega);
+    }
+    general_loop_one_by_one::<FRICTION, PARTIAL>(rows, vel, backward, omega)
+}
+
+/// [`general_loop`] one row after the other: the backward sweeps, the frictionless
+/// rows, processors without the paired kernel, and the paired kernel's tests.
+pub(super) fn general_loop_one_by_one<const FRICTION: bool, const PARTIAL: bool>(
+    rows: &mut [Row],
+    vel: Vels,
+    backward: bool,
+    omega: Real,
+) -> Sums {
+    let mut sums = Sums::default();
     let len = rows.len();
     for k in 0..len {
         let r = &mut rows[if backward { len - 1 - k } else { k }];
         if PARTIAL && r.rn == 0.0 && r.rt == 0.0 {
             continue;
         }
-        let (ia, ib) = (r.a as usize, r.b as usize);
-        assert!(ia < vel.len && ib < vel.len && ia != ib);
-        // SAFETY: both indices were checked just above and differ; no other thread
-        // touches these bodies (see `Vels`).
-        let (va, vb) = unsafe { (*vel.ptr.add(ia), *vel.ptr.add(ib)) };
-        let (dx, dy) = (vb.x - va.x, vb.y - va.y);
-        let un = r.nx * dx + r.ny * dy + r.bias + (r.cb_n * vb.w - r.ca_n * va.w);
-        let (rn0, rt0) = (r.rn, r.rt);
-        let (rn, rt);
-        if FRICTION {
-            let ut = r.nx * dy - r.ny * dx + r.cb_t * vb.w - r.ca_t * va.w;
-            // ω U for U: the stick solution is then r⁰ − ω W⁻¹ U (module docs).
-            let qn = omega * un - (r.w_nn * rn0 + r.w_nt * rt0);
-            let qt = omega * ut - (r.w_nt * rn0 + r.w_tt * rt0);
-            let lp = law::LocalProblem {
-                w_nn: r.w_nn,
-                w_nt: r.w_nt,
-                w_tt: r.w_tt,
-                q_n: qn,
-                q_t: qt,
-                mu: r.mu,
-            };
-            let (a, b, s) = law::solve_prepared(&lp, &r.inv);
-            fallbacks += (s == law::LocalState::Fallback) as u64;
-            rn = a;
-            rt = b;
-        } else {
-            let qn = omega * un - r.w_nn * rn0;
-            rn = if qn >= 0.0 { 0.0 } else { -qn * r.inv.inv_nn };
-            rt = 0.0;
-        }
-        let (dn, dtg) = (rn - rn0, rt - rt0);
-        r.rn = rn;
-        r.rt = rt;
-        // Velocity updates, in place.
-        let (px, py) = (dn * r.nx - dtg * r.ny, dn * r.ny + dtg * r.nx);
-        let (bn, bt) = (r.imb_n * dn, r.imb_t * dtg);
-        // SAFETY: as above.
-        unsafe {
-            let a = &mut *vel.ptr.add(ia);
-            a.x -= r.ima * px;
-            a.y -= r.ima * py;
-            a.w -= r.ka_n * dn + r.ka_t * dtg;
-            let b = &mut *vel.ptr.add(ib);
-            b.x += bn * r.nx - bt * r.ny;
-            b.y += bn * r.ny + bt * r.nx;
-            b.w += r.kb_n * dn + r.kb_t * dtg;
-        }
-        // Convergence sums (without friction, of the normal part only).
-        if FRICTION {
-            let (en, et) = (r.w_nn * dn + r.w_nt * dtg, r.w_nt * dn + r.w_tt * dtg);
-            let (fn_, ft) = (r.w_nn * rn + r.w_nt * rt, r.w_nt * rn + r.w_tt * rt);
-            dv2 += en * en + et * et;
-            wr2 += fn_ * fn_ + ft * ft;
-        } else {
-            let (en, fn_) = (r.w_nn * dn, r.w_nn * rn);
-            dv2 += en * en;
-            wr2 += fn_ * fn_;
-        }
+        general_row::<FRICTION>(r, vel, omega, &mut sums);
     }
-    Sums {
-        dv2,
-        wr2,
-        fallbacks,
+    sums
+}
+
+/// One general row's exact local solve, its impulses and its two bodies' velocities
+/// updated, its terms added to the norm's sums (and a fallback of the local solve
+/// counted).
+#[inline(always)]
+pub(super) fn general_row<const FRICTION: bool>(
+    r: &mut Row,
+    vel: Vels,
+    omega: Real,
+    sums: &mut Sums,
+) {
+    let (ia, ib) = (r.a as usize, r.b as usize);
+    assert!(ia < vel.len && ib < vel.len && ia != ib);
+    // SAFETY: both indices were checked just above and differ; no other thread
+    // touches these bodies (see `Vels`).
+    let (va, vb) = unsafe { (*vel.ptr.add(ia), *vel.ptr.add(ib)) };
+    let (dx, dy) = (vb.x - va.x, vb.y - va.y);
+    let un = r.nx * dx + r.ny * dy + r.bias + (r.cb_n * vb.w - r.ca_n * va.w);
+    let (rn0, rt0) = (r.rn, r.rt);
+    let (rn, rt);
+    if FRICTION {
+        let ut = r.nx * dy - r.ny * dx + r.cb_t * vb.w - r.ca_t * va.w;
+        // ω U for U: the stick solution is then r⁰ − ω W⁻¹ U (module docs).
+        let qn = omega * un - (r.w_nn * rn0 + r.w_nt * rt0);
+        let qt = omega * ut - (r.w_nt * rn0 + r.w_tt * rt0);
+        (rn, rt) = general_solve(r, qn, qt, sums);
+    } else {
+        let qn = omega * un - r.w_nn * rn0;
+        rn = if qn >= 0.0 { 0.0 } else { -qn * r.inv.inv_nn };
+        rt = 0.0;
     }
+    let (dn, dtg) = (rn - rn0, rt - rt0);
+    r.rn = rn;
+    r.rt = rt;
+    // Velocity updates, in place.
+    let (px, py) = (dn * r.nx - dtg * r.ny, dn * r.ny + dtg * r.nx);
+    let (bn, bt) = (r.imb_n * dn, r.imb_t * dtg);
+    // SAFETY: as above.
+    unsafe {
+        let a = &mut *vel.ptr.add(ia);
+        a.x -= r.ima * px;
+        a.y -= r.ima * py;
+        a.w -= r.ka_n * dn + r.ka_t * dtg;
+        let b = &mut *vel.ptr.add(ib);
+        b.x += bn * r.nx - bt * r.ny;
+        b.y += bn * r.ny + bt * r.nx;
+        b.w += r.kb_n * dn + r.kb_t * dtg;
+    }
+    // Convergence sums (without friction, of the normal part only).
+    if FRICTION {
+        let (en, et) = (r.w_nn * dn + r.w_nt * dtg, r.w_nt * dn + r.w_tt * dtg);
+        let (fn_, ft) = (r.w_nn * rn + r.w_nt * rt, r.w_nt * rn + r.w_tt * rt);
+        sums.dv2 += en * en + et * et;
+        sums.wr2 += fn_ * fn_ + ft * ft;
+    } else {
+        let (en, fn_) = (r.w_nn * dn, r.w_nn * rn);
+        sums.dv2 += en * en;
+        sums.wr2 += fn_ * fn_;
+    }
+}
+
+/// A frictional general row's exact local solve for the free velocities `(qn, qt)`
+/// (`law::solve_prepared` with the row's reciprocals), a fallback counted.
+#[inline(always)]
+pub(super) fn general_solve(r: &Row, qn: Real, qt: Real, sums: &mut Sums) -> (Real, Real) {
+    let lp = law::LocalProblem {
+        w_nn: r.w_nn,
+        w_nt: r.w_nt,
+        w_tt: r.w_tt,
+        q_n: qn,
+        q_t: qt,
+        mu: r.mu,
+    };
+    let (a, b, s) = law::solve_prepared(&lp, &r.inv);
+    sums.fallbacks += (s == law::LocalState::Fallback) as u64;
+    (a, b)
 }

@@ -16,8 +16,8 @@
 //!
 //! [`kernels::disk_row`]: super::kernels::disk_row
 
-use super::kernels::{Sums, Vels, disk_row};
-use super::rows::DiskRow;
+use super::kernels::{Sums, Vels, disk_row, general_row, general_solve};
+use super::rows::{DiskRow, Row, Vel};
 use crate::math::Real;
 use std::arch::x86_64::{
     __m128d, _mm_add_pd, _mm_and_pd, _mm_andnot_pd, _mm_cmpgt_pd, _mm_cmplt_pd, _mm_cvtsd_f64,
@@ -25,12 +25,59 @@ use std::arch::x86_64::{
     _mm_storel_pd, _mm_storeu_pd, _mm_sub_pd, _mm_unpackhi_pd, _mm_unpacklo_pd, _mm_xor_pd,
 };
 
+/// What the pairing needs of a row: its two bodies, and whether a partial sweep
+/// skips it (no impulse).
+trait Pairable {
+    fn bodies(&self) -> (u32, u32);
+    fn idle(&self) -> bool;
+}
+
+impl Pairable for DiskRow {
+    fn bodies(&self) -> (u32, u32) {
+        (self.a, self.b)
+    }
+    fn idle(&self) -> bool {
+        self.rn == 0.0 && self.rt == 0.0
+    }
+}
+
+impl Pairable for Row {
+    fn bodies(&self) -> (u32, u32) {
+        (self.a, self.b)
+    }
+    fn idle(&self) -> bool {
+        self.rn == 0.0 && self.rt == 0.0
+    }
+}
+
 /// The forward sweep over frictional disk rows, pairing independent rows (module
 /// docs).
 pub(super) fn disk_loop<const PARTIAL: bool>(rows: &mut [DiskRow], vel: Vels, omega: Real) -> Sums {
+    pair_loop::<DiskRow, PARTIAL>(rows, vel, omega, disk_row::<true>, disk_pair)
+}
+
+/// The forward sweep over frictional general rows, pairing independent rows (module
+/// docs).
+pub(super) fn general_loop<const PARTIAL: bool>(rows: &mut [Row], vel: Vels, omega: Real) -> Sums {
+    pair_loop::<Row, PARTIAL>(rows, vel, omega, general_row::<true>, general_pair)
+}
+
+type One<R> = fn(&mut R, Vels, Real, &mut Sums);
+type Two<R> = fn(&mut R, &mut R, Vels, Real, &mut Sums);
+
+/// Each row with the next one the sweep visits: both at once (`two`) when they share
+/// no body, the row alone (`one`) otherwise.
+#[inline(always)]
+fn pair_loop<R: Pairable, const PARTIAL: bool>(
+    rows: &mut [R],
+    vel: Vels,
+    omega: Real,
+    one: One<R>,
+    two: Two<R>,
+) -> Sums {
     let mut sums = Sums::default();
     let len = rows.len();
-    let idle = |r: &DiskRow| PARTIAL && r.rn == 0.0 && r.rt == 0.0;
+    let idle = |r: &R| PARTIAL && r.idle();
     let mut k = 0;
     while k < len {
         if idle(&rows[k]) {
@@ -42,20 +89,41 @@ pub(super) fn disk_loop<const PARTIAL: bool>(rows: &mut [DiskRow], vel: Vels, om
             j += 1;
         }
         if j == len || shares_a_body(&rows[k], &rows[j]) {
-            disk_row::<true>(&mut rows[k], vel, omega, &mut sums);
+            one(&mut rows[k], vel, omega, &mut sums);
             k = j;
             continue;
         }
         let (head, tail) = rows.split_at_mut(j);
-        disk_pair(&mut head[k], &mut tail[0], vel, omega, &mut sums);
+        two(&mut head[k], &mut tail[0], vel, omega, &mut sums);
         k = j + 1;
     }
     sums
 }
 
 #[inline(always)]
-fn shares_a_body(r: &DiskRow, s: &DiskRow) -> bool {
-    r.a == s.a || r.a == s.b || r.b == s.a || r.b == s.b
+fn shares_a_body(r: &impl Pairable, s: &impl Pairable) -> bool {
+    let ((a, b), (c, d)) = (r.bodies(), s.bodies());
+    a == c || a == d || b == c || b == d
+}
+
+/// The two rows' four velocity slots, checked: in range, and distinct within a row
+/// (the caller checked that the rows share no body).
+#[inline(always)]
+fn slots<'v>(vel: Vels, (a0, b0): (u32, u32), (a1, b1): (u32, u32)) -> [&'v mut Vel; 4] {
+    let (a0, b0, a1, b1) = (a0 as usize, b0 as usize, a1 as usize, b1 as usize);
+    assert!(a0 < vel.len && b0 < vel.len && a1 < vel.len && b1 < vel.len);
+    assert!(a0 != b0 && a1 != b1);
+    // SAFETY: the four indices were checked against the slots just above and are
+    // distinct, so the four references alias nothing; no other thread touches these
+    // bodies (see `Vels`).
+    unsafe {
+        [
+            &mut *vel.ptr.add(a0),
+            &mut *vel.ptr.add(b0),
+            &mut *vel.ptr.add(a1),
+            &mut *vel.ptr.add(b1),
+        ]
+    }
 }
 
 /// Lane 0 from `r0`'s field, lane 1 from `r1`'s.
@@ -76,20 +144,7 @@ fn select(m: __m128d, x: __m128d, y: __m128d) -> __m128d {
 /// arithmetic in each lane, the sums in row order.
 #[inline(always)]
 fn disk_pair(r0: &mut DiskRow, r1: &mut DiskRow, vel: Vels, omega: Real, sums: &mut Sums) {
-    let (a0, b0, a1, b1) = (r0.a as usize, r0.b as usize, r1.a as usize, r1.b as usize);
-    assert!(a0 < vel.len && b0 < vel.len && a1 < vel.len && b1 < vel.len);
-    assert!(a0 != b0 && a1 != b1);
-    // SAFETY: the four indices were checked against the slots just above and are
-    // distinct (the caller checked that the rows share no body), so the four
-    // references alias nothing; no other thread touches these bodies (see `Vels`).
-    let (pa0, pb0, pa1, pb1) = unsafe {
-        (
-            &mut *vel.ptr.add(a0),
-            &mut *vel.ptr.add(b0),
-            &mut *vel.ptr.add(a1),
-            &mut *vel.ptr.add(b1),
-        )
-    };
+    let [pa0, pb0, pa1, pb1] = slots(vel, r0.bodies(), r1.bodies());
     // SAFETY: SSE2 is part of every x86-64 processor; each load and store reads or
     // writes two consecutive `f64`s of one slot (`x` and `y`, laid out one after the
     // other: `Vel` is `repr(C)`), or one `f64`.
@@ -166,18 +221,137 @@ fn disk_pair(r0: &mut DiskRow, r1: &mut DiskRow, vel: Vels, omega: Real, sums: &
         _mm_storeu_pd(&mut pa1.x, _mm_unpackhi_pd(ax1, ay1));
         _mm_storeu_pd(&mut pb0.x, _mm_unpacklo_pd(bx1, by1));
         _mm_storeu_pd(&mut pb1.x, _mm_unpackhi_pd(bx1, by1));
-        sums.dv2 += _mm_cvtsd_f64(e);
-        sums.dv2 += _mm_cvtsd_f64(_mm_unpackhi_pd(e, e));
-        sums.wr2 += _mm_cvtsd_f64(f);
-        sums.wr2 += _mm_cvtsd_f64(_mm_unpackhi_pd(f, f));
+        add_in_order(sums, e, f);
     }
+}
+
+/// Frictional general rows `r0` and `r1`, which share no body, solved at once:
+/// [`general_row`]'s arithmetic in each lane, its local solve (which branches) lane
+/// by lane, the sums in row order.
+#[inline(always)]
+fn general_pair(r0: &mut Row, r1: &mut Row, vel: Vels, omega: Real, sums: &mut Sums) {
+    let [pa0, pb0, pa1, pb1] = slots(vel, r0.bodies(), r1.bodies());
+    // SAFETY: as in `disk_pair`.
+    unsafe {
+        let a0xy = _mm_loadu_pd(&pa0.x);
+        let a1xy = _mm_loadu_pd(&pa1.x);
+        let b0xy = _mm_loadu_pd(&pb0.x);
+        let b1xy = _mm_loadu_pd(&pb1.x);
+        let (ax, ay) = (_mm_unpacklo_pd(a0xy, a1xy), _mm_unpackhi_pd(a0xy, a1xy));
+        let (bx, by) = (_mm_unpacklo_pd(b0xy, b1xy), _mm_unpackhi_pd(b0xy, b1xy));
+        let aw = two(pa0.w, pa1.w);
+        let bw = two(pb0.w, pb1.w);
+        let (nx, ny) = (two(r0.nx, r1.nx), two(r0.ny, r1.ny));
+        let dx = _mm_sub_pd(bx, ax);
+        let dy = _mm_sub_pd(by, ay);
+        let un = _mm_add_pd(
+            _mm_add_pd(
+                _mm_add_pd(_mm_mul_pd(nx, dx), _mm_mul_pd(ny, dy)),
+                two(r0.bias, r1.bias),
+            ),
+            _mm_sub_pd(
+                _mm_mul_pd(two(r0.cb_n, r1.cb_n), bw),
+                _mm_mul_pd(two(r0.ca_n, r1.ca_n), aw),
+            ),
+        );
+        let ut = _mm_sub_pd(
+            _mm_add_pd(
+                _mm_sub_pd(_mm_mul_pd(nx, dy), _mm_mul_pd(ny, dx)),
+                _mm_mul_pd(two(r0.cb_t, r1.cb_t), bw),
+            ),
+            _mm_mul_pd(two(r0.ca_t, r1.ca_t), aw),
+        );
+        let (rn0, rt0) = (two(r0.rn, r1.rn), two(r0.rt, r1.rt));
+        let (w_nn, w_nt, w_tt) = (
+            two(r0.w_nn, r1.w_nn),
+            two(r0.w_nt, r1.w_nt),
+            two(r0.w_tt, r1.w_tt),
+        );
+        let om = _mm_set1_pd(omega);
+        let qn = _mm_sub_pd(
+            _mm_mul_pd(om, un),
+            _mm_add_pd(_mm_mul_pd(w_nn, rn0), _mm_mul_pd(w_nt, rt0)),
+        );
+        let qt = _mm_sub_pd(
+            _mm_mul_pd(om, ut),
+            _mm_add_pd(_mm_mul_pd(w_nt, rn0), _mm_mul_pd(w_tt, rt0)),
+        );
+        let (rn_0, rt_0) = general_solve(r0, lane0(qn), lane0(qt), sums);
+        let (rn_1, rt_1) = general_solve(r1, lane1(qn), lane1(qt), sums);
+        (r0.rn, r0.rt, r1.rn, r1.rt) = (rn_0, rt_0, rn_1, rt_1);
+        let (rn, rt) = (two(rn_0, rn_1), two(rt_0, rt_1));
+        let dn = _mm_sub_pd(rn, rn0);
+        let dtg = _mm_sub_pd(rt, rt0);
+        let px = _mm_sub_pd(_mm_mul_pd(dn, nx), _mm_mul_pd(dtg, ny));
+        let py = _mm_add_pd(_mm_mul_pd(dn, ny), _mm_mul_pd(dtg, nx));
+        let bn = _mm_mul_pd(two(r0.imb_n, r1.imb_n), dn);
+        let bt = _mm_mul_pd(two(r0.imb_t, r1.imb_t), dtg);
+        let ima = two(r0.ima, r1.ima);
+        let ax1 = _mm_sub_pd(ax, _mm_mul_pd(ima, px));
+        let ay1 = _mm_sub_pd(ay, _mm_mul_pd(ima, py));
+        let aw1 = _mm_sub_pd(
+            aw,
+            _mm_add_pd(
+                _mm_mul_pd(two(r0.ka_n, r1.ka_n), dn),
+                _mm_mul_pd(two(r0.ka_t, r1.ka_t), dtg),
+            ),
+        );
+        let bx1 = _mm_add_pd(bx, _mm_sub_pd(_mm_mul_pd(bn, nx), _mm_mul_pd(bt, ny)));
+        let by1 = _mm_add_pd(by, _mm_add_pd(_mm_mul_pd(bn, ny), _mm_mul_pd(bt, nx)));
+        let bw1 = _mm_add_pd(
+            bw,
+            _mm_add_pd(
+                _mm_mul_pd(two(r0.kb_n, r1.kb_n), dn),
+                _mm_mul_pd(two(r0.kb_t, r1.kb_t), dtg),
+            ),
+        );
+        _mm_storeu_pd(&mut pa0.x, _mm_unpacklo_pd(ax1, ay1));
+        _mm_storeu_pd(&mut pa1.x, _mm_unpackhi_pd(ax1, ay1));
+        _mm_storeu_pd(&mut pb0.x, _mm_unpacklo_pd(bx1, by1));
+        _mm_storeu_pd(&mut pb1.x, _mm_unpackhi_pd(bx1, by1));
+        _mm_storel_pd(&mut pa0.w, aw1);
+        _mm_storeh_pd(&mut pa1.w, aw1);
+        _mm_storel_pd(&mut pb0.w, bw1);
+        _mm_storeh_pd(&mut pb1.w, bw1);
+        let en = _mm_add_pd(_mm_mul_pd(w_nn, dn), _mm_mul_pd(w_nt, dtg));
+        let et = _mm_add_pd(_mm_mul_pd(w_nt, dn), _mm_mul_pd(w_tt, dtg));
+        let fnn = _mm_add_pd(_mm_mul_pd(w_nn, rn), _mm_mul_pd(w_nt, rt));
+        let ft = _mm_add_pd(_mm_mul_pd(w_nt, rn), _mm_mul_pd(w_tt, rt));
+        let e = _mm_add_pd(_mm_mul_pd(en, en), _mm_mul_pd(et, et));
+        let f = _mm_add_pd(_mm_mul_pd(fnn, fnn), _mm_mul_pd(ft, ft));
+        add_in_order(sums, e, f);
+    }
+}
+
+/// Lane 0.
+#[inline(always)]
+fn lane0(x: __m128d) -> Real {
+    // SAFETY: as in `two`.
+    unsafe { _mm_cvtsd_f64(x) }
+}
+
+/// Lane 1.
+#[inline(always)]
+fn lane1(x: __m128d) -> Real {
+    // SAFETY: as in `two`.
+    unsafe { _mm_cvtsd_f64(_mm_unpackhi_pd(x, x)) }
+}
+
+/// The pair's terms of the norm's sums, row 0's before row 1's.
+#[inline(always)]
+fn add_in_order(sums: &mut Sums, dv2: __m128d, wr2: __m128d) {
+    sums.dv2 += lane0(dv2);
+    sums.dv2 += lane1(dv2);
+    sums.wr2 += lane0(wr2);
+    sums.wr2 += lane1(wr2);
 }
 
 #[cfg(test)]
 mod tests {
-    use super::super::kernels::disk_loop_one_by_one;
+    use super::super::kernels::{disk_loop_one_by_one, general_loop_one_by_one};
+    use super::super::rows::RowData;
     use super::*;
-    use crate::solver::cd::rows::Vel;
+    use crate::law::cd as law;
 
     /// A small deterministic generator (xorshift), so the test needs no crate.
     struct Rng(u64);
@@ -195,7 +369,7 @@ mod tests {
 
     /// Rows on random pairs of `bodies` slots (so that neighbours sometimes share a
     /// body), some idle (zero impulses), with random coefficients.
-    fn rows(rng: &mut Rng, n: usize, bodies: usize) -> Vec<DiskRow> {
+    fn disk_rows(rng: &mut Rng, n: usize, bodies: usize) -> Vec<DiskRow> {
         (0..n)
             .map(|_| {
                 let a = (rng.next() % bodies as u64) as u32;
@@ -231,10 +405,10 @@ mod tests {
             .collect()
     }
 
-    fn bits(rows: &[DiskRow], vel: &[Vel], s: Sums) -> Vec<u64> {
-        let mut out = vec![s.dv2.to_bits(), s.wr2.to_bits()];
-        for r in rows {
-            out.extend([r.rn.to_bits(), r.rt.to_bits()]);
+    fn bits(impulses: &[(Real, Real)], vel: &[Vel], s: Sums) -> Vec<u64> {
+        let mut out = vec![s.dv2.to_bits(), s.wr2.to_bits(), s.fallbacks];
+        for (rn, rt) in impulses {
+            out.extend([rn.to_bits(), rt.to_bits()]);
         }
         for v in vel {
             out.extend([v.x.to_bits(), v.y.to_bits(), v.w.to_bits()]);
@@ -242,10 +416,16 @@ mod tests {
         out
     }
 
-    fn compare<const PARTIAL: bool>(seed: u64, bodies: usize) {
-        let mut rng = Rng(seed);
-        let start_rows = rows(&mut rng, 300, bodies);
-        let start_vel: Vec<Vel> = (0..bodies)
+    /// Six sweeps (ω = 1, then 1.4) of `rows` from random velocities, paired
+    /// (`paired`) or one by one (`one`): the bits of the impulses, velocities and sums.
+    fn sweeps<R: Clone + RowData>(
+        rng: &mut Rng,
+        rows: &[R],
+        bodies: usize,
+        paired: fn(&mut [R], Vels, Real) -> Sums,
+        one: fn(&mut [R], Vels, bool, Real) -> Sums,
+    ) -> [Vec<u64>; 2] {
+        let start: Vec<Vel> = (0..bodies)
             .map(|_| {
                 let mut v = Vel::default();
                 (v.x, v.y, v.w) = (
@@ -256,32 +436,98 @@ mod tests {
                 v
             })
             .collect();
-        let run = |paired: bool| {
-            let (mut r, mut v) = (start_rows.clone(), start_vel.clone());
+        [true, false].map(|pair| {
+            let (mut r, mut v) = (rows.to_vec(), start.clone());
             let vels = Vels {
                 ptr: v.as_mut_ptr(),
                 len: v.len(),
             };
             let mut total = Sums::default();
-            // Several sweeps, with over-relaxation on the last ones.
             for sweep in 0..6 {
                 let omega = if sweep < 3 { 1.0 } else { 1.4 };
-                let s = if paired {
-                    disk_loop::<PARTIAL>(&mut r, vels, omega)
+                let s = if pair {
+                    paired(&mut r, vels, omega)
                 } else {
-                    disk_loop_one_by_one::<true, PARTIAL>(&mut r, vels, false, omega)
+                    one(&mut r, vels, false, omega)
                 };
                 total.dv2 += s.dv2;
                 total.wr2 += s.wr2;
+                total.fallbacks += s.fallbacks;
             }
-            bits(&r, &v, total)
-        };
-        let (one, two) = (run(false), run(true));
-        let first = one.iter().zip(&two).position(|(a, b)| a != b);
+            let impulses: Vec<_> = r.iter().map(|x| x.impulses()).collect();
+            bits(&impulses, &v, total)
+        })
+    }
+
+    fn compare<const PARTIAL: bool>(seed: u64, bodies: usize) {
+        let mut rng = Rng(seed);
+        let rows = disk_rows(&mut rng, 300, bodies);
+        let [paired, one] = sweeps(
+            &mut rng,
+            &rows,
+            bodies,
+            disk_loop::<PARTIAL>,
+            disk_loop_one_by_one::<true, PARTIAL>,
+        );
+        let first = paired.iter().zip(&one).position(|(a, b)| a != b);
         assert_eq!(
             first, None,
-            "partial {PARTIAL}, seed {seed}, {bodies} bodies: the paired sweep differs at word {first:?}"
+            "disk rows, partial {PARTIAL}, seed {seed}, {bodies} bodies: the paired sweep differs at word {first:?}"
         );
+        let rows = general_rows(&mut rng, 300, bodies);
+        let [paired, one] = sweeps(
+            &mut rng,
+            &rows,
+            bodies,
+            general_loop::<PARTIAL>,
+            general_loop_one_by_one::<true, PARTIAL>,
+        );
+        let first = paired.iter().zip(&one).position(|(a, b)| a != b);
+        assert_eq!(
+            first, None,
+            "general rows, partial {PARTIAL}, seed {seed}, {bodies} bodies: the paired sweep differs at word {first:?}"
+        );
+    }
+
+    /// General rows on random pairs of `bodies` slots, some idle, with a random
+    /// positive definite local matrix (`w_nt ≠ 0`) and its reciprocals.
+    fn general_rows(rng: &mut Rng, n: usize, bodies: usize) -> Vec<Row> {
+        disk_rows(rng, n, bodies)
+            .into_iter()
+            .map(|d| {
+                let w_nt = rng.real(-0.4, 0.4) * d.w_nn;
+                let mu = if rng.next().is_multiple_of(4) {
+                    0.0
+                } else {
+                    d.mu
+                };
+                Row {
+                    a: d.a,
+                    b: d.b,
+                    nx: d.nx,
+                    ny: d.ny,
+                    ca_n: rng.real(-0.3, 0.3),
+                    ca_t: d.ca_t,
+                    cb_n: rng.real(-0.3, 0.3),
+                    cb_t: d.cb_t,
+                    bias: d.bias,
+                    rn: d.rn,
+                    rt: d.rt,
+                    w_nn: d.w_nn,
+                    w_nt,
+                    w_tt: d.w_tt,
+                    mu,
+                    inv: law::LocalInverses::new(d.w_nn, w_nt, d.w_tt, mu),
+                    ima: d.ima,
+                    imb_n: d.imb_n,
+                    imb_t: d.imb_t,
+                    ka_n: rng.real(-1.0, 1.0),
+                    ka_t: d.ka_t,
+                    kb_n: rng.real(-1.0, 1.0),
+                    kb_t: d.kb_t,
+                }
+            })
+            .collect()
     }
 
     /// The paired sweep gives the one-by-one sweep's bits: impulses, velocities and

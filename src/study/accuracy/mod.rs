@@ -794,7 +794,12 @@ mod tests {
         p.tolerance_fallback = false;
         let old = p.layout().unwrap();
         assert_eq!(old.cases.len(), l.cases.len() - p.seeds.len());
-        assert!(old.entries.iter().filter(|e| e.reference).all(|e| e.value == 1e-6));
+        assert!(
+            old.entries
+                .iter()
+                .filter(|e| e.reference)
+                .all(|e| e.value == 1e-6)
+        );
     }
 
     #[test]
