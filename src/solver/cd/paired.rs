@@ -1,20 +1,22 @@
-//! The forward disk sweep two rows at a time, on the two lanes of SSE2 (part of every
-//! x86-64 processor, so no run-time detection).
+//! The forward frictional sweep two rows at a time, on the two lanes of SSE2 (part of
+//! every x86-64 processor, so no run-time detection).
 //!
 //! Two rows that share no body can be solved at once: neither reads what the other
 //! writes, so the pair gives what the two rows one after the other give. The colour
 //! blocks (`schedule`) put such rows next to each other. The kernel takes each row
 //! with the next row it would visit (a partial sweep's idle rows in between are
 //! skipped anyway) and solves both in the lanes when their four bodies differ, and
-//! the row alone otherwise ([`kernels::disk_row`]). Each lane does the scalar row's
-//! operations in the scalar row's order — products, sums, the branch-free Coulomb
-//! projection as compares and masks, no fused multiply-add — and the pair's terms
-//! enter the norm's sums in row order, so the bits are the one-by-one sweep's (a test
-//! compares them). What it does not do: pair rows without friction (they cost half as
-//! much and pairing them saved nothing measurable), rows on backward sweeps (those
-//! run one by one), or general rows (their local solve branches).
+//! the row alone otherwise ([`kernels::disk_row`], [`kernels::general_row`]). Each
+//! lane does the scalar row's operations in the scalar row's order — products, sums,
+//! no fused multiply-add; for disk rows the branch-free Coulomb projection as compares
+//! and masks, for general rows the scalar local solve (which branches) once per lane
+//! — and the pair's terms enter the norm's sums in row order, so the bits are the
+//! one-by-one sweep's (a test compares them). What it does not do: pair rows without
+//! friction (disk rows cost half as much and pairing them saved nothing measurable),
+//! or rows on backward sweeps (those run one by one).
 //!
 //! [`kernels::disk_row`]: super::kernels::disk_row
+//! [`kernels::general_row`]: super::kernels::general_row
 
 use super::kernels::{Sums, Vels, disk_row, general_row, general_solve};
 use super::rows::{DiskRow, Row, Vel};
