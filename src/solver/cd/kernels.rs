@@ -377,14 +377,14 @@ fn general_loop<const FRICTION: bool, const PARTIAL: bool>(
     omega: Real,
 ) -> Sums {
     #[cfg(target_arch = "x86_64")]
-    if FRICTION && !backward {
-        return super::paired::general_loop::<PARTIAL>(rows, vel, omega);
+    if !backward {
+        return super::paired::general_loop::<FRICTION, PARTIAL>(rows, vel, omega);
     }
     general_loop_one_by_one::<FRICTION, PARTIAL>(rows, vel, backward, omega)
 }
 
-/// [`general_loop`] one row after the other: the backward sweeps, the frictionless
-/// rows, processors without the paired kernel, and the paired kernel's tests.
+/// [`general_loop`] one row after the other: the backward sweeps, processors without
+/// the paired kernel, and the paired kernel's tests.
 pub(super) fn general_loop_one_by_one<const FRICTION: bool, const PARTIAL: bool>(
     rows: &mut [Row],
     vel: Vels,

@@ -8,12 +8,13 @@
 //! skipped anyway) and solves both in the lanes when their four bodies differ, and
 //! the row alone otherwise ([`kernels::disk_row`], [`kernels::general_row`]). Each
 //! lane does the scalar row's operations in the scalar row's order — products, sums,
-//! no fused multiply-add; for disk rows the branch-free Coulomb projection as compares
-//! and masks, for general rows the scalar local solve (which branches) once per lane
-//! — and the pair's terms enter the norm's sums in row order, so the bits are the
-//! one-by-one sweep's (a test compares them). What it does not do: pair rows without
-//! friction (disk rows cost half as much and pairing them saved nothing measurable),
-//! or rows on backward sweeps (those run one by one).
+//! no fused multiply-add; the branch-free projections (Signorini, and Coulomb for
+//! disk rows) as compares and masks, the general rows' frictional local solve (which
+//! branches) once per lane with the scalar routine — and the pair's terms enter the
+//! norm's sums in row order, so the bits are the one-by-one sweep's (a test compares
+//! them). What it does not do: pair frictionless disk rows (they cost half as much as
+//! the others and pairing them saved nothing measurable), or rows on backward sweeps
+//! (those run one by one).
 //!
 //! [`kernels::disk_row`]: super::kernels::disk_row
 //! [`kernels::general_row`]: super::kernels::general_row
@@ -22,9 +23,10 @@ use super::kernels::{Sums, Vels, disk_row, general_row, general_solve};
 use super::rows::{DiskRow, Row, Vel};
 use crate::math::Real;
 use std::arch::x86_64::{
-    __m128d, _mm_add_pd, _mm_and_pd, _mm_andnot_pd, _mm_cmpgt_pd, _mm_cmplt_pd, _mm_cvtsd_f64,
-    _mm_loadu_pd, _mm_mul_pd, _mm_or_pd, _mm_set_pd, _mm_set1_pd, _mm_setzero_pd, _mm_storeh_pd,
-    _mm_storel_pd, _mm_storeu_pd, _mm_sub_pd, _mm_unpackhi_pd, _mm_unpacklo_pd, _mm_xor_pd,
+    __m128d, _mm_add_pd, _mm_and_pd, _mm_andnot_pd, _mm_cmpge_pd, _mm_cmpgt_pd, _mm_cmplt_pd,
+    _mm_cvtsd_f64, _mm_loadu_pd, _mm_mul_pd, _mm_or_pd, _mm_set_pd, _mm_set1_pd, _mm_setzero_pd,
+    _mm_storeh_pd, _mm_storel_pd, _mm_storeu_pd, _mm_sub_pd, _mm_unpackhi_pd, _mm_unpacklo_pd,
+    _mm_xor_pd,
 };
 
 /// What the pairing needs of a row: its two bodies, and whether a partial sweep
@@ -58,10 +60,19 @@ pub(super) fn disk_loop<const PARTIAL: bool>(rows: &mut [DiskRow], vel: Vels, om
     pair_loop::<DiskRow, PARTIAL>(rows, vel, omega, disk_row::<true>, disk_pair)
 }
 
-/// The forward sweep over frictional general rows, pairing independent rows (module
-/// docs).
-pub(super) fn general_loop<const PARTIAL: bool>(rows: &mut [Row], vel: Vels, omega: Real) -> Sums {
-    pair_loop::<Row, PARTIAL>(rows, vel, omega, general_row::<true>, general_pair)
+/// The forward sweep over general rows, pairing independent rows (module docs).
+pub(super) fn general_loop<const FRICTION: bool, const PARTIAL: bool>(
+    rows: &mut [Row],
+    vel: Vels,
+    omega: Real,
+) -> Sums {
+    pair_loop::<Row, PARTIAL>(
+        rows,
+        vel,
+        omega,
+        general_row::<FRICTION>,
+        general_pair::<FRICTION>,
+    )
 }
 
 type One<R> = fn(&mut R, Vels, Real, &mut Sums);
@@ -227,11 +238,17 @@ fn disk_pair(r0: &mut DiskRow, r1: &mut DiskRow, vel: Vels, omega: Real, sums: &
     }
 }
 
-/// Frictional general rows `r0` and `r1`, which share no body, solved at once:
-/// [`general_row`]'s arithmetic in each lane, its local solve (which branches) lane
-/// by lane, the sums in row order.
+/// General rows `r0` and `r1`, which share no body, solved at once: [`general_row`]'s
+/// arithmetic in each lane; with friction its local solve (which branches) lane by
+/// lane; the sums in row order.
 #[inline(always)]
-fn general_pair(r0: &mut Row, r1: &mut Row, vel: Vels, omega: Real, sums: &mut Sums) {
+fn general_pair<const FRICTION: bool>(
+    r0: &mut Row,
+    r1: &mut Row,
+    vel: Vels,
+    omega: Real,
+    sums: &mut Sums,
+) {
     let [pa0, pb0, pa1, pb1] = slots(vel, r0.bodies(), r1.bodies());
     // SAFETY: as in `disk_pair`.
     unsafe {
@@ -270,18 +287,29 @@ fn general_pair(r0: &mut Row, r1: &mut Row, vel: Vels, omega: Real, sums: &mut S
             two(r0.w_tt, r1.w_tt),
         );
         let om = _mm_set1_pd(omega);
-        let qn = _mm_sub_pd(
-            _mm_mul_pd(om, un),
-            _mm_add_pd(_mm_mul_pd(w_nn, rn0), _mm_mul_pd(w_nt, rt0)),
-        );
-        let qt = _mm_sub_pd(
-            _mm_mul_pd(om, ut),
-            _mm_add_pd(_mm_mul_pd(w_nt, rn0), _mm_mul_pd(w_tt, rt0)),
-        );
-        let (rn_0, rt_0) = general_solve(r0, lane0(qn), lane0(qt), sums);
-        let (rn_1, rt_1) = general_solve(r1, lane1(qn), lane1(qt), sums);
-        (r0.rn, r0.rt, r1.rn, r1.rt) = (rn_0, rt_0, rn_1, rt_1);
-        let (rn, rt) = (two(rn_0, rn_1), two(rt_0, rt_1));
+        let (rn, rt) = if FRICTION {
+            let qn = _mm_sub_pd(
+                _mm_mul_pd(om, un),
+                _mm_add_pd(_mm_mul_pd(w_nn, rn0), _mm_mul_pd(w_nt, rt0)),
+            );
+            let qt = _mm_sub_pd(
+                _mm_mul_pd(om, ut),
+                _mm_add_pd(_mm_mul_pd(w_nt, rn0), _mm_mul_pd(w_tt, rt0)),
+            );
+            let (rn_0, rt_0) = general_solve(r0, lane0(qn), lane0(qt), sums);
+            let (rn_1, rt_1) = general_solve(r1, lane1(qn), lane1(qt), sums);
+            (two(rn_0, rn_1), two(rt_0, rt_1))
+        } else {
+            let qn = _mm_sub_pd(_mm_mul_pd(om, un), _mm_mul_pd(w_nn, rn0));
+            // r_n = 0 if q_n ≥ 0, else −q_n / w_nn (a NaN passes, as in the row).
+            let open = _mm_cmpge_pd(qn, _mm_setzero_pd());
+            let minus_qn = _mm_xor_pd(qn, _mm_set1_pd(-0.0));
+            let inv_nn = two(r0.inv.inv_nn, r1.inv.inv_nn);
+            let rn = _mm_andnot_pd(open, _mm_mul_pd(minus_qn, inv_nn));
+            (rn, _mm_setzero_pd())
+        };
+        (r0.rn, r1.rn) = (lane0(rn), lane1(rn));
+        (r0.rt, r1.rt) = (lane0(rt), lane1(rt));
         let dn = _mm_sub_pd(rn, rn0);
         let dtg = _mm_sub_pd(rt, rt0);
         let px = _mm_sub_pd(_mm_mul_pd(dn, nx), _mm_mul_pd(dtg, ny));
@@ -315,13 +343,18 @@ fn general_pair(r0: &mut Row, r1: &mut Row, vel: Vels, omega: Real, sums: &mut S
         _mm_storeh_pd(&mut pa1.w, aw1);
         _mm_storel_pd(&mut pb0.w, bw1);
         _mm_storeh_pd(&mut pb1.w, bw1);
-        let en = _mm_add_pd(_mm_mul_pd(w_nn, dn), _mm_mul_pd(w_nt, dtg));
-        let et = _mm_add_pd(_mm_mul_pd(w_nt, dn), _mm_mul_pd(w_tt, dtg));
-        let fnn = _mm_add_pd(_mm_mul_pd(w_nn, rn), _mm_mul_pd(w_nt, rt));
-        let ft = _mm_add_pd(_mm_mul_pd(w_nt, rn), _mm_mul_pd(w_tt, rt));
-        let e = _mm_add_pd(_mm_mul_pd(en, en), _mm_mul_pd(et, et));
-        let f = _mm_add_pd(_mm_mul_pd(fnn, fnn), _mm_mul_pd(ft, ft));
-        add_in_order(sums, e, f);
+        if FRICTION {
+            let en = _mm_add_pd(_mm_mul_pd(w_nn, dn), _mm_mul_pd(w_nt, dtg));
+            let et = _mm_add_pd(_mm_mul_pd(w_nt, dn), _mm_mul_pd(w_tt, dtg));
+            let fnn = _mm_add_pd(_mm_mul_pd(w_nn, rn), _mm_mul_pd(w_nt, rt));
+            let ft = _mm_add_pd(_mm_mul_pd(w_nt, rn), _mm_mul_pd(w_tt, rt));
+            let e = _mm_add_pd(_mm_mul_pd(en, en), _mm_mul_pd(et, et));
+            let f = _mm_add_pd(_mm_mul_pd(fnn, fnn), _mm_mul_pd(ft, ft));
+            add_in_order(sums, e, f);
+        } else {
+            let (en, fnn) = (_mm_mul_pd(w_nn, dn), _mm_mul_pd(w_nn, rn));
+            add_in_order(sums, _mm_mul_pd(en, en), _mm_mul_pd(fnn, fnn));
+        }
     }
 }
 
@@ -481,13 +514,25 @@ mod tests {
             &mut rng,
             &rows,
             bodies,
-            general_loop::<PARTIAL>,
+            general_loop::<true, PARTIAL>,
             general_loop_one_by_one::<true, PARTIAL>,
         );
         let first = paired.iter().zip(&one).position(|(a, b)| a != b);
         assert_eq!(
             first, None,
             "general rows, partial {PARTIAL}, seed {seed}, {bodies} bodies: the paired sweep differs at word {first:?}"
+        );
+        let [paired, one] = sweeps(
+            &mut rng,
+            &rows,
+            bodies,
+            general_loop::<false, PARTIAL>,
+            general_loop_one_by_one::<false, PARTIAL>,
+        );
+        let first = paired.iter().zip(&one).position(|(a, b)| a != b);
+        assert_eq!(
+            first, None,
+            "frictionless general rows, partial {PARTIAL}, seed {seed}, {bodies} bodies: the paired sweep differs at word {first:?}"
         );
     }
 
