@@ -44,7 +44,10 @@
 //!
 //! **One loop per kind of sweep.** Each [`Kernel`] (disks or general rows, with or
 //! without friction) has one loop for full and one for partial sweeps, chosen before
-//! the loop: a test of the kind inside the loop is slower.
+//! the loop: a test of the kind inside the loop is slower. On x86-64 the forward
+//! sweeps (all but frictionless disk rows) go to `paired`, which solves two rows that
+//! share no body at once with the same row functions' arithmetic ([`disk_row`],
+//! [`general_row`]).
 
 use super::params::CdParams;
 use super::rows::{DiskRow, Row, RowData, Vel};

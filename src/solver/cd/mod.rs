@@ -15,8 +15,9 @@
 //!   grouped by spatial domains and their interfaces (`schedule`); then sweeps until
 //!   the convergence norm of a full sweep is below [`CdParams::tolerance`] or
 //!   [`CdParams::max_iterations`] is reached (`kernels`: the local solves, the norm,
-//!   partial sweeps; `parallel`: the domains of each phase on several threads; `nncg`,
-//!   off by default: a conjugate-gradient step after each sweep);
+//!   partial sweeps; `paired`: two rows that share no body at once, the same bits;
+//!   `parallel`: the domains of each phase on several threads; `nncg`, off by
+//!   default: a conjugate-gradient step after each sweep);
 //! * **update**: the θ-method for bodies and walls, the impulses kept for the next warm
 //!   start, the walls' reactions, the largest interpenetration (`update`).
 //!
