@@ -76,7 +76,8 @@ pub(super) fn general_loop<const FRICTION: bool, const PARTIAL: bool>(
 }
 
 type One<R> = fn(&mut R, Vels, Real, &mut Sums);
-type Two<R> = fn(&mut R, &mut R, Vels, Real, &mut Sums);
+/// Solves two rows at once; unsafe: the rows must share no body.
+type Two<R> = unsafe fn(&mut R, &mut R, Vels, Real, &mut Sums);
 
 /// Each row with the next one the sweep visits: both at once (`two`) when they share
 /// no body, the row alone (`one`) otherwise.
@@ -107,7 +108,8 @@ fn pair_loop<R: Pairable, const PARTIAL: bool>(
             continue;
         }
         let (head, tail) = rows.split_at_mut(j);
-        two(&mut head[k], &mut tail[0], vel, omega, &mut sums);
+        // SAFETY: the two rows share no body (checked just above).
+        unsafe { two(&mut head[k], &mut tail[0], vel, omega, &mut sums) };
         k = j + 1;
     }
     sums
@@ -119,16 +121,19 @@ fn shares_a_body(r: &impl Pairable, s: &impl Pairable) -> bool {
     a == c || a == d || b == c || b == d
 }
 
-/// The two rows' four velocity slots, checked: in range, and distinct within a row
-/// (the caller checked that the rows share no body).
+/// The two rows' four velocity slots, checked to be in range and distinct within a
+/// row.
+///
+/// # Safety
+/// The rows share no body.
 #[inline(always)]
-fn slots<'v>(vel: Vels, (a0, b0): (u32, u32), (a1, b1): (u32, u32)) -> [&'v mut Vel; 4] {
+unsafe fn slots<'v>(vel: Vels, (a0, b0): (u32, u32), (a1, b1): (u32, u32)) -> [&'v mut Vel; 4] {
     let (a0, b0, a1, b1) = (a0 as usize, b0 as usize, a1 as usize, b1 as usize);
     assert!(a0 < vel.len && b0 < vel.len && a1 < vel.len && b1 < vel.len);
     assert!(a0 != b0 && a1 != b1);
     // SAFETY: the four indices were checked against the slots just above and are
-    // distinct, so the four references alias nothing; no other thread touches these
-    // bodies (see `Vels`).
+    // distinct (within a row just above, across the rows by the caller), so the four
+    // references alias nothing; no other thread touches these bodies (see `Vels`).
     unsafe {
         [
             &mut *vel.ptr.add(a0),
@@ -155,9 +160,13 @@ fn select(m: __m128d, x: __m128d, y: __m128d) -> __m128d {
 
 /// Frictional rows `r0` and `r1`, which share no body, solved at once: [`disk_row`]'s
 /// arithmetic in each lane, the sums in row order.
+///
+/// # Safety
+/// The rows share no body.
 #[inline(always)]
-fn disk_pair(r0: &mut DiskRow, r1: &mut DiskRow, vel: Vels, omega: Real, sums: &mut Sums) {
-    let [pa0, pb0, pa1, pb1] = slots(vel, r0.bodies(), r1.bodies());
+unsafe fn disk_pair(r0: &mut DiskRow, r1: &mut DiskRow, vel: Vels, omega: Real, sums: &mut Sums) {
+    // SAFETY: the rows share no body (this function's contract).
+    let [pa0, pb0, pa1, pb1] = unsafe { slots(vel, r0.bodies(), r1.bodies()) };
     // SAFETY: SSE2 is part of every x86-64 processor; each load and store reads or
     // writes two consecutive `f64`s of one slot (`x` and `y`, laid out one after the
     // other: `Vel` is `repr(C)`), or one `f64`.
@@ -241,15 +250,19 @@ fn disk_pair(r0: &mut DiskRow, r1: &mut DiskRow, vel: Vels, omega: Real, sums: &
 /// General rows `r0` and `r1`, which share no body, solved at once: [`general_row`]'s
 /// arithmetic in each lane; with friction its local solve (which branches) lane by
 /// lane; the sums in row order.
+///
+/// # Safety
+/// The rows share no body.
 #[inline(always)]
-fn general_pair<const FRICTION: bool>(
+unsafe fn general_pair<const FRICTION: bool>(
     r0: &mut Row,
     r1: &mut Row,
     vel: Vels,
     omega: Real,
     sums: &mut Sums,
 ) {
-    let [pa0, pb0, pa1, pb1] = slots(vel, r0.bodies(), r1.bodies());
+    // SAFETY: the rows share no body (this function's contract).
+    let [pa0, pb0, pa1, pb1] = unsafe { slots(vel, r0.bodies(), r1.bodies()) };
     // SAFETY: as in `disk_pair`.
     unsafe {
         let a0xy = _mm_loadu_pd(&pa0.x);
