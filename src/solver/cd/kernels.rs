@@ -277,25 +277,29 @@ fn disk_loop<const FRICTION: bool, const PARTIAL: bool>(
     if FRICTION && !backward {
         return super::paired::disk_loop::<PARTIAL>(rows, vel, omega);
     }
-    disk_loop_one_by_one::<FRICTION, PARTIAL>(rows, vel, backward, omega)
+    one_by_one::<_, PARTIAL>(rows, vel, backward, omega, disk_row::<FRICTION>)
 }
 
-/// [`disk_loop`] one row after the other: the backward sweeps, processors without
-/// the paired kernel, and the paired kernel's tests.
-pub(super) fn disk_loop_one_by_one<const FRICTION: bool, const PARTIAL: bool>(
-    rows: &mut [DiskRow],
+/// A sweep one row after the other (`row` solves one), forward or backward, a
+/// partial sweep skipping the rows without impulse: the backward sweeps, the
+/// frictionless disk rows, processors without the paired kernel, and the paired
+/// kernel's tests.
+#[inline(always)]
+pub(super) fn one_by_one<R: RowData, const PARTIAL: bool>(
+    rows: &mut [R],
     vel: Vels,
     backward: bool,
     omega: Real,
+    row: impl Fn(&mut R, Vels, Real, &mut Sums),
 ) -> Sums {
     let mut sums = Sums::default();
     let len = rows.len();
     for k in 0..len {
         let r = &mut rows[if backward { len - 1 - k } else { k }];
-        if PARTIAL && r.rn == 0.0 && r.rt == 0.0 {
+        if PARTIAL && r.impulses() == (0.0, 0.0) {
             continue;
         }
-        disk_row::<FRICTION>(r, vel, omega, &mut sums);
+        row(r, vel, omega, &mut sums);
     }
     sums
 }
@@ -383,27 +387,7 @@ fn general_loop<const FRICTION: bool, const PARTIAL: bool>(
     if !backward {
         return super::paired::general_loop::<FRICTION, PARTIAL>(rows, vel, omega);
     }
-    general_loop_one_by_one::<FRICTION, PARTIAL>(rows, vel, backward, omega)
-}
-
-/// [`general_loop`] one row after the other: the backward sweeps, processors without
-/// the paired kernel, and the paired kernel's tests.
-pub(super) fn general_loop_one_by_one<const FRICTION: bool, const PARTIAL: bool>(
-    rows: &mut [Row],
-    vel: Vels,
-    backward: bool,
-    omega: Real,
-) -> Sums {
-    let mut sums = Sums::default();
-    let len = rows.len();
-    for k in 0..len {
-        let r = &mut rows[if backward { len - 1 - k } else { k }];
-        if PARTIAL && r.rn == 0.0 && r.rt == 0.0 {
-            continue;
-        }
-        general_row::<FRICTION>(r, vel, omega, &mut sums);
-    }
-    sums
+    one_by_one::<_, PARTIAL>(rows, vel, backward, omega, general_row::<FRICTION>)
 }
 
 /// One general row's exact local solve, its impulses and its two bodies' velocities

@@ -20,7 +20,7 @@
 //! [`kernels::general_row`]: super::kernels::general_row
 
 use super::kernels::{Sums, Vels, disk_row, general_row, general_solve};
-use super::rows::{DiskRow, Row, Vel};
+use super::rows::{DiskRow, Row, RowData, Vel};
 use crate::math::Real;
 use std::arch::x86_64::{
     __m128d, _mm_add_pd, _mm_and_pd, _mm_andnot_pd, _mm_cmpge_pd, _mm_cmpgt_pd, _mm_cmplt_pd,
@@ -28,31 +28,6 @@ use std::arch::x86_64::{
     _mm_storeh_pd, _mm_storel_pd, _mm_storeu_pd, _mm_sub_pd, _mm_unpackhi_pd, _mm_unpacklo_pd,
     _mm_xor_pd,
 };
-
-/// What the pairing needs of a row: its two bodies, and whether a partial sweep
-/// skips it (no impulse).
-trait Pairable {
-    fn bodies(&self) -> (u32, u32);
-    fn idle(&self) -> bool;
-}
-
-impl Pairable for DiskRow {
-    fn bodies(&self) -> (u32, u32) {
-        (self.a, self.b)
-    }
-    fn idle(&self) -> bool {
-        self.rn == 0.0 && self.rt == 0.0
-    }
-}
-
-impl Pairable for Row {
-    fn bodies(&self) -> (u32, u32) {
-        (self.a, self.b)
-    }
-    fn idle(&self) -> bool {
-        self.rn == 0.0 && self.rt == 0.0
-    }
-}
 
 /// The forward sweep over frictional disk rows, pairing independent rows (module
 /// docs).
@@ -82,7 +57,7 @@ type Two<R> = unsafe fn(&mut R, &mut R, Vels, Real, &mut Sums);
 /// Each row with the next one the sweep visits: both at once (`two`) when they share
 /// no body, the row alone (`one`) otherwise.
 #[inline(always)]
-fn pair_loop<R: Pairable, const PARTIAL: bool>(
+fn pair_loop<R: RowData, const PARTIAL: bool>(
     rows: &mut [R],
     vel: Vels,
     omega: Real,
@@ -91,7 +66,7 @@ fn pair_loop<R: Pairable, const PARTIAL: bool>(
 ) -> Sums {
     let mut sums = Sums::default();
     let len = rows.len();
-    let idle = |r: &R| PARTIAL && r.idle();
+    let idle = |r: &R| PARTIAL && r.impulses() == (0.0, 0.0);
     let mut k = 0;
     while k < len {
         if idle(&rows[k]) {
@@ -116,8 +91,8 @@ fn pair_loop<R: Pairable, const PARTIAL: bool>(
 }
 
 #[inline(always)]
-fn shares_a_body(r: &impl Pairable, s: &impl Pairable) -> bool {
-    let ((a, b), (c, d)) = (r.bodies(), s.bodies());
+fn shares_a_body(r: &impl RowData, s: &impl RowData) -> bool {
+    let ((a, b), (c, d)) = (r.slots(), s.slots());
     a == c || a == d || b == c || b == d
 }
 
@@ -127,7 +102,7 @@ fn shares_a_body(r: &impl Pairable, s: &impl Pairable) -> bool {
 /// # Safety
 /// The rows share no body.
 #[inline(always)]
-unsafe fn slots<'v>(vel: Vels, (a0, b0): (u32, u32), (a1, b1): (u32, u32)) -> [&'v mut Vel; 4] {
+unsafe fn slot_refs<'v>(vel: Vels, (a0, b0): (u32, u32), (a1, b1): (u32, u32)) -> [&'v mut Vel; 4] {
     let (a0, b0, a1, b1) = (a0 as usize, b0 as usize, a1 as usize, b1 as usize);
     assert!(a0 < vel.len && b0 < vel.len && a1 < vel.len && b1 < vel.len);
     assert!(a0 != b0 && a1 != b1);
@@ -158,6 +133,37 @@ fn select(m: __m128d, x: __m128d, y: __m128d) -> __m128d {
     unsafe { _mm_or_pd(_mm_and_pd(m, x), _mm_andnot_pd(m, y)) }
 }
 
+/// The `x` and the `y` of two slots, slot 0's in lane 0.
+#[inline(always)]
+fn load_xy(p0: &Vel, p1: &Vel) -> (__m128d, __m128d) {
+    // SAFETY: SSE2 as in `two`; each load reads `x` and `y`, two consecutive `f64`s
+    // of one slot (`Vel` is `repr(C)`).
+    unsafe {
+        let (xy0, xy1) = (_mm_loadu_pd(&p0.x), _mm_loadu_pd(&p1.x));
+        (_mm_unpacklo_pd(xy0, xy1), _mm_unpackhi_pd(xy0, xy1))
+    }
+}
+
+/// Writes lane 0 of `x` and `y` to slot `p0`, lane 1 to `p1`.
+#[inline(always)]
+fn store_xy(p0: &mut Vel, p1: &mut Vel, x: __m128d, y: __m128d) {
+    // SAFETY: as in `load_xy`, each store writing `x` and `y` of one slot.
+    unsafe {
+        _mm_storeu_pd(&mut p0.x, _mm_unpacklo_pd(x, y));
+        _mm_storeu_pd(&mut p1.x, _mm_unpackhi_pd(x, y));
+    }
+}
+
+/// Writes lane 0 of `x` to `d0`, lane 1 to `d1`.
+#[inline(always)]
+fn store_two(d0: &mut Real, d1: &mut Real, x: __m128d) {
+    // SAFETY: as in `two`; each store writes one `f64`.
+    unsafe {
+        _mm_storel_pd(d0, x);
+        _mm_storeh_pd(d1, x);
+    }
+}
+
 /// Frictional rows `r0` and `r1`, which share no body, solved at once: [`disk_row`]'s
 /// arithmetic in each lane, the sums in row order.
 ///
@@ -166,17 +172,11 @@ fn select(m: __m128d, x: __m128d, y: __m128d) -> __m128d {
 #[inline(always)]
 unsafe fn disk_pair(r0: &mut DiskRow, r1: &mut DiskRow, vel: Vels, omega: Real, sums: &mut Sums) {
     // SAFETY: the rows share no body (this function's contract).
-    let [pa0, pb0, pa1, pb1] = unsafe { slots(vel, r0.bodies(), r1.bodies()) };
-    // SAFETY: SSE2 is part of every x86-64 processor; each load and store reads or
-    // writes two consecutive `f64`s of one slot (`x` and `y`, laid out one after the
-    // other: `Vel` is `repr(C)`), or one `f64`.
+    let [pa0, pb0, pa1, pb1] = unsafe { slot_refs(vel, r0.slots(), r1.slots()) };
+    // SAFETY: SSE2 is part of every x86-64 processor (module docs).
     unsafe {
-        let a0xy = _mm_loadu_pd(&pa0.x);
-        let a1xy = _mm_loadu_pd(&pa1.x);
-        let b0xy = _mm_loadu_pd(&pb0.x);
-        let b1xy = _mm_loadu_pd(&pb1.x);
-        let (ax, ay) = (_mm_unpacklo_pd(a0xy, a1xy), _mm_unpackhi_pd(a0xy, a1xy));
-        let (bx, by) = (_mm_unpacklo_pd(b0xy, b1xy), _mm_unpackhi_pd(b0xy, b1xy));
+        let (ax, ay) = load_xy(pa0, pa1);
+        let (bx, by) = load_xy(pb0, pb1);
         let (nx, ny) = (two(r0.nx, r1.nx), two(r0.ny, r1.ny));
         let dx = _mm_sub_pd(bx, ax);
         let dy = _mm_sub_pd(by, ay);
@@ -193,8 +193,7 @@ unsafe fn disk_pair(r0: &mut DiskRow, r1: &mut DiskRow, vel: Vels, omega: Real, 
         // r_n = max(0, x_n) as `law::decoupled_from_stick` writes it: x_n > 0 or 0.
         let rn = _mm_and_pd(_mm_cmpgt_pd(xn, _mm_setzero_pd()), xn);
         let dn = _mm_sub_pd(rn, rn0);
-        _mm_storel_pd(&mut r0.rn, rn);
-        _mm_storeh_pd(&mut r1.rn, rn);
+        store_two(&mut r0.rn, &mut r1.rn, rn);
         let ima = two(r0.ima, r1.ima);
         let imb_n = two(r0.imb_n, r1.imb_n);
         let w_nn = two(r0.w_nn, r1.w_nn);
@@ -218,8 +217,7 @@ unsafe fn disk_pair(r0: &mut DiskRow, r1: &mut DiskRow, vel: Vels, omega: Real, 
         let lower = _mm_xor_pd(bound, _mm_set1_pd(-0.0));
         let rt = select(_mm_cmpgt_pd(upper, lower), upper, lower);
         let dtg = _mm_sub_pd(rt, rt0);
-        _mm_storel_pd(&mut r0.rt, rt);
-        _mm_storeh_pd(&mut r1.rt, rt);
+        store_two(&mut r0.rt, &mut r1.rt, rt);
         let px = _mm_sub_pd(_mm_mul_pd(dn, nx), _mm_mul_pd(dtg, ny));
         let py = _mm_add_pd(_mm_mul_pd(dn, ny), _mm_mul_pd(dtg, nx));
         let ax1 = _mm_sub_pd(ax, _mm_mul_pd(ima, px));
@@ -230,19 +228,15 @@ unsafe fn disk_pair(r0: &mut DiskRow, r1: &mut DiskRow, vel: Vels, omega: Real, 
         let bx1 = _mm_add_pd(bx, _mm_sub_pd(_mm_mul_pd(bn, nx), _mm_mul_pd(bt, ny)));
         let by1 = _mm_add_pd(by, _mm_add_pd(_mm_mul_pd(bn, ny), _mm_mul_pd(bt, nx)));
         let bw = _mm_add_pd(bw, _mm_mul_pd(two(r0.kb_t, r1.kb_t), dtg));
-        _mm_storel_pd(&mut pa0.w, aw);
-        _mm_storeh_pd(&mut pa1.w, aw);
-        _mm_storel_pd(&mut pb0.w, bw);
-        _mm_storeh_pd(&mut pb1.w, bw);
+        store_two(&mut pa0.w, &mut pa1.w, aw);
+        store_two(&mut pb0.w, &mut pb1.w, bw);
         let w_tt = two(r0.w_tt, r1.w_tt);
         let (en, et) = (_mm_mul_pd(w_nn, dn), _mm_mul_pd(w_tt, dtg));
         let (fnn, ft) = (_mm_mul_pd(w_nn, rn), _mm_mul_pd(w_tt, rt));
         let e = _mm_add_pd(_mm_mul_pd(en, en), _mm_mul_pd(et, et));
         let f = _mm_add_pd(_mm_mul_pd(fnn, fnn), _mm_mul_pd(ft, ft));
-        _mm_storeu_pd(&mut pa0.x, _mm_unpacklo_pd(ax1, ay1));
-        _mm_storeu_pd(&mut pa1.x, _mm_unpackhi_pd(ax1, ay1));
-        _mm_storeu_pd(&mut pb0.x, _mm_unpacklo_pd(bx1, by1));
-        _mm_storeu_pd(&mut pb1.x, _mm_unpackhi_pd(bx1, by1));
+        store_xy(pa0, pa1, ax1, ay1);
+        store_xy(pb0, pb1, bx1, by1);
         add_in_order(sums, e, f);
     }
 }
@@ -262,15 +256,11 @@ unsafe fn general_pair<const FRICTION: bool>(
     sums: &mut Sums,
 ) {
     // SAFETY: the rows share no body (this function's contract).
-    let [pa0, pb0, pa1, pb1] = unsafe { slots(vel, r0.bodies(), r1.bodies()) };
+    let [pa0, pb0, pa1, pb1] = unsafe { slot_refs(vel, r0.slots(), r1.slots()) };
     // SAFETY: as in `disk_pair`.
     unsafe {
-        let a0xy = _mm_loadu_pd(&pa0.x);
-        let a1xy = _mm_loadu_pd(&pa1.x);
-        let b0xy = _mm_loadu_pd(&pb0.x);
-        let b1xy = _mm_loadu_pd(&pb1.x);
-        let (ax, ay) = (_mm_unpacklo_pd(a0xy, a1xy), _mm_unpackhi_pd(a0xy, a1xy));
-        let (bx, by) = (_mm_unpacklo_pd(b0xy, b1xy), _mm_unpackhi_pd(b0xy, b1xy));
+        let (ax, ay) = load_xy(pa0, pa1);
+        let (bx, by) = load_xy(pb0, pb1);
         let aw = two(pa0.w, pa1.w);
         let bw = two(pb0.w, pb1.w);
         let (nx, ny) = (two(r0.nx, r1.nx), two(r0.ny, r1.ny));
@@ -321,8 +311,8 @@ unsafe fn general_pair<const FRICTION: bool>(
             let rn = _mm_andnot_pd(open, _mm_mul_pd(minus_qn, inv_nn));
             (rn, _mm_setzero_pd())
         };
-        (r0.rn, r1.rn) = (lane0(rn), lane1(rn));
-        (r0.rt, r1.rt) = (lane0(rt), lane1(rt));
+        store_two(&mut r0.rn, &mut r1.rn, rn);
+        store_two(&mut r0.rt, &mut r1.rt, rt);
         let dn = _mm_sub_pd(rn, rn0);
         let dtg = _mm_sub_pd(rt, rt0);
         let px = _mm_sub_pd(_mm_mul_pd(dn, nx), _mm_mul_pd(dtg, ny));
@@ -348,14 +338,10 @@ unsafe fn general_pair<const FRICTION: bool>(
                 _mm_mul_pd(two(r0.kb_t, r1.kb_t), dtg),
             ),
         );
-        _mm_storeu_pd(&mut pa0.x, _mm_unpacklo_pd(ax1, ay1));
-        _mm_storeu_pd(&mut pa1.x, _mm_unpackhi_pd(ax1, ay1));
-        _mm_storeu_pd(&mut pb0.x, _mm_unpacklo_pd(bx1, by1));
-        _mm_storeu_pd(&mut pb1.x, _mm_unpackhi_pd(bx1, by1));
-        _mm_storel_pd(&mut pa0.w, aw1);
-        _mm_storeh_pd(&mut pa1.w, aw1);
-        _mm_storel_pd(&mut pb0.w, bw1);
-        _mm_storeh_pd(&mut pb1.w, bw1);
+        store_xy(pa0, pa1, ax1, ay1);
+        store_xy(pb0, pb1, bx1, by1);
+        store_two(&mut pa0.w, &mut pa1.w, aw1);
+        store_two(&mut pb0.w, &mut pb1.w, bw1);
         if FRICTION {
             let en = _mm_add_pd(_mm_mul_pd(w_nn, dn), _mm_mul_pd(w_nt, dtg));
             let et = _mm_add_pd(_mm_mul_pd(w_nt, dn), _mm_mul_pd(w_tt, dtg));
@@ -396,8 +382,7 @@ fn add_in_order(sums: &mut Sums, dv2: __m128d, wr2: __m128d) {
 
 #[cfg(test)]
 mod tests {
-    use super::super::kernels::{disk_loop_one_by_one, general_loop_one_by_one};
-    use super::super::rows::RowData;
+    use super::super::kernels::one_by_one;
     use super::*;
     use crate::law::cd as law;
 
@@ -471,7 +456,7 @@ mod tests {
         rows: &[R],
         bodies: usize,
         paired: fn(&mut [R], Vels, Real) -> Sums,
-        one: fn(&mut [R], Vels, bool, Real) -> Sums,
+        one: fn(&mut [R], Vels, Real) -> Sums,
     ) -> [Vec<u64>; 2] {
         let start: Vec<Vel> = (0..bodies)
             .map(|_| {
@@ -496,7 +481,7 @@ mod tests {
                 let s = if pair {
                     paired(&mut r, vels, omega)
                 } else {
-                    one(&mut r, vels, false, omega)
+                    one(&mut r, vels, omega)
                 };
                 total.dv2 += s.dv2;
                 total.wr2 += s.wr2;
@@ -510,13 +495,9 @@ mod tests {
     fn compare<const PARTIAL: bool>(seed: u64, bodies: usize) {
         let mut rng = Rng(seed);
         let rows = disk_rows(&mut rng, 300, bodies);
-        let [paired, one] = sweeps(
-            &mut rng,
-            &rows,
-            bodies,
-            disk_loop::<PARTIAL>,
-            disk_loop_one_by_one::<true, PARTIAL>,
-        );
+        let [paired, one] = sweeps(&mut rng, &rows, bodies, disk_loop::<PARTIAL>, |r, v, o| {
+            one_by_one::<_, PARTIAL>(r, v, false, o, disk_row::<true>)
+        });
         let first = paired.iter().zip(&one).position(|(a, b)| a != b);
         assert_eq!(
             first, None,
@@ -528,7 +509,7 @@ mod tests {
             &rows,
             bodies,
             general_loop::<true, PARTIAL>,
-            general_loop_one_by_one::<true, PARTIAL>,
+            |r, v, o| one_by_one::<_, PARTIAL>(r, v, false, o, general_row::<true>),
         );
         let first = paired.iter().zip(&one).position(|(a, b)| a != b);
         assert_eq!(
@@ -540,7 +521,7 @@ mod tests {
             &rows,
             bodies,
             general_loop::<false, PARTIAL>,
-            general_loop_one_by_one::<false, PARTIAL>,
+            |r, v, o| one_by_one::<_, PARTIAL>(r, v, false, o, general_row::<false>),
         );
         let first = paired.iter().zip(&one).position(|(a, b)| a != b);
         assert_eq!(

@@ -124,6 +124,8 @@ pub(super) struct DiskRow {
 /// What the common stages (warm start, storing impulses, end gaps) need of a row.
 pub(super) trait RowData: Copy + Send {
     fn impulses(&self) -> (Real, Real);
+    /// The velocity slots of the row's two bodies, `a`'s first.
+    fn slots(&self) -> (u32, u32);
     fn normal(&self) -> (Real, Real);
     /// Normal relative velocity `u_n` of the point for the velocities `vel`.
     fn normal_velocity(&self, vel: &[Vel]) -> Real;
@@ -137,6 +139,9 @@ pub(super) trait RowData: Copy + Send {
 impl RowData for Row {
     fn impulses(&self) -> (Real, Real) {
         (self.rn, self.rt)
+    }
+    fn slots(&self) -> (u32, u32) {
+        (self.a, self.b)
     }
     fn set_impulses(&mut self, rn: Real, rt: Real) {
         self.rn = rn;
@@ -166,6 +171,9 @@ impl RowData for Row {
 impl RowData for DiskRow {
     fn impulses(&self) -> (Real, Real) {
         (self.rn, self.rt)
+    }
+    fn slots(&self) -> (u32, u32) {
+        (self.a, self.b)
     }
     fn set_impulses(&mut self, rn: Real, rt: Real) {
         self.rn = rn;
