@@ -21,6 +21,8 @@
 //! one case: shards of one study write to one folder, their case folders and the
 //! study's [`Manifest`] (the same text from every shard, written atomically), which is
 //! what a merge reads the case list from and what refuses a folder of another study.
+//! A study grows by seeds in its folder when its cases keep their ids
+//! ([`Manifest::extends`]): the finished cases count, only the new seeds' run.
 
 use super::probe::ImpulseProbe;
 use super::{CaseOptions, Summary, run_case};
@@ -158,6 +160,27 @@ impl Manifest {
         }
     }
 
+    /// True when this manifest is the study of `old` on more seeds: the same kind,
+    /// version and arguments but for `seeds`, whose old list starts the new one, and
+    /// every case of `old` in this one under the same id, folder, hash and checks. Its
+    /// finished cases are then this study's (a study grown seed by seed, as time
+    /// allows).
+    pub fn extends(&self, old: &Manifest) -> bool {
+        let seeds = |m: &Manifest| m.args.get("seeds").and_then(|s| s.as_array()).cloned();
+        let (Some(new_seeds), Some(old_seeds)) = (seeds(self), seeds(old)) else {
+            return false;
+        };
+        self.kind == old.kind
+            && self.version == old.version
+            && without_seeds(&self.args) == without_seeds(&old.args)
+            && new_seeds.len() > old_seeds.len()
+            && new_seeds.starts_with(&old_seeds)
+            && old
+                .cases
+                .iter()
+                .all(|c| self.cases.get(c.id).is_some_and(|n| n == c))
+    }
+
     /// The study's cases, rebuilt from their canonical scenes, each checked against its
     /// hash under the manifest's version (so a manifest edited by hand is refused; one
     /// written by another version reads, for merging and viewing, and
@@ -225,7 +248,8 @@ pub fn read_manifest(out: &Path) -> Result<Manifest, StudyError> {
 
 /// Claims `out` for the study of `manifest`: creates it, refuses it (bad input) if it
 /// holds anything but this study (another manifest, or files that are not a study's),
-/// and writes the manifest atomically.
+/// and writes the manifest atomically. A folder holding this study on fewer seeds
+/// ([`Manifest::extends`]) is this study: its manifest is replaced, its cases kept.
 pub fn claim(out: &Path, manifest: &Manifest) -> Result<(), StudyError> {
     let path = manifest_path(out);
     if out.exists() && !out.is_dir() {
@@ -236,11 +260,22 @@ pub fn claim(out: &Path, manifest: &Manifest) -> Result<(), StudyError> {
     }
     if path.exists() {
         let old = read_manifest(out)?;
+        if manifest.extends(&old) {
+            let text = serde_json::to_string_pretty(manifest).unwrap_or_default();
+            return write_atomically(&path, &text);
+        }
         if old != *manifest {
             let why = if old.kind != manifest.kind {
                 format!("it holds a {} study", old.kind)
             } else if old.version != manifest.version {
                 format!("it holds a study run by version {}", old.version)
+            } else if without_seeds(&old.args) == without_seeds(&manifest.args) {
+                format!(
+                    "it holds a study with other arguments: the seeds {} (more seeds join \
+                     a study only after its own and when its cases keep their ids: one \
+                     shape, or one family and η; run the larger study in another folder)",
+                    old.args["seeds"]
+                )
             } else if old.args != manifest.args {
                 format!("it holds a study with other arguments: {}", old.args)
             } else {
@@ -272,6 +307,15 @@ pub fn claim(out: &Path, manifest: &Manifest) -> Result<(), StudyError> {
     std::fs::create_dir_all(out).map_err(io(out))?;
     let text = serde_json::to_string_pretty(manifest).unwrap_or_default();
     write_atomically(&path, &text)
+}
+
+/// A study's arguments without their seeds.
+fn without_seeds(args: &serde_json::Value) -> serde_json::Value {
+    let mut a = args.clone();
+    if let Some(m) = a.as_object_mut() {
+        m.remove("seeds");
+    }
+    a
 }
 
 /// Writes `text` to `path` through a temporary sibling renamed into place, so a reader

@@ -1,5 +1,5 @@
 //! `grains accuracy` as a user runs it: a tiny study that writes its table, CSV and
-//! figure, resumes without rerunning what is done, flags the cases whose phases were
+//! figure, grows by a seed and resumes without rerunning what is done, flags the cases whose phases were
 //! cut at `--max-time`, and refuses bad input before any case starts.
 
 use super::common::{grains, text};
@@ -56,14 +56,20 @@ fn csv_rows(path: &Path) -> Vec<std::collections::HashMap<String, String>> {
 }
 
 #[test]
-fn a_tiny_study_writes_its_table_and_figure_and_resumes_without_rerunning() {
+fn a_tiny_study_writes_its_table_and_figure_grows_by_a_seed_and_resumes_without_rerunning() {
     let out = fresh("tiny");
+    // One seed first, then the second added in the same folder: only its cases run.
+    let first = grains(&tiny(&out, "1", &[]));
+    let se1 = text(&first.stderr);
+    assert_eq!(first.status.code(), Some(0), "{se1}");
+    assert!(se1.contains("8 cases"), "{se1}");
     let o = grains(&tiny(&out, "1,2", &[]));
     let (so, se) = (text(&o.stdout), text(&o.stderr));
     assert_eq!(o.status.code(), Some(0), "{so}\n{se}");
     // Six tolerances and the two candidate references with the raised cap (1e-6 and
     // 1e-5), for each of two seeds.
     assert!(se.contains("16 cases"), "{se}");
+    assert!(se.contains("ran 8, 8 already done"), "{se}");
     assert!(
         so.contains("CD tolerance") && so.contains("1e-6 ref"),
         "{so}"
@@ -145,5 +151,31 @@ fn bad_accuracy_input_exits_2_with_one_line_before_any_case() {
     ]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
     assert!(text(&o.stderr).contains("no shear phase"));
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+/// More seeds join a study in its folder only when its cases keep their ids: with two
+/// shapes the second shape's ids would move, so the larger study is refused, naming
+/// the seeds the folder holds, and nothing runs.
+#[test]
+fn a_study_of_two_shapes_refuses_more_seeds_in_its_folder() {
+    let out = fresh("grow");
+    let args = |seeds: &'static str| {
+        let mut a = tiny(&out, seeds, &["--case", "0"]);
+        let at = a.iter().position(|&x| x == "disk").expect("tiny's shapes");
+        a[at] = "disk,A:0.3";
+        a
+    };
+    let first = grains(&args("1"));
+    assert_eq!(first.status.code(), Some(0), "{}", text(&first.stderr));
+    let o = grains(&args("1,2"));
+    let se = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{se}");
+    assert!(
+        se.contains("the seeds [1]") && se.contains("more seeds join"),
+        "{se}"
+    );
+    let cases = std::fs::read_dir(out.join("cases")).unwrap().count();
+    assert_eq!(cases, 1, "only the first run's case");
     let _ = std::fs::remove_dir_all(&out);
 }
