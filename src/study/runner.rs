@@ -260,11 +260,10 @@ pub fn claim(out: &Path, manifest: &Manifest) -> Result<(), StudyError> {
     }
     if path.exists() {
         let old = read_manifest(out)?;
-        if manifest.extends(&old) {
-            let text = serde_json::to_string_pretty(manifest).unwrap_or_default();
-            return write_atomically(&path, &text);
+        if old == *manifest {
+            return Ok(());
         }
-        if old != *manifest {
+        if !manifest.extends(&old) {
             let why = if old.kind != manifest.kind {
                 format!("it holds a {} study", old.kind)
             } else if old.version != manifest.version {
@@ -286,9 +285,7 @@ pub fn claim(out: &Path, manifest: &Manifest) -> Result<(), StudyError> {
                 why,
             });
         }
-        return Ok(());
-    }
-    if let Ok(entries) = std::fs::read_dir(out) {
+    } else if let Ok(entries) = std::fs::read_dir(out) {
         let names: Vec<String> = entries
             .filter_map(|e| e.ok())
             .map(|e| e.file_name().to_string_lossy().into_owned())

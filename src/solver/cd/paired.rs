@@ -493,16 +493,19 @@ mod tests {
     }
 
     fn compare<const PARTIAL: bool>(seed: u64, bodies: usize) {
+        let same = |paired: &[u64], one: &[u64], what: &str| {
+            let first = paired.iter().zip(one).position(|(a, b)| a != b);
+            assert_eq!(
+                first, None,
+                "{what}, partial {PARTIAL}, seed {seed}, {bodies} bodies: the paired sweep differs at word {first:?}"
+            );
+        };
         let mut rng = Rng(seed);
         let rows = disk_rows(&mut rng, 300, bodies);
         let [paired, one] = sweeps(&mut rng, &rows, bodies, disk_loop::<PARTIAL>, |r, v, o| {
             one_by_one::<_, PARTIAL>(r, v, false, o, disk_row::<true>)
         });
-        let first = paired.iter().zip(&one).position(|(a, b)| a != b);
-        assert_eq!(
-            first, None,
-            "disk rows, partial {PARTIAL}, seed {seed}, {bodies} bodies: the paired sweep differs at word {first:?}"
-        );
+        same(&paired, &one, "disk rows");
         let rows = general_rows(&mut rng, 300, bodies);
         let [paired, one] = sweeps(
             &mut rng,
@@ -511,11 +514,7 @@ mod tests {
             general_loop::<true, PARTIAL>,
             |r, v, o| one_by_one::<_, PARTIAL>(r, v, false, o, general_row::<true>),
         );
-        let first = paired.iter().zip(&one).position(|(a, b)| a != b);
-        assert_eq!(
-            first, None,
-            "general rows, partial {PARTIAL}, seed {seed}, {bodies} bodies: the paired sweep differs at word {first:?}"
-        );
+        same(&paired, &one, "general rows");
         let [paired, one] = sweeps(
             &mut rng,
             &rows,
@@ -523,11 +522,7 @@ mod tests {
             general_loop::<false, PARTIAL>,
             |r, v, o| one_by_one::<_, PARTIAL>(r, v, false, o, general_row::<false>),
         );
-        let first = paired.iter().zip(&one).position(|(a, b)| a != b);
-        assert_eq!(
-            first, None,
-            "frictionless general rows, partial {PARTIAL}, seed {seed}, {bodies} bodies: the paired sweep differs at word {first:?}"
-        );
+        same(&paired, &one, "frictionless general rows");
     }
 
     /// General rows on random pairs of `bodies` slots, some idle, with a random
