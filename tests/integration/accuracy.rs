@@ -1,6 +1,6 @@
 //! `grains accuracy` as a user runs it: a tiny study that writes its table, CSV and
-//! figure, grows by a seed and resumes without rerunning what is done, flags the cases whose phases were
-//! cut at `--max-time`, and refuses bad input before any case starts.
+//! figure, grows by a seed and resumes without rerunning what is done, flags the cases
+//! whose phases were cut at `--max-time`, and refuses bad input before any case starts.
 
 use super::common::{grains, text};
 use std::path::{Path, PathBuf};
