@@ -51,8 +51,22 @@ pub fn circle_circle_geometry(
         return None;
     }
     let l = l2.sqrt();
-    // Coincident centres: any normal is as good; +x keeps the result deterministic.
-    let normal = if l > 0.0 { d / l } else { Vec2::new(1.0, 0.0) };
+    if l > 0.0 {
+        let normal = d / l;
+        let gap = l - ra - rb;
+        Some((normal, ca + normal * (ra + 0.5 * gap), gap))
+    } else {
+        coincident(ca, ra, rb, l)
+    }
+}
+
+/// [`circle_circle_geometry`] of two circles with the same centre (or a distance `l`
+/// that is not a number): any normal is as good; +x keeps the result deterministic.
+/// Out of line, so that the common case costs one predictable branch, not a select.
+#[cold]
+#[inline(never)]
+fn coincident(ca: Vec2, ra: Real, rb: Real, l: Real) -> Option<(Vec2, Vec2, Real)> {
+    let normal = Vec2::new(1.0, 0.0);
     let gap = l - ra - rb;
     Some((normal, ca + normal * (ra + 0.5 * gap), gap))
 }
@@ -123,8 +137,22 @@ pub(super) fn contact_circle_polygon(
 mod tests {
     use super::super::tests::{close, pair, shape};
     use crate::contact::point_key;
-    use crate::math::{PI, Vec2};
+    use crate::math::{PI, Real, Vec2};
     use crate::shape::{ETA0, Family, Geometry};
+
+    #[test]
+    fn coincident_centres_take_the_x_normal_and_a_non_finite_centre_stays_non_finite() {
+        let c = Vec2::new(0.3, -0.2);
+        let (normal, point, gap) = super::circle_circle_geometry(c, 0.5, c, 0.4, 0.0).unwrap();
+        assert_eq!(normal, Vec2::new(1.0, 0.0));
+        assert_eq!(gap, -0.9);
+        assert_eq!(point, c + normal * (0.5 - 0.45));
+        // A NaN centre is no contact the test can rule out: its gap must stay NaN so that
+        // the step's checks see it, not become the finite −(ra + rb) of coincident centres.
+        let nan = Vec2::new(Real::NAN, 0.0);
+        let (_, _, gap) = super::circle_circle_geometry(c, 0.5, nan, 0.4, 0.0).unwrap();
+        assert!(gap.is_nan());
+    }
 
     #[test]
     fn two_disks_touching_give_one_point_with_the_right_gap() {

@@ -370,11 +370,17 @@ impl Acc<'_, '_> {
         let s = if self.cursor < old.len() && old[self.cursor].key == p.key {
             let mut s = pass.old_state[self.cursor];
             s.age = s.age.saturating_add(1);
+            // Keys are unique: the next point's state lies further on.
+            self.cursor += 1;
             s
         } else {
             PointState::default()
         };
-        self.max_overlap = self.max_overlap.max(-p.gap);
+        // A compare, not `f64::max`: both leave a NaN out, the compare in fewer
+        // instructions.
+        if -p.gap > self.max_overlap {
+            self.max_overlap = -p.gap;
+        }
         self.sink.points.push(p);
         self.sink.state.push(s);
         self.sink.cn.push(cn);
@@ -561,8 +567,10 @@ fn chunk_forces<const FRICTION: bool, const ROTATE: bool>(
     let points = &sink.points[first..];
     let state = &mut sink.state[first..];
     let torque = &mut torque[..force.len()];
+    let bodies = Kinematics::of(pass.bodies);
+    let coefs = pass.coefs;
     for ((p, s), &cn) in points.iter().zip(state.iter_mut()).zip(sink.cn.iter()) {
-        let f = point_force::<FRICTION, ROTATE>(p, s, pass.bodies, &pass.coefs, cn);
+        let f = point_force::<FRICTION, ROTATE>(p, s, &bodies, &coefs, cn);
         let a = p.a as usize - lo;
         force[a] -= f.force;
         if ROTATE {
@@ -591,6 +599,26 @@ fn chunk_forces<const FRICTION: bool, const ROTATE: bool>(
     totals
 }
 
+/// The bodies' positions and velocities, cut to one length (one index check covers
+/// them all) and held in locals for the force loop.
+struct Kinematics<'a> {
+    position: &'a [Vec2],
+    velocity: &'a [Vec2],
+    spin: &'a [Real],
+}
+
+impl<'a> Kinematics<'a> {
+    #[inline(always)]
+    fn of(b: &'a Bodies) -> Kinematics<'a> {
+        let n = b.position.len();
+        Kinematics {
+            position: &b.position[..n],
+            velocity: &b.velocity[..n],
+            spin: &b.spin[..n],
+        }
+    }
+}
+
 /// Constants of the force evaluation of one step.
 #[derive(Clone, Copy, Debug)]
 struct Coefs {
@@ -610,7 +638,7 @@ struct Coefs {
 fn point_force<const FRICTION: bool, const ROTATE: bool>(
     p: &ContactPoint,
     s: &mut PointState,
-    bodies: &Bodies,
+    bodies: &Kinematics,
     c: &Coefs,
     cn: Real,
 ) -> PointForce {
