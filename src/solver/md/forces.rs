@@ -27,6 +27,12 @@
 //! list. Wall reactions are summed per chunk, then in chunk order. On one thread the
 //! same chunks run in order and write the new contact set in place; on more, each chunk
 //! writes its own buffer and the buffers are copied end to end in parallel.
+//!
+//! **Instruction sets.** The disks' chunk has a second instance compiled for AVX2,
+//! taken at run time where the CPU has it: the same operations in the same order (Rust
+//! forms no fused multiply–add by itself), so the same bits (tested), in an encoding
+//! that needs fewer instructions. Other shapes, and the rest of the step, run the
+//! baseline instructions.
 
 use super::MdSolver;
 use super::circles::circle_point;
@@ -152,12 +158,15 @@ impl MdSolver {
             old_state: &contacts.state,
             coefs: *coefs,
         };
-        let run: ChunkFn = match (ws.all_disks, friction, rotate) {
-            (true, false, false) => run_disk_chunk::<false, false>,
-            (true, false, true) => run_disk_chunk::<false, true>,
-            (true, true, _) => run_disk_chunk::<true, true>,
-            (false, false, _) => run_chunk::<false, true>,
-            (false, true, _) => run_chunk::<true, true>,
+        let run: ChunkFn = match (ws.all_disks, friction, rotate, ws.avx2) {
+            (true, false, false, false) => run_disk_chunk::<false, false>,
+            (true, false, true, false) => run_disk_chunk::<false, true>,
+            (true, true, _, false) => run_disk_chunk::<true, true>,
+            (true, false, false, true) => run_disk_chunk_avx2::<false, false>,
+            (true, false, true, true) => run_disk_chunk_avx2::<false, true>,
+            (true, true, _, true) => run_disk_chunk_avx2::<true, true>,
+            (false, false, _, _) => run_chunk::<false, true>,
+            (false, true, _, _) => run_chunk::<true, true>,
         };
         let first = &ws.chunk_first;
         let pairs = |c: usize| first[c]..first[c + 1];
@@ -505,7 +514,57 @@ fn run_chunk<const FRICTION: bool, const ROTATE: bool>(
 /// radii read directly and cut to the body count (one index check covers both), then
 /// the same force loop ([`chunk_forces`]): the same points, states and sums, the same
 /// bits.
+#[inline(never)]
 fn run_disk_chunk<const FRICTION: bool, const ROTATE: bool>(
+    pass: &Pass,
+    pairs: std::ops::Range<usize>,
+    lo: usize,
+    force: &mut [Vec2],
+    torque: &mut [Real],
+    sink: &mut Sink,
+) -> Totals {
+    disk_chunk::<FRICTION, ROTATE>(pass, pairs, lo, force, torque, sink)
+}
+
+/// [`run_disk_chunk`] in AVX2's encoding where the CPU has it (the workspace's `avx2`,
+/// detected once per solver, and checked again here: a cached load), else the baseline.
+fn run_disk_chunk_avx2<const FRICTION: bool, const ROTATE: bool>(
+    pass: &Pass,
+    pairs: std::ops::Range<usize>,
+    lo: usize,
+    force: &mut [Vec2],
+    torque: &mut [Real],
+    sink: &mut Sink,
+) -> Totals {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2, checked on the line above.
+        return unsafe {
+            disk_chunk_avx2::<FRICTION, ROTATE>(pass, pairs, lo, force, torque, sink)
+        };
+    }
+    run_disk_chunk::<FRICTION, ROTATE>(pass, pairs, lo, force, torque, sink)
+}
+
+/// The disk chunk compiled for AVX2: the same operations in the same order (no fused
+/// multiply–add, which Rust never forms by itself), so the same bits, in the
+/// three-operand encoding that needs no register copies before each operation.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn disk_chunk_avx2<const FRICTION: bool, const ROTATE: bool>(
+    pass: &Pass,
+    pairs: std::ops::Range<usize>,
+    lo: usize,
+    force: &mut [Vec2],
+    torque: &mut [Real],
+    sink: &mut Sink,
+) -> Totals {
+    disk_chunk::<FRICTION, ROTATE>(pass, pairs, lo, force, torque, sink)
+}
+
+/// The body of [`run_disk_chunk`], inlined into its baseline and AVX2 instances.
+#[inline(always)]
+fn disk_chunk<const FRICTION: bool, const ROTATE: bool>(
     pass: &Pass,
     pairs: std::ops::Range<usize>,
     lo: usize,

@@ -172,6 +172,9 @@ struct Workspace {
     threads: threads::ThreadChoice,
     force: Vec<Vec2>,
     torque: Vec<Real>,
+    /// The disk chunks run their AVX2 instance (the same bits, fewer instructions):
+    /// true where the CPU has AVX2, unless a test asked for the baseline.
+    avx2: bool,
 }
 
 /// The MD solver: parameters resolved into stiffnesses and a time step, and its
@@ -198,6 +201,14 @@ pub struct MdSolver {
     pass: PassTotals,
     /// Scratch of [`MdSolver::step`] (the free motion of `solver::step`).
     motion: FreeMotion,
+}
+
+/// True if the CPU runs AVX2 (x86_64 only).
+fn cpu_has_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return std::arch::is_x86_feature_detected!("avx2");
+    #[cfg(not(target_arch = "x86_64"))]
+    false
 }
 
 fn check(name: &'static str, value: Real, ok: bool, range: &'static str) -> Result<(), MdError> {
@@ -244,7 +255,10 @@ impl MdSolver {
             m_min,
             inv_mass_max,
             mean_diameter: world.mean_diameter(),
-            ws: Workspace::default(),
+            ws: Workspace {
+                avx2: cpu_has_avx2(),
+                ..Workspace::default()
+            },
             pass: PassTotals::default(),
             motion: FreeMotion::default(),
         };
@@ -328,6 +342,13 @@ impl MdSolver {
     #[doc(hidden)]
     pub fn neighbour_pairs(&self) -> usize {
         self.ws.pairs.len()
+    }
+    /// Runs the force pass's disk chunks in their baseline instance even where the CPU
+    /// has AVX2 (`false` goes back to the detected choice): for the test that both
+    /// instances give the same bits.
+    #[doc(hidden)]
+    pub fn use_baseline_instructions(&mut self, baseline: bool) {
+        self.ws.avx2 = !baseline && cpu_has_avx2();
     }
     /// Forces the neighbour list to be rebuilt at the next step (e.g. after bodies were
     /// added). Moving bodies by hand needs no call: displacements are checked each step.
@@ -437,6 +458,58 @@ mod tests {
             1.0,
             1,
         )
+    }
+
+    #[test]
+    fn the_avx2_instance_of_the_disk_chunk_gives_the_baseline_bits() {
+        use crate::effect::Friction;
+        let r = sample_radii(120, DEFAULT_RMIN, 3).unwrap();
+        let d = deposit(&r, default_width(&r)).unwrap();
+        let p = inscribe(&d, Family::Disk, 0.0, 3).unwrap();
+        let mut w = World::enclosing(
+            &p.shapes,
+            &p.centres,
+            &p.angles,
+            (p.width, p.height),
+            1.0,
+            1,
+        );
+        // Squeezed, so that disks and walls overlap and the springs load and slide.
+        for x in &mut w.bodies.position {
+            *x *= 0.97;
+        }
+        let effects = Effects {
+            friction: Some(Friction {
+                particle: 0.5,
+                wall: 0.3,
+            }),
+            ..Effects::default()
+        };
+        let run = |baseline: bool| {
+            let mut w = w.clone();
+            let mut s = MdSolver::new(MdParams::default(), &w, 1.0).unwrap();
+            s.use_baseline_instructions(baseline);
+            let (mut c, mut det) = (ContactSet::default(), Detector::new());
+            for _ in 0..300 {
+                s.step(&mut w, &mut c, &mut det, &effects);
+            }
+            (w, c)
+        };
+        let (base, fast) = (run(true), run(false));
+        assert!(base.1.len() > 100, "{} points", base.1.len());
+        assert!(base.1.state.iter().any(|s| s.tangent_spring != 0.0));
+        let bits = |w: &World| -> Vec<u64> {
+            let b = &w.bodies;
+            (0..b.len())
+                .flat_map(|i| {
+                    let (x, v) = (b.position[i], b.velocity[i]);
+                    [x.x, x.y, v.x, v.y, b.angle[i], b.spin[i]].map(f64::to_bits)
+                })
+                .collect()
+        };
+        assert_eq!(bits(&base.0), bits(&fast.0));
+        assert_eq!(base.1.points, fast.1.points);
+        assert_eq!(base.1.state, fast.1.state);
     }
 
     #[test]
