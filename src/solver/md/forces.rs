@@ -165,6 +165,8 @@ impl MdSolver {
             (true, false, false, true) => run_disk_chunk_avx2::<false, false>,
             (true, false, true, true) => run_disk_chunk_avx2::<false, true>,
             (true, true, _, true) => run_disk_chunk_avx2::<true, true>,
+            // Other shapes keep the baseline: an AVX2 instance of `run_chunk` was slower
+            // (benches/README.md).
             (false, false, _, _) => run_chunk::<false, true>,
             (false, true, _, _) => run_chunk::<true, true>,
         };
