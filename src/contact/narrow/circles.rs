@@ -51,22 +51,8 @@ pub fn circle_circle_geometry(
         return None;
     }
     let l = l2.sqrt();
-    if l > 0.0 {
-        let normal = d / l;
-        let gap = l - ra - rb;
-        Some((normal, ca + normal * (ra + 0.5 * gap), gap))
-    } else {
-        coincident(ca, ra, rb, l)
-    }
-}
-
-/// [`circle_circle_geometry`] of two circles with the same centre (or a distance `l`
-/// that is not a number): any normal is as good; +x keeps the result deterministic.
-/// Out of line, so that the common case costs one predictable branch, not a select.
-#[cold]
-#[inline(never)]
-fn coincident(ca: Vec2, ra: Real, rb: Real, l: Real) -> Option<(Vec2, Vec2, Real)> {
-    let normal = Vec2::new(1.0, 0.0);
+    // Coincident centres: any normal is as good; +x keeps the result deterministic.
+    let normal = if l > 0.0 { d / l } else { Vec2::new(1.0, 0.0) };
     let gap = l - ra - rb;
     Some((normal, ca + normal * (ra + 0.5 * gap), gap))
 }
