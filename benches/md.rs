@@ -1,8 +1,8 @@
 //! MD cost per particle-step: compacted packings of N = 1 000 and 5 000 disks and
 //! trimers (A, η = 0.3), and of 1 000 polygons (C, η = 0.3; D, η = 0.5), on one thread
 //! and on all cores. The reported "time" is the time
-//! of one step divided by N, i.e. **ns per particle-step** (the unit; LAMMPS
-//! `gran/hooke/history` serial takes ≈ 240 ns per particle-step on this kind of machine).
+//! of one step divided by N, i.e. **ns per particle-step** (the README's peers table
+//! sets LAMMPS `gran/hooke/history`, serial, beside grains on the same packings).
 //!
 //! Each packing is compacted once (isotropic, frictionless, pressure-driven walls,
 //! kn/p0 = 1e4) until the scene's end criterion, kinetic energy per particle below
