@@ -31,8 +31,8 @@
 //! **Instruction sets.** The disks' chunk has a second instance compiled for AVX2,
 //! taken at run time where the CPU has it: the same operations in the same order (Rust
 //! forms no fused multiply–add by itself), so the same bits (tested), in an encoding
-//! that needs fewer instructions. Other shapes, and the rest of the step, run the
-//! baseline instructions.
+//! that needs fewer instructions (so has the integration, `update`). Other shapes'
+//! chunks, whose AVX2 instance was slower, run the baseline instructions.
 
 use super::MdSolver;
 use super::circles::circle_point;

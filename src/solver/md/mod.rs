@@ -343,9 +343,9 @@ impl MdSolver {
     pub fn neighbour_pairs(&self) -> usize {
         self.ws.pairs.len()
     }
-    /// Runs the force pass's disk chunks in their baseline instance even where the CPU
-    /// has AVX2 (`false` goes back to the detected choice): for the test that both
-    /// instances give the same bits.
+    /// Runs the force pass's disk chunks and the integration in their baseline instances
+    /// even where the CPU has AVX2 (`false` goes back to the detected choice): for the
+    /// test that both instances give the same bits.
     #[doc(hidden)]
     pub fn use_baseline_instructions(&mut self, baseline: bool) {
         self.ws.avx2 = !baseline && cpu_has_avx2();
@@ -461,7 +461,7 @@ mod tests {
     }
 
     #[test]
-    fn the_avx2_instance_of_the_disk_chunk_gives_the_baseline_bits() {
+    fn the_avx2_instances_give_the_baseline_bits() {
         use crate::effect::Friction;
         let r = sample_radii(120, DEFAULT_RMIN, 3).unwrap();
         let d = deposit(&r, default_width(&r)).unwrap();

@@ -16,13 +16,14 @@
 //! `Wall::mass`, pushed inwards by `p × wall_length`) is also kicked by the particles'
 //! reaction, by the same scheme. `Wall::reaction` is the particles' force on the wall
 //! along its axis. Integration is per body, in chunks of any size: the same result on
-//! any number of threads.
+//! any number of threads. Like the disks' force pass, each chunk has an AVX2 instance,
+//! taken where the CPU has it, with the same operations and bits.
 
 use super::MdSolver;
 use super::forces::{PassTotals, gather};
 use crate::contact::ContactSet;
 use crate::effect::FreeMotion;
-use crate::math::Real;
+use crate::math::{Real, Vec2};
 use crate::solver::UpdateOutcome;
 use crate::world::World;
 use rayon::prelude::*;
@@ -66,9 +67,19 @@ impl MdSolver {
         // Bodies: kick then drift.
         let free = motion.bodies();
         let b = &mut world.bodies;
-        let (force, torque) = (&ws.force, &ws.torque);
+        let (force, torque) = (&ws.force[..], &ws.torque[..]);
         let parallel = ws.parallel;
         let min_len = if parallel { 1 } else { usize::MAX };
+        let kick = Kick {
+            force,
+            torque,
+            mass: &b.mass,
+            inertia: &b.inertia,
+            free,
+            dt,
+            rotate,
+        };
+        let avx2 = ws.avx2;
         let mut integrate = || {
             b.position
                 .par_chunks_mut(INTEGRATION_CHUNK)
@@ -78,23 +89,18 @@ impl MdSolver {
                 .zip(b.spin.par_chunks_mut(INTEGRATION_CHUNK))
                 .enumerate()
                 .map(|(c, (((x, v), th), w))| {
-                    let base = c * INTEGRATION_CHUNK;
-                    let mut check: Real = 0.0;
-                    for k in 0..x.len() {
-                        let i = base + k;
-                        if let Some((fv, fw)) = free {
-                            v[k] = fv[i];
-                            w[k] = fw[i];
-                        }
-                        v[k] += dt * (force[i] / b.mass[i]);
-                        x[k] += dt * v[k];
-                        if rotate {
-                            w[k] += dt * (torque[i] / b.inertia[i]);
-                        }
-                        th[k] += dt * w[k];
-                        check += x[k].x + x[k].y + v[k].x + v[k].y + w[k];
+                    let bodies = Chunk {
+                        base: c * INTEGRATION_CHUNK,
+                        x,
+                        v,
+                        th,
+                        w,
+                    };
+                    if avx2 {
+                        kick_chunk_avx2(bodies, &kick)
+                    } else {
+                        kick_chunk(bodies, &kick)
                     }
-                    !check.is_finite()
                 })
                 .reduce(|| false, |p, q| p | q)
         };
@@ -121,4 +127,75 @@ impl MdSolver {
             contacts: contacts.len(),
         }
     }
+}
+
+/// What the kick of every body reads: the contact forces and torques, masses and
+/// moments of inertia, the free velocities and spins if the effects moved the bodies.
+struct Kick<'a> {
+    force: &'a [Vec2],
+    torque: &'a [Real],
+    mass: &'a [Real],
+    inertia: &'a [Real],
+    free: Option<(&'a [Vec2], &'a [Real])>,
+    dt: Real,
+    rotate: bool,
+}
+
+/// One chunk of bodies, `base..base + x.len()`: positions, velocities, angles, spins.
+struct Chunk<'a> {
+    base: usize,
+    x: &'a mut [Vec2],
+    v: &'a mut [Vec2],
+    th: &'a mut [Real],
+    w: &'a mut [Real],
+}
+
+/// Kick then drift of one chunk; true if a position, velocity or spin came out
+/// non-finite. Every array is cut to the chunk first (one index check covers them).
+#[inline(always)]
+fn kick_body(c: Chunk, k: &Kick) -> bool {
+    let n = c.x.len();
+    let r = c.base..c.base + n;
+    let (x, v, th, w) = (c.x, &mut c.v[..n], &mut c.th[..n], &mut c.w[..n]);
+    let (force, torque) = (&k.force[r.clone()], &k.torque[r.clone()]);
+    let (mass, inertia) = (&k.mass[r.clone()], &k.inertia[r.clone()]);
+    let free = k.free.map(|(fv, fw)| (&fv[r.clone()], &fw[r]));
+    let dt = k.dt;
+    let mut check: Real = 0.0;
+    for i in 0..n {
+        if let Some((fv, fw)) = free {
+            v[i] = fv[i];
+            w[i] = fw[i];
+        }
+        v[i] += dt * (force[i] / mass[i]);
+        x[i] += dt * v[i];
+        if k.rotate {
+            w[i] += dt * (torque[i] / inertia[i]);
+        }
+        th[i] += dt * w[i];
+        check += x[i].x + x[i].y + v[i].x + v[i].y + w[i];
+    }
+    !check.is_finite()
+}
+
+/// [`kick_body`], baseline instructions.
+fn kick_chunk(c: Chunk, k: &Kick) -> bool {
+    kick_body(c, k)
+}
+
+/// [`kick_body`] compiled for AVX2 where the CPU has it (checked here: a cached load),
+/// the same operations in the same order (no fused multiply–add), else the baseline.
+fn kick_chunk_avx2(c: Chunk, k: &Kick) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2, checked on the line above.
+        return unsafe { kick_avx2(c, k) };
+    }
+    kick_body(c, k)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn kick_avx2(c: Chunk, k: &Kick) -> bool {
+    kick_body(c, k)
 }
