@@ -13,8 +13,10 @@
 //! by more than `s / 2` since the last build (bound: `|Δx| + R |Δθ|` per particle, `R`
 //! the circumradius; `|Δx|` for disks), or a particle and a wall together by `s`: a pair
 //! left out was at least `s` apart and cannot have closed, so no contact is missed. The
-//! check runs at the start of every step, so bodies moved by hand are covered; a
-//! non-finite state forces a rebuild.
+//! check runs at the start of every step, so bodies moved by hand are covered. A
+//! non-finite position does not force a rebuild (the largest displacement is taken with
+//! `f64::max`, which leaves a NaN out): its pairs find no contact, and the step's own
+//! check reports it (`non_finite`).
 //!
 //! **The list changes only the work.** It decides which pairs are tested; the points
 //! found, their order and every sum are the same for any list that holds all touching
@@ -88,7 +90,7 @@ impl MdSolver {
             let wall_moved = (0..4)
                 .map(|k| (world.walls[k].coordinate - ws.ref_wall[k]).abs())
                 .fold(0.0, Real::max);
-            // NaN compares false: a non-finite state forces a rebuild.
+            // A NaN displacement is left out by `max` (see the module's header).
             if 2.0 * moved < self.skin && moved + wall_moved < self.skin {
                 return;
             }
