@@ -172,8 +172,9 @@ struct Workspace {
     threads: threads::ThreadChoice,
     force: Vec<Vec2>,
     torque: Vec<Real>,
-    /// The disk chunks run their AVX2 instance (the same bits, fewer instructions):
-    /// true where the CPU has AVX2, unless a test asked for the baseline.
+    /// The force pass's disk chunks and the integration run their AVX2 instances (the
+    /// same bits, fewer instructions): true where the CPU has AVX2, unless a test asked
+    /// for the baseline.
     avx2: bool,
 }
 
@@ -446,10 +447,12 @@ mod tests {
     use crate::packing::{DEFAULT_RMIN, Packing, default_width, deposit, inscribe, sample_radii};
     use crate::shape::Family;
 
-    fn small_world() -> World {
-        let r = sample_radii(20, DEFAULT_RMIN, 1).unwrap();
+    /// `n` particles of `family` at `eta`, deposited and inscribed with `seed`, in their
+    /// enclosing walls.
+    fn world(n: usize, family: Family, eta: Real, seed: u64) -> World {
+        let r = sample_radii(n, DEFAULT_RMIN, seed).unwrap();
         let d = deposit(&r, default_width(&r)).unwrap();
-        let p: Packing = inscribe(&d, Family::Disk, 0.0, 1).unwrap();
+        let p: Packing = inscribe(&d, family, eta, seed).unwrap();
         World::enclosing(
             &p.shapes,
             &p.centres,
@@ -460,20 +463,14 @@ mod tests {
         )
     }
 
+    fn small_world() -> World {
+        world(20, Family::Disk, 0.0, 1)
+    }
+
     #[test]
     fn the_avx2_instances_give_the_baseline_bits() {
         use crate::effect::Friction;
-        let r = sample_radii(120, DEFAULT_RMIN, 3).unwrap();
-        let d = deposit(&r, default_width(&r)).unwrap();
-        let p = inscribe(&d, Family::Disk, 0.0, 3).unwrap();
-        let mut w = World::enclosing(
-            &p.shapes,
-            &p.centres,
-            &p.angles,
-            (p.width, p.height),
-            1.0,
-            1,
-        );
+        let mut w = world(120, Family::Disk, 0.0, 3);
         // Squeezed, so that disks and walls overlap and the springs load and slide.
         for x in &mut w.bodies.position {
             *x *= 0.97;
@@ -515,18 +512,8 @@ mod tests {
     #[test]
     fn the_direct_circle_path_gives_the_narrow_phase_points() {
         for family in [Family::Disk, Family::Trimer] {
-            let r = sample_radii(40, DEFAULT_RMIN, 2).unwrap();
-            let d = deposit(&r, default_width(&r)).unwrap();
             let eta = if family == Family::Disk { 0.0 } else { 0.4 };
-            let p = inscribe(&d, family, eta, 2).unwrap();
-            let mut w = World::enclosing(
-                &p.shapes,
-                &p.centres,
-                &p.angles,
-                (p.width, p.height),
-                1.0,
-                1,
-            );
+            let mut w = world(40, family, eta, 2);
             // Squeeze the packing so that particles and walls overlap.
             for x in &mut w.bodies.position {
                 *x *= 0.98;
