@@ -84,7 +84,7 @@ impl MdSolver {
 
     /// The force pass: exact contact points (gap < 0) of the listed pairs, their state
     /// carried over by key from `contacts`, their forces summed on the bodies
-    /// (`ws.force`, `ws.torque`). The new points and states are in `ws.points` and
+    /// (`ws.load`). The new points and states are in `ws.points` and
     /// `ws.state` (one thread) or still in the first `ws.pending` chunk outputs.
     fn forces(
         &mut self,
@@ -144,8 +144,7 @@ impl MdSolver {
                     }
                 });
         }
-        ws.force.resize(n, Vec2::zeros());
-        ws.torque.resize(n, 0.0);
+        ws.load.resize(n, Load::default());
         let pass = Pass {
             pairs: &ws.pairs,
             masks: &ws.masks,
@@ -186,24 +185,18 @@ impl MdSolver {
                 scratch: &mut ws.scratch,
                 cn: &mut ws.cn,
             };
-            for (c, (f, t)) in ws
-                .force
-                .chunks_mut(BODY_CHUNK)
-                .zip(ws.torque.chunks_mut(BODY_CHUNK))
-                .enumerate()
-            {
-                totals.add(&run(&pass, pairs(c), c * BODY_CHUNK, f, t, &mut sink));
+            for (c, load) in ws.load.chunks_mut(BODY_CHUNK).enumerate() {
+                totals.add(&run(&pass, pairs(c), c * BODY_CHUNK, load, &mut sink));
             }
-            apply_halo(&ws.halo, &mut ws.force, &mut ws.torque);
+            apply_halo(&ws.halo, &mut ws.load);
         } else {
             let nchunks = n.div_ceil(BODY_CHUNK);
             ws.outs.resize_with(nchunks, ChunkOut::default);
-            ws.force
+            ws.load
                 .par_chunks_mut(BODY_CHUNK)
-                .zip(ws.torque.par_chunks_mut(BODY_CHUNK))
                 .zip(ws.outs.par_iter_mut())
                 .enumerate()
-                .for_each(|(c, ((f, t), out))| {
+                .for_each(|(c, (load, out))| {
                     out.points.clear();
                     out.state.clear();
                     out.halo.clear();
@@ -214,11 +207,11 @@ impl MdSolver {
                         scratch: &mut out.scratch,
                         cn: &mut out.cn,
                     };
-                    out.totals = run(&pass, pairs(c), c * BODY_CHUNK, f, t, &mut sink);
+                    out.totals = run(&pass, pairs(c), c * BODY_CHUNK, load, &mut sink);
                 });
             for out in &ws.outs[..nchunks] {
                 totals.add(&out.totals);
-                apply_halo(&out.halo, &mut ws.force, &mut ws.torque);
+                apply_halo(&out.halo, &mut ws.load);
             }
             ws.pending = nchunks;
         }
@@ -240,6 +233,13 @@ struct PointForce {
     force: Vec2,
     torque_a: Real,
     torque_b: Real,
+}
+
+/// A body's contact force and torque, summed by the force pass.
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct Load {
+    pub(super) force: Vec2,
+    pub(super) torque: Real,
 }
 
 /// The force and torque of one contact on a body of a later chunk of the force pass,
@@ -303,11 +303,11 @@ pub(super) fn gather(
 }
 
 /// Adds the contacts that reached into a later chunk to their bodies, in order.
-fn apply_halo(halo: &[Halo], force: &mut [Vec2], torque: &mut [Real]) {
+fn apply_halo(halo: &[Halo], load: &mut [Load]) {
     for h in halo {
-        let i = h.body as usize;
-        force[i] += h.force;
-        torque[i] += h.torque;
+        let l = &mut load[h.body as usize];
+        l.force += h.force;
+        l.torque += h.torque;
     }
 }
 
@@ -358,35 +358,67 @@ struct Sink<'a> {
     cn: &'a mut Vec<Real>,
 }
 
-type ChunkFn =
-    fn(&Pass, std::ops::Range<usize>, usize, &mut [Vec2], &mut [Real], &mut Sink) -> Totals;
+type ChunkFn = fn(&Pass, std::ops::Range<usize>, usize, &mut [Load], &mut Sink) -> Totals;
 
-/// One chunk's geometry pass: the cursor into the previous contact set and the
-/// largest overlap.
-struct Acc<'a, 'b> {
+/// The previous contact set (in key order), walked forward by a cursor for the springs
+/// to carry over; both slices cut to one length.
+struct Carry<'a> {
+    points: &'a [ContactPoint],
+    state: &'a [PointState],
     cursor: usize,
+}
+
+impl<'a> Carry<'a> {
+    /// The walk of the chunk whose first body is `lo`, from the first old point of a
+    /// body `>= lo`.
+    fn new(pass: &Pass<'a>, lo: usize) -> Carry<'a> {
+        let n = pass.old_points.len();
+        let points = &pass.old_points[..n];
+        Carry {
+            points,
+            state: &pass.old_state[..n],
+            cursor: points.partition_point(|p| (p.a as usize) < lo),
+        }
+    }
+
+    /// The state of the point with `key`, one step older, if the previous set has it;
+    /// else a new one. Keys must come in increasing order.
+    #[inline(always)]
+    fn take(&mut self, key: u64) -> PointState {
+        while self.cursor < self.points.len() && self.points[self.cursor].key < key {
+            self.cursor += 1;
+        }
+        if self.cursor < self.points.len() && self.points[self.cursor].key == key {
+            let s = &self.state[self.cursor];
+            // Keys are unique: the next point's state lies further on.
+            self.cursor += 1;
+            // Field by field: a copy of the whole struct also copies its padding.
+            PointState {
+                normal_impulse: s.normal_impulse,
+                tangent_impulse: s.tangent_impulse,
+                tangent_spring: s.tangent_spring,
+                age: s.age.saturating_add(1),
+            }
+        } else {
+            PointState::default()
+        }
+    }
+}
+
+/// One chunk's geometry pass (general shapes): the walk of the previous contact set
+/// and the largest overlap.
+struct Acc<'a, 'b> {
+    carry: Carry<'a>,
     max_overlap: Real,
     sink: &'a mut Sink<'b>,
 }
 
 impl Acc<'_, '_> {
-    /// Writes `p`, its state — the spring taken from the previous set by an aligned walk
-    /// (points come in key order) — and its pair's dashpot `cn`.
+    /// Writes `p`, its state — the spring carried over from the previous set — and its
+    /// pair's dashpot `cn`.
     #[inline(always)]
-    fn emit(&mut self, pass: &Pass, p: ContactPoint, cn: Real) {
-        let old = pass.old_points;
-        while self.cursor < old.len() && old[self.cursor].key < p.key {
-            self.cursor += 1;
-        }
-        let s = if self.cursor < old.len() && old[self.cursor].key == p.key {
-            let mut s = pass.old_state[self.cursor];
-            s.age = s.age.saturating_add(1);
-            // Keys are unique: the next point's state lies further on.
-            self.cursor += 1;
-            s
-        } else {
-            PointState::default()
-        };
+    fn emit(&mut self, p: ContactPoint, cn: Real) {
+        let s = self.carry.take(p.key);
         // A compare, not `f64::max`: both leave a NaN out, the compare in fewer
         // instructions.
         if -p.gap > self.max_overlap {
@@ -400,22 +432,22 @@ impl Acc<'_, '_> {
     /// Emits the points of a general pair (left by the narrow phase in `scratch`), in
     /// key order.
     #[inline(never)]
-    fn emit_scratch(&mut self, pass: &Pass, cn: Real) {
+    fn emit_scratch(&mut self, cn: Real) {
         match self.sink.scratch.len() {
             0 => {}
-            1 => self.emit(pass, self.sink.scratch[0], cn),
+            1 => self.emit(self.sink.scratch[0], cn),
             // A side-to-side contact (the most common case after one point).
             2 => {
                 let (p, q) = (self.sink.scratch[0], self.sink.scratch[1]);
                 let (p, q) = if q.key < p.key { (q, p) } else { (p, q) };
-                self.emit(pass, p, cn);
-                self.emit(pass, q, cn);
+                self.emit(p, cn);
+                self.emit(q, cn);
             }
             _ => {
                 let mut pts = std::mem::take(self.sink.scratch);
                 pts.sort_unstable_by_key(|p| p.key);
                 for p in pts.drain(..) {
-                    self.emit(pass, p, cn);
+                    self.emit(p, cn);
                 }
                 *self.sink.scratch = pts;
             }
@@ -432,14 +464,13 @@ fn run_chunk<const FRICTION: bool, const ROTATE: bool>(
     pass: &Pass,
     pairs: std::ops::Range<usize>,
     lo: usize,
-    force: &mut [Vec2],
-    torque: &mut [Real],
+    load: &mut [Load],
     sink: &mut Sink,
 ) -> Totals {
     let first = sink.points.len();
     sink.cn.clear();
     let mut acc = Acc {
-        cursor: pass.old_points.partition_point(|p| (p.a as usize) < lo),
+        carry: Carry::new(pass, lo),
         max_overlap: 0.0,
         sink,
     };
@@ -460,7 +491,7 @@ fn run_chunk<const FRICTION: bool, const ROTATE: bool>(
                     History::none(),
                     acc.sink.scratch,
                 );
-                acc.emit_scratch(pass, nb.cn);
+                acc.emit_scratch(nb.cn);
                 continue;
             }
             // Only the circles that were within the skin at the rebuild.
@@ -471,7 +502,7 @@ fn run_chunk<const FRICTION: bool, const ROTATE: bool>(
                 if let Some(p) =
                     narrow::contact_circle_wall(ca.centre[k], ca.radius, wall, i, k as u32, 0.0)
                 {
-                    acc.emit(pass, p, nb.cn);
+                    acc.emit(p, nb.cn);
                 }
             }
             continue;
@@ -489,7 +520,7 @@ fn run_chunk<const FRICTION: bool, const ROTATE: bool>(
                 let (fa, fb) = (k as u32, l as u32);
                 let (pa, pb) = (ca.centre[k], cb.centre[l]);
                 if let Some(p) = circle_point(pa, ca.radius, pb, cb.radius, i, j, fa, fb) {
-                    acc.emit(pass, p, nb.cn);
+                    acc.emit(p, nb.cn);
                 }
             }
         } else {
@@ -503,13 +534,13 @@ fn run_chunk<const FRICTION: bool, const ROTATE: bool>(
                 History::none(),
                 acc.sink.scratch,
             );
-            acc.emit_scratch(pass, nb.cn);
+            acc.emit_scratch(nb.cn);
         }
     }
     // Forces, in a second loop over the chunk's points: the geometry above and the
     // force chain below each keep more iterations in flight than one fused loop.
     let max_overlap = acc.max_overlap;
-    chunk_forces::<FRICTION, ROTATE>(pass, lo, force, torque, acc.sink, first, max_overlap)
+    chunk_forces::<FRICTION, ROTATE>(pass, lo, load, acc.sink, first, max_overlap)
 }
 
 /// [`run_chunk`] for a packing of disks only: its own geometry loop, with positions and
@@ -521,11 +552,10 @@ fn run_disk_chunk<const FRICTION: bool, const ROTATE: bool>(
     pass: &Pass,
     pairs: std::ops::Range<usize>,
     lo: usize,
-    force: &mut [Vec2],
-    torque: &mut [Real],
+    load: &mut [Load],
     sink: &mut Sink,
 ) -> Totals {
-    disk_chunk::<FRICTION, ROTATE>(pass, pairs, lo, force, torque, sink)
+    disk_chunk::<FRICTION, ROTATE>(pass, pairs, lo, load, sink)
 }
 
 /// [`run_disk_chunk`] in AVX2's encoding where the CPU has it (the workspace's `avx2`,
@@ -534,18 +564,15 @@ fn run_disk_chunk_avx2<const FRICTION: bool, const ROTATE: bool>(
     pass: &Pass,
     pairs: std::ops::Range<usize>,
     lo: usize,
-    force: &mut [Vec2],
-    torque: &mut [Real],
+    load: &mut [Load],
     sink: &mut Sink,
 ) -> Totals {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU has AVX2, checked on the line above.
-        return unsafe {
-            disk_chunk_avx2::<FRICTION, ROTATE>(pass, pairs, lo, force, torque, sink)
-        };
+        return unsafe { disk_chunk_avx2::<FRICTION, ROTATE>(pass, pairs, lo, load, sink) };
     }
-    run_disk_chunk::<FRICTION, ROTATE>(pass, pairs, lo, force, torque, sink)
+    run_disk_chunk::<FRICTION, ROTATE>(pass, pairs, lo, load, sink)
 }
 
 /// The disk chunk compiled for AVX2: the same operations in the same order (no fused
@@ -557,11 +584,10 @@ fn disk_chunk_avx2<const FRICTION: bool, const ROTATE: bool>(
     pass: &Pass,
     pairs: std::ops::Range<usize>,
     lo: usize,
-    force: &mut [Vec2],
-    torque: &mut [Real],
+    load: &mut [Load],
     sink: &mut Sink,
 ) -> Totals {
-    disk_chunk::<FRICTION, ROTATE>(pass, pairs, lo, force, torque, sink)
+    disk_chunk::<FRICTION, ROTATE>(pass, pairs, lo, load, sink)
 }
 
 /// The body of [`run_disk_chunk`], inlined into its baseline and AVX2 instances.
@@ -570,39 +596,59 @@ fn disk_chunk<const FRICTION: bool, const ROTATE: bool>(
     pass: &Pass,
     pairs: std::ops::Range<usize>,
     lo: usize,
-    force: &mut [Vec2],
-    torque: &mut [Real],
+    load: &mut [Load],
     sink: &mut Sink,
 ) -> Totals {
     let first = sink.points.len();
-    sink.cn.clear();
+    debug_assert_eq!(sink.state.len(), first);
     let list = &pass.pairs[pairs];
-    sink.points.reserve(list.len());
-    sink.state.reserve(list.len());
-    sink.cn.reserve(list.len());
-    let mut acc = Acc {
-        cursor: pass.old_points.partition_point(|p| (p.a as usize) < lo),
-        max_overlap: 0.0,
-        sink,
-    };
-    let n = pass.disk_radius.len();
-    let (position, radius) = (&pass.bodies.position[..n], &pass.disk_radius[..n]);
-    for nb in list {
-        let (i, j) = (nb.a, nb.b);
-        let a = i as usize;
-        let point = if is_wall(j) {
-            let wall = &pass.walls[(j - WALL_BASE) as usize];
-            narrow::contact_circle_wall(position[a], radius[a], wall, i, 0, 0.0)
-        } else {
-            let c = j as usize;
-            circle_point(position[a], radius[a], position[c], radius[c], i, j, 0, 0)
-        };
-        if let Some(p) = point {
-            acc.emit(pass, p, nb.cn);
+    // At most one point per pair: the chunk's points are written by index into the
+    // sinks' spare capacity, reserved here, with no capacity check per point.
+    let m = list.len();
+    sink.cn.clear();
+    sink.points.reserve(m);
+    sink.state.reserve(m);
+    sink.cn.reserve(m);
+    let mut carry = Carry::new(pass, lo);
+    let mut max_overlap: Real = 0.0;
+    let mut k = 0;
+    {
+        let points = &mut sink.points.spare_capacity_mut()[..m];
+        let state = &mut sink.state.spare_capacity_mut()[..m];
+        let cn = &mut sink.cn.spare_capacity_mut()[..m];
+        let n = pass.disk_radius.len();
+        let (position, radius) = (&pass.bodies.position[..n], &pass.disk_radius[..n]);
+        for nb in list {
+            let (i, j) = (nb.a, nb.b);
+            let a = i as usize;
+            let point = if is_wall(j) {
+                let wall = &pass.walls[(j - WALL_BASE) as usize];
+                narrow::contact_circle_wall(position[a], radius[a], wall, i, 0, 0.0)
+            } else {
+                let c = j as usize;
+                circle_point(position[a], radius[a], position[c], radius[c], i, j, 0, 0)
+            };
+            if let Some(p) = point {
+                // A compare, not `f64::max`: both leave a NaN out, the compare in
+                // fewer instructions.
+                if -p.gap > max_overlap {
+                    max_overlap = -p.gap;
+                }
+                state[k].write(carry.take(p.key));
+                points[k].write(p);
+                cn[k].write(nb.cn);
+                k += 1;
+            }
         }
     }
-    let max_overlap = acc.max_overlap;
-    chunk_forces::<FRICTION, ROTATE>(pass, lo, force, torque, acc.sink, first, max_overlap)
+    // SAFETY: the first `k` elements of each spare capacity were written above, and
+    // `k <= m`, the capacity reserved beyond each length.
+    unsafe {
+        sink.points.set_len(first + k);
+        sink.state.set_len(first + k);
+        sink.cn.set_len(k);
+    }
+    chunk_forces::<FRICTION, ROTATE>(pass, lo, load, sink, first, max_overlap)
 }
 
 /// The force loop of a chunk (bodies `lo..lo + force.len()`), shared by both kinds:
@@ -613,8 +659,7 @@ fn disk_chunk<const FRICTION: bool, const ROTATE: bool>(
 fn chunk_forces<const FRICTION: bool, const ROTATE: bool>(
     pass: &Pass,
     lo: usize,
-    force: &mut [Vec2],
-    torque: &mut [Real],
+    load: &mut [Load],
     sink: &mut Sink,
     first: usize,
     max_overlap: Real,
@@ -623,38 +668,33 @@ fn chunk_forces<const FRICTION: bool, const ROTATE: bool>(
         reaction: [0.0; 4],
         max_overlap,
     };
-    force.fill(Vec2::zeros());
-    torque.fill(0.0);
+    load.fill(Load::default());
     let points = &sink.points[first..];
     let state = &mut sink.state[first..];
-    let torque = &mut torque[..force.len()];
     let bodies = Kinematics::of(pass.bodies);
     let coefs = pass.coefs;
     for ((p, s), &cn) in points.iter().zip(state.iter_mut()).zip(sink.cn.iter()) {
         let f = point_force::<FRICTION, ROTATE>(p, s, &bodies, &coefs, cn);
-        let a = p.a as usize - lo;
-        force[a] -= f.force;
+        let la = &mut load[p.a as usize - lo];
+        la.force -= f.force;
         if ROTATE {
-            torque[a] += f.torque_a;
+            la.torque += f.torque_a;
         }
         if is_wall(p.b) {
             let side = Side::of(p.b);
             totals.reaction[side as usize] += f.force[side.axis()];
-        } else {
+        } else if let Some(lb) = load.get_mut((p.b as usize).wrapping_sub(lo)) {
             // One comparison: a body below `lo` wraps around to a large index.
-            let kb = (p.b as usize).wrapping_sub(lo);
-            if kb < force.len() {
-                force[kb] += f.force;
-                if ROTATE {
-                    torque[kb] += f.torque_b;
-                }
-            } else {
-                sink.halo.push(Halo {
-                    body: p.b,
-                    force: f.force,
-                    torque: f.torque_b,
-                });
+            lb.force += f.force;
+            if ROTATE {
+                lb.torque += f.torque_b;
             }
+        } else {
+            sink.halo.push(Halo {
+                body: p.b,
+                force: f.force,
+                torque: f.torque_b,
+            });
         }
     }
     totals
@@ -704,7 +744,9 @@ fn point_force<const FRICTION: bool, const ROTATE: bool>(
     cn: Real,
 ) -> PointForce {
     let overlap = -p.gap;
-    if overlap <= 0.0 {
+    // Also a NaN gap (a non-finite body, which the step reports): no force, so that
+    // `normal_force` below needs no test of its own.
+    if overlap.is_nan() || overlap <= 0.0 {
         *s = PointState {
             age: s.age,
             ..PointState::default()

@@ -76,7 +76,7 @@ use crate::law::md::contact_time;
 use crate::math::{Real, Vec2};
 use crate::solver::{Integrator, Knob, SolveOutcome, StepReport, UpdateOutcome};
 use crate::world::World;
-use forces::{ChunkOut, Halo, PassTotals};
+use forces::{ChunkOut, Halo, Load, PassTotals};
 use neighbours::Neighbour;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -170,8 +170,8 @@ struct Workspace {
     /// see [`DEFAULT_PARALLEL_MIN_WORK`] and `threads`).
     parallel: bool,
     threads: threads::ThreadChoice,
-    force: Vec<Vec2>,
-    torque: Vec<Real>,
+    /// Each body's contact force and torque, from the force pass, for the kick.
+    load: Vec<Load>,
     /// The force pass's disk chunks and the integration run their AVX2 instances (the
     /// same bits, fewer instructions): true where the CPU has AVX2, unless a test asked
     /// for the baseline.

@@ -27,7 +27,7 @@ use super::MdSolver;
 use super::forces::BODY_CHUNK;
 use crate::contact::{Detector, broad, narrow, pair_of_key};
 use crate::law::md::dashpot;
-use crate::math::Real;
+use crate::math::{Real, Vec2};
 use crate::shape::{Family, Geometry};
 use crate::world::{BodyId, World, is_wall};
 
@@ -73,12 +73,7 @@ impl MdSolver {
         }
         if ws.valid {
             let moved = if ws.all_disks {
-                b.position
-                    .iter()
-                    .zip(&ws.ref_position)
-                    .map(|(x, x0)| (x - x0).norm_squared())
-                    .fold(0.0, Real::max)
-                    .sqrt()
+                largest_squared_displacement(&b.position, &ws.ref_position).sqrt()
             } else {
                 (0..n)
                     .map(|i| {
@@ -161,4 +156,29 @@ impl MdSolver {
         ws.valid = true;
         ws.rebuilds += 1;
     }
+}
+
+/// The largest `|x − x0|²` over the bodies (0 for none), in four running maxima that
+/// the compiler keeps in vector lanes. Each is taken by a compare, which like
+/// `f64::max` leaves a NaN out (in fewer instructions); the largest of exact values
+/// does not depend on their grouping.
+fn largest_squared_displacement(x: &[Vec2], x0: &[Vec2]) -> Real {
+    #[inline(always)]
+    fn larger(m: Real, d2: Real) -> Real {
+        if d2 > m { d2 } else { m }
+    }
+    let n = x.len().min(x0.len());
+    let (x, x0) = (&x[..n], &x0[..n]);
+    let mut m: [Real; 4] = [0.0; 4];
+    let (chunks, chunks0) = (x.chunks_exact(4), x0.chunks_exact(4));
+    let (rest, rest0) = (chunks.remainder(), chunks0.remainder());
+    for (c, c0) in chunks.zip(chunks0) {
+        for k in 0..4 {
+            m[k] = larger(m[k], (c[k] - c0[k]).norm_squared());
+        }
+    }
+    for (p, p0) in rest.iter().zip(rest0) {
+        m[0] = larger(m[0], (p - p0).norm_squared());
+    }
+    larger(larger(m[0], m[1]), larger(m[2], m[3]))
 }

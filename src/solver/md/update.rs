@@ -20,7 +20,7 @@
 //! taken where the CPU has it, with the same operations and bits.
 
 use super::MdSolver;
-use super::forces::{PassTotals, gather};
+use super::forces::{Load, PassTotals, gather};
 use crate::contact::ContactSet;
 use crate::effect::FreeMotion;
 use crate::math::{Real, Vec2};
@@ -67,12 +67,11 @@ impl MdSolver {
         // Bodies: kick then drift.
         let free = motion.bodies();
         let b = &mut world.bodies;
-        let (force, torque) = (&ws.force[..], &ws.torque[..]);
+        let load = &ws.load[..];
         let parallel = ws.parallel;
         let min_len = if parallel { 1 } else { usize::MAX };
         let kick = Kick {
-            force,
-            torque,
+            load,
             mass: &b.mass,
             inertia: &b.inertia,
             free,
@@ -129,11 +128,10 @@ impl MdSolver {
     }
 }
 
-/// What the kick of every body reads: the contact forces and torques, masses and
+/// What the kick of every body reads: the contact forces and torques (`load`), masses and
 /// moments of inertia, the free velocities and spins if the effects moved the bodies.
 struct Kick<'a> {
-    force: &'a [Vec2],
-    torque: &'a [Real],
+    load: &'a [Load],
     mass: &'a [Real],
     inertia: &'a [Real],
     free: Option<(&'a [Vec2], &'a [Real])>,
@@ -151,31 +149,56 @@ struct Chunk<'a> {
 }
 
 /// Kick then drift of one chunk; true if a position, velocity or spin came out
-/// non-finite. Every array is cut to the chunk first (one index check covers them).
+/// non-finite. The loop is chosen once per chunk for whether the effects gave free
+/// velocities and whether bodies spin, so it tests neither per body.
 #[inline(always)]
 fn kick_body(c: Chunk, k: &Kick) -> bool {
+    match (k.free, k.rotate) {
+        (None, false) => kick_loop::<false, false>(c, k, (&[], &[])),
+        (None, true) => kick_loop::<false, true>(c, k, (&[], &[])),
+        (Some(free), false) => kick_loop::<true, false>(c, k, free),
+        (Some(free), true) => kick_loop::<true, true>(c, k, free),
+    }
+}
+
+/// [`kick_body`] for given `FREE` (start from the free velocities and spins `free`)
+/// and `ROTATE` (kick spins by the torques). Every array is cut to the chunk first (one
+/// index check covers them). The non-finite test sums the values in two accumulators:
+/// any infinite or NaN value makes the sums non-finite, whatever their grouping.
+#[inline(always)]
+fn kick_loop<const FREE: bool, const ROTATE: bool>(
+    c: Chunk,
+    k: &Kick,
+    free: (&[Vec2], &[Real]),
+) -> bool {
     let n = c.x.len();
     let r = c.base..c.base + n;
     let (x, v, th, w) = (c.x, &mut c.v[..n], &mut c.th[..n], &mut c.w[..n]);
-    let (force, torque) = (&k.force[r.clone()], &k.torque[r.clone()]);
+    let load = &k.load[r.clone()];
     let (mass, inertia) = (&k.mass[r.clone()], &k.inertia[r.clone()]);
-    let free = k.free.map(|(fv, fw)| (&fv[r.clone()], &fw[r]));
+    let (fv, fw) = if FREE {
+        (&free.0[r.clone()], &free.1[r])
+    } else {
+        (&free.0[..0], &free.1[..0])
+    };
     let dt = k.dt;
-    let mut check: Real = 0.0;
+    let mut check_xv = Vec2::zeros();
+    let mut check_w: Real = 0.0;
     for i in 0..n {
-        if let Some((fv, fw)) = free {
+        if FREE {
             v[i] = fv[i];
             w[i] = fw[i];
         }
-        v[i] += dt * (force[i] / mass[i]);
+        v[i] += dt * (load[i].force / mass[i]);
         x[i] += dt * v[i];
-        if k.rotate {
-            w[i] += dt * (torque[i] / inertia[i]);
+        if ROTATE {
+            w[i] += dt * (load[i].torque / inertia[i]);
         }
         th[i] += dt * w[i];
-        check += x[i].x + x[i].y + v[i].x + v[i].y + w[i];
+        check_xv += x[i] + v[i];
+        check_w += w[i];
     }
-    !check.is_finite()
+    !(check_xv.x + check_xv.y + check_w).is_finite()
 }
 
 /// [`kick_body`], baseline instructions.
