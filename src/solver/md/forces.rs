@@ -405,27 +405,22 @@ impl<'a> Carry<'a> {
     }
 }
 
-/// One chunk's geometry pass (general shapes): the walk of the previous contact set
-/// and the largest overlap.
+/// One chunk's geometry pass (general shapes): the largest overlap and the sink.
 struct Acc<'a, 'b> {
-    carry: Carry<'a>,
     max_overlap: Real,
     sink: &'a mut Sink<'b>,
 }
 
 impl Acc<'_, '_> {
-    /// Writes `p`, its state — the spring carried over from the previous set — and its
-    /// pair's dashpot `cn`.
+    /// Writes `p` and its pair's dashpot `cn`.
     #[inline(always)]
     fn emit(&mut self, p: ContactPoint, cn: Real) {
-        let s = self.carry.take(p.key);
         // A compare, not `f64::max`: both leave a NaN out, the compare in fewer
         // instructions.
         if -p.gap > self.max_overlap {
             self.max_overlap = -p.gap;
         }
         self.sink.points.push(p);
-        self.sink.state.push(s);
         self.sink.cn.push(cn);
     }
 
@@ -456,9 +451,9 @@ impl Acc<'_, '_> {
 }
 
 /// The force pass over the pairs of one body chunk (bodies `lo..lo + force.len()`):
-/// for each pair in order, its overlapping points and their states are written to the
-/// sink; then the chunk's forces are zeroed and each point's force is computed and
-/// added to its bodies, in the same (key) order. Packings of disks only take
+/// for each pair in order, its overlapping points are written to the sink; then the
+/// chunk's forces are zeroed and each point's state carried over, its force computed
+/// and added to its bodies, in the same (key) order. Packings of disks only take
 /// [`run_disk_chunk`].
 fn run_chunk<const FRICTION: bool, const ROTATE: bool>(
     pass: &Pass,
@@ -470,7 +465,6 @@ fn run_chunk<const FRICTION: bool, const ROTATE: bool>(
     let first = sink.points.len();
     sink.cn.clear();
     let mut acc = Acc {
-        carry: Carry::new(pass, lo),
         max_overlap: 0.0,
         sink,
     };
@@ -538,7 +532,9 @@ fn run_chunk<const FRICTION: bool, const ROTATE: bool>(
         }
     }
     // Forces, in a second loop over the chunk's points: the geometry above and the
-    // force chain below each keep more iterations in flight than one fused loop.
+    // force chain below each keep more iterations in flight than one fused loop. The
+    // walk of the old set runs in the force loop, which waits on its chain of
+    // dependent operations and has issue slots to spare, not in the geometry loop.
     let max_overlap = acc.max_overlap;
     chunk_forces::<FRICTION, ROTATE>(pass, lo, load, acc.sink, first, max_overlap)
 }
@@ -607,14 +603,11 @@ fn disk_chunk<const FRICTION: bool, const ROTATE: bool>(
     let m = list.len();
     sink.cn.clear();
     sink.points.reserve(m);
-    sink.state.reserve(m);
     sink.cn.reserve(m);
-    let mut carry = Carry::new(pass, lo);
     let mut max_overlap: Real = 0.0;
     let mut k = 0;
     {
         let points = &mut sink.points.spare_capacity_mut()[..m];
-        let state = &mut sink.state.spare_capacity_mut()[..m];
         let cn = &mut sink.cn.spare_capacity_mut()[..m];
         let n = pass.disk_radius.len();
         let (position, radius) = (&pass.bodies.position[..n], &pass.disk_radius[..n]);
@@ -634,7 +627,6 @@ fn disk_chunk<const FRICTION: bool, const ROTATE: bool>(
                 if -p.gap > max_overlap {
                     max_overlap = -p.gap;
                 }
-                state[k].write(carry.take(p.key));
                 points[k].write(p);
                 cn[k].write(nb.cn);
                 k += 1;
@@ -645,15 +637,15 @@ fn disk_chunk<const FRICTION: bool, const ROTATE: bool>(
     // `k <= m`, the capacity reserved beyond each length.
     unsafe {
         sink.points.set_len(first + k);
-        sink.state.set_len(first + k);
         sink.cn.set_len(k);
     }
     chunk_forces::<FRICTION, ROTATE>(pass, lo, load, sink, first, max_overlap)
 }
 
-/// The force loop of a chunk (bodies `lo..lo + force.len()`), shared by both kinds:
-/// the chunk's forces zeroed, then each point written since `first` — its force from
-/// its state and dashpot, the state updated — added to its bodies in key order; a
+/// The force loop of a chunk (bodies `lo..lo + load.len()`), shared by both kinds:
+/// the chunk's forces zeroed, then each point written since `first` — its state
+/// carried over from the previous set, its force from that state and its dashpot, the
+/// new state written — added to its bodies in key order; a
 /// contact reaching into a later chunk kept in the halo, a wall's reaction summed.
 #[inline(always)]
 fn chunk_forces<const FRICTION: bool, const ROTATE: bool>(
@@ -670,11 +662,16 @@ fn chunk_forces<const FRICTION: bool, const ROTATE: bool>(
     };
     load.fill(Load::default());
     let points = &sink.points[first..];
-    let state = &mut sink.state[first..];
+    let m = points.len();
+    sink.state.reserve(m);
+    let state = &mut sink.state.spare_capacity_mut()[..m];
+    let mut carry = Carry::new(pass, lo);
     let bodies = Kinematics::of(pass.bodies);
     let coefs = pass.coefs;
-    for ((p, s), &cn) in points.iter().zip(state.iter_mut()).zip(sink.cn.iter()) {
-        let f = point_force::<FRICTION, ROTATE>(p, s, &bodies, &coefs, cn);
+    for ((p, s_out), &cn) in points.iter().zip(state.iter_mut()).zip(sink.cn.iter()) {
+        let mut s = carry.take(p.key);
+        let f = point_force::<FRICTION, ROTATE>(p, &mut s, &bodies, &coefs, cn);
+        s_out.write(s);
         let la = &mut load[p.a as usize - lo];
         la.force -= f.force;
         if ROTATE {
@@ -697,6 +694,8 @@ fn chunk_forces<const FRICTION: bool, const ROTATE: bool>(
             });
         }
     }
+    // SAFETY: the loop wrote one state per point, the `m` elements reserved.
+    unsafe { sink.state.set_len(first + m) };
     totals
 }
 
