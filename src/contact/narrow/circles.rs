@@ -44,6 +44,21 @@ pub fn circle_circle_geometry(
     rb: Real,
     alert: Real,
 ) -> Option<(Vec2, Vec2, Real)> {
+    circle_circle_geometry_in::<false>(ca, ra, cb, rb, alert)
+}
+
+/// [`circle_circle_geometry`], the same arithmetic and bits; with `RARE_COINCIDENT` the
+/// coincident-centre case is a call out of line, so the common case costs one
+/// predicted branch instead of a select: for MD's disks, whose centres never meet in
+/// practice (a trimer's lobe loop runs faster with the select inline).
+#[inline(always)]
+pub fn circle_circle_geometry_in<const RARE_COINCIDENT: bool>(
+    ca: Vec2,
+    ra: Real,
+    cb: Vec2,
+    rb: Real,
+    alert: Real,
+) -> Option<(Vec2, Vec2, Real)> {
     let d = cb - ca;
     let reach = ra + rb + alert;
     let l2 = d.norm_squared();
@@ -52,9 +67,22 @@ pub fn circle_circle_geometry(
     }
     let l = l2.sqrt();
     // Coincident centres: any normal is as good; +x keeps the result deterministic.
-    let normal = if l > 0.0 { d / l } else { Vec2::new(1.0, 0.0) };
+    let normal = if l > 0.0 {
+        d / l
+    } else if RARE_COINCIDENT {
+        coincident_normal()
+    } else {
+        Vec2::new(1.0, 0.0)
+    };
     let gap = l - ra - rb;
     Some((normal, ca + normal * (ra + 0.5 * gap), gap))
+}
+
+/// The normal taken for coincident centres (and a NaN distance), out of line.
+#[cold]
+#[inline(never)]
+fn coincident_normal() -> Vec2 {
+    Vec2::new(1.0, 0.0)
 }
 
 /// Circle (centre `c`, radius `r`, feature `fc`) against a capsule: one point.
@@ -128,16 +156,29 @@ mod tests {
 
     #[test]
     fn coincident_centres_take_the_x_normal_and_a_non_finite_centre_stays_non_finite() {
-        let c = Vec2::new(0.3, -0.2);
-        let (normal, point, gap) = super::circle_circle_geometry(c, 0.5, c, 0.4, 0.0).unwrap();
-        assert_eq!(normal, Vec2::new(1.0, 0.0));
-        assert_eq!(gap, -0.9);
-        assert_eq!(point, c + normal * (0.5 - 0.45));
-        // A NaN centre is no contact the test can rule out: its gap must stay NaN so that
-        // the step's checks see it, not become the finite −(ra + rb) of coincident centres.
-        let nan = Vec2::new(Real::NAN, 0.0);
-        let (_, _, gap) = super::circle_circle_geometry(c, 0.5, nan, 0.4, 0.0).unwrap();
-        assert!(gap.is_nan());
+        // Both instances: the select inline, and the case out of line (MD's disks).
+        for geometry in [
+            super::circle_circle_geometry_in::<false>,
+            super::circle_circle_geometry_in::<true>,
+        ] {
+            let c = Vec2::new(0.3, -0.2);
+            let (normal, point, gap) = geometry(c, 0.5, c, 0.4, 0.0).unwrap();
+            assert_eq!(normal, Vec2::new(1.0, 0.0));
+            assert_eq!(gap, -0.9);
+            assert_eq!(point, c + normal * (0.5 - 0.45));
+            // A NaN centre is no contact the test can rule out: its gap must stay NaN so
+            // that the step's checks see it, not become the finite −(ra + rb) of
+            // coincident centres.
+            let nan = Vec2::new(Real::NAN, 0.0);
+            let (_, _, gap) = geometry(c, 0.5, nan, 0.4, 0.0).unwrap();
+            assert!(gap.is_nan());
+            // Apart, the two instances agree to the bit.
+            let (cb, rb) = (Vec2::new(1.0, 0.1), 0.45);
+            assert_eq!(
+                geometry(c, 0.5, cb, rb, 0.0),
+                super::circle_circle_geometry(c, 0.5, cb, rb, 0.0)
+            );
+        }
     }
 
     #[test]

@@ -47,7 +47,7 @@ mod hulls;
 mod polygons;
 mod walls;
 
-pub use circles::circle_circle_geometry;
+pub use circles::{circle_circle_geometry, circle_circle_geometry_in};
 pub use walls::{contact_circle_wall, wall_distance};
 
 use super::{ContactPoint, pair_of_key, point_key};

@@ -8,10 +8,11 @@ use crate::math::{Real, Vec2};
 use crate::world::BodyId;
 
 /// The contact point of two circles if they overlap: the narrow phase's circle–circle
-/// geometry at alert 0 (same point, bit for bit).
+/// geometry at alert 0 (same point, bit for bit); `RARE_COINCIDENT` takes its instance
+/// with the coincident-centre case out of line (disks).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-pub(super) fn circle_point(
+pub(super) fn circle_point<const RARE_COINCIDENT: bool>(
     ca: Vec2,
     ra: Real,
     cb: Vec2,
@@ -21,7 +22,8 @@ pub(super) fn circle_point(
     fa: u32,
     fb: u32,
 ) -> Option<ContactPoint> {
-    let (normal, point, gap) = narrow::circle_circle_geometry(ca, ra, cb, rb, 0.0)?;
+    let (normal, point, gap) =
+        narrow::circle_circle_geometry_in::<RARE_COINCIDENT>(ca, ra, cb, rb, 0.0)?;
     Some(ContactPoint {
         a,
         b,

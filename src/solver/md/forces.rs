@@ -513,7 +513,7 @@ fn run_chunk<const FRICTION: bool, const ROTATE: bool>(
                 let (k, l) = (bit / 3, bit % 3);
                 let (fa, fb) = (k as u32, l as u32);
                 let (pa, pb) = (ca.centre[k], cb.centre[l]);
-                if let Some(p) = circle_point(pa, ca.radius, pb, cb.radius, i, j, fa, fb) {
+                if let Some(p) = circle_point::<false>(pa, ca.radius, pb, cb.radius, i, j, fa, fb) {
                     acc.emit(p, nb.cn);
                 }
             }
@@ -619,7 +619,7 @@ fn disk_chunk<const FRICTION: bool, const ROTATE: bool>(
                 narrow::contact_circle_wall(position[a], radius[a], wall, i, 0, 0.0)
             } else {
                 let c = j as usize;
-                circle_point(position[a], radius[a], position[c], radius[c], i, j, 0, 0)
+                circle_point::<true>(position[a], radius[a], position[c], radius[c], i, j, 0, 0)
             };
             if let Some(p) = point {
                 // A compare, not `f64::max`: both leave a NaN out, the compare in
