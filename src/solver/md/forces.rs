@@ -34,10 +34,10 @@
 //! that needs fewer instructions (so has the integration, `update`). Other shapes'
 //! chunks, whose AVX2 instance was slower, run the baseline instructions.
 
-use super::MdSolver;
 use super::circles::circle_point;
 use super::neighbours::Neighbour;
 use super::update::INTEGRATION_CHUNK;
+use super::{MdSolver, larger};
 use crate::contact::narrow::{Circles, History, Prim};
 use crate::contact::{ContactPoint, ContactSet, PointState, narrow};
 use crate::effect::{Effects, FreeMotion};
@@ -372,11 +372,10 @@ impl<'a> Carry<'a> {
     /// The walk of the chunk whose first body is `lo`, from the first old point of a
     /// body `>= lo`.
     fn new(pass: &Pass<'a>, lo: usize) -> Carry<'a> {
-        let n = pass.old_points.len();
-        let points = &pass.old_points[..n];
+        let points = pass.old_points;
         Carry {
             points,
-            state: &pass.old_state[..n],
+            state: &pass.old_state[..points.len()],
             cursor: points.partition_point(|p| (p.a as usize) < lo),
         }
     }
@@ -415,11 +414,7 @@ impl Acc<'_, '_> {
     /// Writes `p` and its pair's dashpot `cn`.
     #[inline(always)]
     fn emit(&mut self, p: ContactPoint, cn: Real) {
-        // A compare, not `f64::max`: both leave a NaN out, the compare in fewer
-        // instructions.
-        if -p.gap > self.max_overlap {
-            self.max_overlap = -p.gap;
-        }
+        self.max_overlap = larger(self.max_overlap, -p.gap);
         self.sink.points.push(p);
         self.sink.cn.push(cn);
     }
@@ -450,7 +445,7 @@ impl Acc<'_, '_> {
     }
 }
 
-/// The force pass over the pairs of one body chunk (bodies `lo..lo + force.len()`):
+/// The force pass over the pairs of one body chunk (bodies `lo..lo + load.len()`):
 /// for each pair in order, its overlapping points are written to the sink; then the
 /// chunk's forces are zeroed and each point's state carried over, its force computed
 /// and added to its bodies, in the same (key) order. Packings of disks only take
@@ -596,7 +591,6 @@ fn disk_chunk<const FRICTION: bool, const ROTATE: bool>(
     sink: &mut Sink,
 ) -> Totals {
     let first = sink.points.len();
-    debug_assert_eq!(sink.state.len(), first);
     let list = &pass.pairs[pairs];
     // At most one point per pair: the chunk's points are written by index into the
     // sinks' spare capacity, reserved here, with no capacity check per point.
@@ -622,11 +616,7 @@ fn disk_chunk<const FRICTION: bool, const ROTATE: bool>(
                 circle_point::<true>(position[a], radius[a], position[c], radius[c], i, j, 0, 0)
             };
             if let Some(p) = point {
-                // A compare, not `f64::max`: both leave a NaN out, the compare in
-                // fewer instructions.
-                if -p.gap > max_overlap {
-                    max_overlap = -p.gap;
-                }
+                max_overlap = larger(max_overlap, -p.gap);
                 points[k].write(p);
                 cn[k].write(nb.cn);
                 k += 1;
@@ -663,6 +653,9 @@ fn chunk_forces<const FRICTION: bool, const ROTATE: bool>(
     load.fill(Load::default());
     let points = &sink.points[first..];
     let m = points.len();
+    // The states so far match the points before `first`, one each.
+    let state_len = sink.state.len();
+    debug_assert_eq!(state_len, first);
     sink.state.reserve(m);
     let state = &mut sink.state.spare_capacity_mut()[..m];
     let mut carry = Carry::new(pass, lo);
@@ -694,8 +687,9 @@ fn chunk_forces<const FRICTION: bool, const ROTATE: bool>(
             });
         }
     }
-    // SAFETY: the loop wrote one state per point, the `m` elements reserved.
-    unsafe { sink.state.set_len(first + m) };
+    // SAFETY: the loop wrote one state per point, the `m` elements reserved beyond
+    // `state_len`.
+    unsafe { sink.state.set_len(state_len + m) };
     totals
 }
 

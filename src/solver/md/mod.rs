@@ -204,6 +204,13 @@ pub struct MdSolver {
     motion: FreeMotion,
 }
 
+/// The larger of a running maximum `m` and `x`, by a compare: like `f64::max` it leaves
+/// a NaN `x` out, in fewer instructions (the largest overlap, the largest displacement).
+#[inline(always)]
+fn larger(m: Real, x: Real) -> Real {
+    if x > m { x } else { m }
+}
+
 /// True if the CPU runs AVX2 (x86_64 only).
 fn cpu_has_avx2() -> bool {
     #[cfg(target_arch = "x86_64")]

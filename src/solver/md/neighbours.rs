@@ -14,17 +14,17 @@
 //! the circumradius; `|Δx|` for disks), or a particle and a wall together by `s`: a pair
 //! left out was at least `s` apart and cannot have closed, so no contact is missed. The
 //! check runs at the start of every step, so bodies moved by hand are covered. A
-//! non-finite position does not force a rebuild (the largest displacement is taken with
-//! `f64::max`, which leaves a NaN out): its pairs find no contact, and the step's own
-//! check reports it (`non_finite`).
+//! non-finite position does not force a rebuild (the largest displacement is taken so
+//! that a NaN is left out): its pairs find no contact, and the step's own check reports
+//! it (`non_finite`).
 //!
 //! **The list changes only the work.** It decides which pairs are tested; the points
 //! found, their order and every sum are the same for any list that holds all touching
 //! pairs. So a resumed run, whose first step builds a new list (its rebuild schedule
 //! differs), follows the uninterrupted run bit for bit.
 
-use super::MdSolver;
 use super::forces::BODY_CHUNK;
+use super::{MdSolver, larger};
 use crate::contact::{Detector, broad, narrow, pair_of_key};
 use crate::law::md::dashpot;
 use crate::math::{Real, Vec2};
@@ -159,14 +159,9 @@ impl MdSolver {
 }
 
 /// The largest `|x − x0|²` over the bodies (0 for none), in four running maxima that
-/// the compiler keeps in vector lanes. Each is taken by a compare, which like
-/// `f64::max` leaves a NaN out (in fewer instructions); the largest of exact values
-/// does not depend on their grouping.
+/// the compiler keeps in vector lanes, each by [`larger`] (a NaN left out); the largest
+/// of exact values does not depend on their grouping.
 fn largest_squared_displacement(x: &[Vec2], x0: &[Vec2]) -> Real {
-    #[inline(always)]
-    fn larger(m: Real, d2: Real) -> Real {
-        if d2 > m { d2 } else { m }
-    }
     let n = x.len().min(x0.len());
     let (x, x0) = (&x[..n], &x0[..n]);
     let mut m: [Real; 4] = [0.0; 4];

@@ -217,6 +217,7 @@ fn kick_chunk_avx2(c: Chunk, k: &Kick) -> bool {
     kick_body(c, k)
 }
 
+/// [`kick_body`] compiled for AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn kick_avx2(c: Chunk, k: &Kick) -> bool {
