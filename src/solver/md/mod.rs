@@ -76,7 +76,7 @@ use crate::law::md::contact_time;
 use crate::math::{Real, Vec2};
 use crate::solver::{Integrator, Knob, SolveOutcome, StepReport, UpdateOutcome};
 use crate::world::World;
-use forces::{ChunkOut, Halo, Load, PassTotals};
+use forces::{ChunkOut, Halo, Load, PassTotals, PointForce};
 use neighbours::Neighbour;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -162,6 +162,7 @@ struct Workspace {
     halo: Vec<Halo>,
     scratch: Vec<ContactPoint>,
     cn: Vec<Real>,
+    force: Vec<PointForce>,
     /// Parallel path: one output per chunk; the first `pending` are yet to be gathered
     /// into `points` and `state`.
     outs: Vec<ChunkOut>,
@@ -172,10 +173,9 @@ struct Workspace {
     threads: threads::ThreadChoice,
     /// Each body's contact force and torque, from the force pass, for the kick.
     load: Vec<Load>,
-    /// The force pass's disk chunks and the integration run their AVX2 instances (the
-    /// same bits, fewer instructions): true where the CPU has AVX2, unless a test asked
-    /// for the baseline.
-    avx2: bool,
+    /// The instances the force pass's disk chunks and the integration run (the same
+    /// bits): the widest the CPU has, unless a test asked for a narrower one.
+    instructions: Instructions,
 }
 
 /// The MD solver: parameters resolved into stiffnesses and a time step, and its
@@ -211,12 +211,37 @@ fn larger(m: Real, x: Real) -> Real {
     if x > m { x } else { m }
 }
 
-/// True if the CPU runs AVX2 (x86_64 only).
-fn cpu_has_avx2() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    return std::arch::is_x86_feature_detected!("avx2");
-    #[cfg(not(target_arch = "x86_64"))]
-    false
+/// The instruction sets that the force pass's disk chunks and the integration have
+/// instances for, narrowest first; all give the same bits. `Avx512` is its F and VL
+/// subsets on 256-bit registers (the AVX2 lanes, with twice the registers); the
+/// integration takes AVX2's instance there.
+#[doc(hidden)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Instructions {
+    #[default]
+    Baseline,
+    Avx2,
+    Avx512,
+}
+
+impl Instructions {
+    /// The widest set this CPU runs (x86_64; elsewhere the baseline). Each check is a
+    /// cached load.
+    #[inline]
+    pub fn detected() -> Instructions {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::is_x86_feature_detected as has;
+            if has!("avx2") {
+                return if has!("avx512f") && has!("avx512vl") {
+                    Instructions::Avx512
+                } else {
+                    Instructions::Avx2
+                };
+            }
+        }
+        Instructions::Baseline
+    }
 }
 
 fn check(name: &'static str, value: Real, ok: bool, range: &'static str) -> Result<(), MdError> {
@@ -264,7 +289,7 @@ impl MdSolver {
             inv_mass_max,
             mean_diameter: world.mean_diameter(),
             ws: Workspace {
-                avx2: cpu_has_avx2(),
+                instructions: Instructions::detected(),
                 ..Workspace::default()
             },
             pass: PassTotals::default(),
@@ -351,12 +376,13 @@ impl MdSolver {
     pub fn neighbour_pairs(&self) -> usize {
         self.ws.pairs.len()
     }
-    /// Runs the force pass's disk chunks and the integration in their baseline instances
-    /// even where the CPU has AVX2 (`false` goes back to the detected choice): for the
-    /// test that both instances give the same bits.
+    /// Runs the force pass's disk chunks and the integration in their instances for
+    /// `instructions`, or the widest below it that the CPU has: for the test that all
+    /// instances give the same bits. Returns the set taken.
     #[doc(hidden)]
-    pub fn use_baseline_instructions(&mut self, baseline: bool) {
-        self.ws.avx2 = !baseline && cpu_has_avx2();
+    pub fn use_instructions(&mut self, instructions: Instructions) -> Instructions {
+        self.ws.instructions = instructions.min(Instructions::detected());
+        self.ws.instructions
     }
     /// Forces the neighbour list to be rebuilt at the next step (e.g. after bodies were
     /// added). Moving bodies by hand needs no call: displacements are checked each step.
@@ -475,7 +501,7 @@ mod tests {
     }
 
     #[test]
-    fn the_avx2_instances_give_the_baseline_bits() {
+    fn the_avx2_and_avx512_instances_give_the_baseline_bits() {
         use crate::effect::Friction;
         let mut w = world(120, Family::Disk, 0.0, 3);
         // Squeezed, so that disks and walls overlap and the springs load and slide.
@@ -489,17 +515,17 @@ mod tests {
             }),
             ..Effects::default()
         };
-        let run = |baseline: bool| {
+        let run = |instructions: Instructions| {
             let mut w = w.clone();
             let mut s = MdSolver::new(MdParams::default(), &w, 1.0).unwrap();
-            s.use_baseline_instructions(baseline);
+            s.use_instructions(instructions);
             let (mut c, mut det) = (ContactSet::default(), Detector::new());
             for _ in 0..300 {
                 s.step(&mut w, &mut c, &mut det, &effects);
             }
             (w, c)
         };
-        let (base, fast) = (run(true), run(false));
+        let base = run(Instructions::Baseline);
         assert!(base.1.len() > 100, "{} points", base.1.len());
         assert!(base.1.state.iter().any(|s| s.tangent_spring != 0.0));
         let bits = |w: &World| -> Vec<u64> {
@@ -511,9 +537,13 @@ mod tests {
                 })
                 .collect()
         };
-        assert_eq!(bits(&base.0), bits(&fast.0));
-        assert_eq!(base.1.points, fast.1.points);
-        assert_eq!(base.1.state, fast.1.state);
+        // Each set the CPU has (a narrower one stands in for a missing one).
+        for wide in [Instructions::Avx2, Instructions::Avx512] {
+            let fast = run(wide);
+            assert_eq!(bits(&base.0), bits(&fast.0), "{wide:?}");
+            assert_eq!(base.1.points, fast.1.points, "{wide:?}");
+            assert_eq!(base.1.state, fast.1.state, "{wide:?}");
+        }
     }
 
     #[test]

@@ -78,7 +78,7 @@ impl MdSolver {
             dt,
             rotate,
         };
-        let avx2 = ws.avx2;
+        let avx2 = ws.instructions >= super::Instructions::Avx2;
         let mut integrate = || {
             b.position
                 .par_chunks_mut(INTEGRATION_CHUNK)

@@ -28,11 +28,17 @@
 //! same chunks run in order and write the new contact set in place; on more, each chunk
 //! writes its own buffer and the buffers are copied end to end in parallel.
 //!
-//! **Instruction sets.** The disks' chunk has a second instance compiled for AVX2,
-//! taken at run time where the CPU has it: the same operations in the same order (Rust
-//! forms no fused multiply–add by itself), so the same bits (tested), in an encoding
-//! that needs fewer instructions (so has the integration, `update`). Other shapes'
-//! chunks, whose AVX2 instance was slower, run the baseline instructions.
+//! **Instruction sets.** The disks' chunk has instances compiled for AVX2 and for
+//! AVX-512, taken at run time where the CPU has them (`instances`). They compute the
+//! forces of four particle–particle points at once in the lanes of vector registers
+//! (`lanes`) into a buffer, then add them to the bodies in key order in a second loop:
+//! each lane does the scalar law's operations in its order, and Rust forms no fused
+//! multiply–add by itself, so the same bits as the baseline (tested). The integration
+//! has an AVX2 instance too (`update`). Other shapes' chunks, whose AVX2 instance was
+//! slower, run the baseline instructions.
+
+mod instances;
+mod lanes;
 
 use super::circles::circle_point;
 use super::neighbours::Neighbour;
@@ -45,6 +51,7 @@ use crate::law::md::{Tangential, normal_force, tangential_force};
 use crate::math::{Real, Vec2, cross, cross_scalar, perp};
 use crate::world::{Bodies, BodyId, Side, WALL_BASE, Wall, World, is_wall};
 use rayon::prelude::*;
+use std::mem::MaybeUninit;
 use std::sync::atomic::Ordering;
 
 /// Bodies per chunk of the force pass. **(choice)** 256: fixed, so that the grouping of
@@ -157,17 +164,12 @@ impl MdSolver {
             old_state: &contacts.state,
             coefs: *coefs,
         };
-        let run: ChunkFn = match (ws.all_disks, friction, rotate, ws.avx2) {
-            (true, false, false, false) => run_disk_chunk::<false, false>,
-            (true, false, true, false) => run_disk_chunk::<false, true>,
-            (true, true, _, false) => run_disk_chunk::<true, true>,
-            (true, false, false, true) => run_disk_chunk_avx2::<false, false>,
-            (true, false, true, true) => run_disk_chunk_avx2::<false, true>,
-            (true, true, _, true) => run_disk_chunk_avx2::<true, true>,
+        let run: ChunkFn = match (ws.all_disks, friction) {
+            (true, _) => instances::disk_chunk_fn(friction, rotate, ws.instructions),
             // Other shapes keep the baseline: an AVX2 instance of `run_chunk` was slower
             // (benches/README.md).
-            (false, false, _, _) => run_chunk::<false, true>,
-            (false, true, _, _) => run_chunk::<true, true>,
+            (false, false) => run_chunk::<false, true>,
+            (false, true) => run_chunk::<true, true>,
         };
         let first = &ws.chunk_first;
         let pairs = |c: usize| first[c]..first[c + 1];
@@ -184,6 +186,7 @@ impl MdSolver {
                 halo: &mut ws.halo,
                 scratch: &mut ws.scratch,
                 cn: &mut ws.cn,
+                force: &mut ws.force,
             };
             for (c, load) in ws.load.chunks_mut(BODY_CHUNK).enumerate() {
                 totals.add(&run(&pass, pairs(c), c * BODY_CHUNK, load, &mut sink));
@@ -206,6 +209,7 @@ impl MdSolver {
                         halo: &mut out.halo,
                         scratch: &mut out.scratch,
                         cn: &mut out.cn,
+                        force: &mut out.force,
                     };
                     out.totals = run(&pass, pairs(c), c * BODY_CHUNK, load, &mut sink);
                 });
@@ -227,9 +231,11 @@ pub(super) struct PassTotals {
     pub(super) rotate: bool,
 }
 
-/// Force on `b` and the torques on `a` and `b` of one contact point.
+/// Force on `b` and the torques on `a` and `b` of one contact point; `repr(C)`: four
+/// f64 in this order, as `lanes` writes them.
 #[derive(Clone, Copy, Debug, Default)]
-struct PointForce {
+#[repr(C)]
+pub(super) struct PointForce {
     force: Vec2,
     torque_a: Real,
     torque_b: Real,
@@ -277,6 +283,7 @@ pub(super) struct ChunkOut {
     halo: Vec<Halo>,
     scratch: Vec<ContactPoint>,
     cn: Vec<Real>,
+    force: Vec<PointForce>,
     totals: Totals,
 }
 
@@ -356,6 +363,8 @@ struct Sink<'a> {
     scratch: &'a mut Vec<ContactPoint>,
     /// The dashpot of each point of the current chunk.
     cn: &'a mut Vec<Real>,
+    /// The force of each point of the current chunk (`LANES`' first loop).
+    force: &'a mut Vec<PointForce>,
 }
 
 type ChunkFn = fn(&Pass, std::ops::Range<usize>, usize, &mut [Load], &mut Sink) -> Totals;
@@ -531,59 +540,16 @@ fn run_chunk<const FRICTION: bool, const ROTATE: bool>(
     // walk of the old set runs in the force loop, which waits on its chain of
     // dependent operations and has issue slots to spare, not in the geometry loop.
     let max_overlap = acc.max_overlap;
-    chunk_forces::<FRICTION, ROTATE>(pass, lo, load, acc.sink, first, max_overlap)
+    chunk_forces::<FRICTION, ROTATE, false>(pass, lo, load, acc.sink, first, max_overlap)
 }
 
 /// [`run_chunk`] for a packing of disks only: its own geometry loop, with positions and
 /// radii read directly and cut to the body count (one index check covers both), then
 /// the same force loop ([`chunk_forces`]): the same points, states and sums, the same
-/// bits.
-#[inline(never)]
-fn run_disk_chunk<const FRICTION: bool, const ROTATE: bool>(
-    pass: &Pass,
-    pairs: std::ops::Range<usize>,
-    lo: usize,
-    load: &mut [Load],
-    sink: &mut Sink,
-) -> Totals {
-    disk_chunk::<FRICTION, ROTATE>(pass, pairs, lo, load, sink)
-}
-
-/// [`run_disk_chunk`] in AVX2's encoding where the CPU has it (the workspace's `avx2`,
-/// detected once per solver, and checked again here: a cached load), else the baseline.
-fn run_disk_chunk_avx2<const FRICTION: bool, const ROTATE: bool>(
-    pass: &Pass,
-    pairs: std::ops::Range<usize>,
-    lo: usize,
-    load: &mut [Load],
-    sink: &mut Sink,
-) -> Totals {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU has AVX2, checked on the line above.
-        return unsafe { disk_chunk_avx2::<FRICTION, ROTATE>(pass, pairs, lo, load, sink) };
-    }
-    run_disk_chunk::<FRICTION, ROTATE>(pass, pairs, lo, load, sink)
-}
-
-/// The disk chunk compiled for AVX2: the same operations in the same order (no fused
-/// multiply–add, which Rust never forms by itself), so the same bits, in the
-/// three-operand encoding that needs no register copies before each operation.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn disk_chunk_avx2<const FRICTION: bool, const ROTATE: bool>(
-    pass: &Pass,
-    pairs: std::ops::Range<usize>,
-    lo: usize,
-    load: &mut [Load],
-    sink: &mut Sink,
-) -> Totals {
-    disk_chunk::<FRICTION, ROTATE>(pass, pairs, lo, load, sink)
-}
-
-/// The body of [`run_disk_chunk`], inlined into its baseline and AVX2 instances.
+/// bits. Inlined into its instances (`instances`); those for AVX2 and AVX-512 take the
+/// forces four points at a time (`LANES`, `lanes`).
 #[inline(always)]
-fn disk_chunk<const FRICTION: bool, const ROTATE: bool>(
+fn disk_chunk<const FRICTION: bool, const ROTATE: bool, const LANES: bool>(
     pass: &Pass,
     pairs: std::ops::Range<usize>,
     lo: usize,
@@ -629,7 +595,7 @@ fn disk_chunk<const FRICTION: bool, const ROTATE: bool>(
         sink.points.set_len(first + k);
         sink.cn.set_len(k);
     }
-    chunk_forces::<FRICTION, ROTATE>(pass, lo, load, sink, first, max_overlap)
+    chunk_forces::<FRICTION, ROTATE, LANES>(pass, lo, load, sink, first, max_overlap)
 }
 
 /// The force loop of a chunk (bodies `lo..lo + load.len()`), shared by both kinds:
@@ -637,8 +603,11 @@ fn disk_chunk<const FRICTION: bool, const ROTATE: bool>(
 /// carried over from the previous set, its force from that state and its dashpot, the
 /// new state written — added to its bodies in key order; a
 /// contact reaching into a later chunk kept in the halo, a wall's reaction summed.
+/// With `LANES` (the AVX2 and AVX-512 instances) in two loops: the forces into a
+/// buffer, four points at a time where they fit ([`lanes::point_forces`]), then the
+/// sums, the same sums in the same order.
 #[inline(always)]
-fn chunk_forces<const FRICTION: bool, const ROTATE: bool>(
+fn chunk_forces<const FRICTION: bool, const ROTATE: bool, const LANES: bool>(
     pass: &Pass,
     lo: usize,
     load: &mut [Load],
@@ -658,39 +627,134 @@ fn chunk_forces<const FRICTION: bool, const ROTATE: bool>(
     debug_assert_eq!(state_len, first);
     sink.state.reserve(m);
     let state = &mut sink.state.spare_capacity_mut()[..m];
+    let cn = &sink.cn[..m];
+    let halo = &mut *sink.halo;
     let mut carry = Carry::new(pass, lo);
     let bodies = Kinematics::of(pass.bodies);
     let coefs = pass.coefs;
-    for ((p, s_out), &cn) in points.iter().zip(state.iter_mut()).zip(sink.cn.iter()) {
+    let mut i = 0;
+    #[cfg(target_arch = "x86_64")]
+    if LANES {
+        // Two loops: each point's force into a buffer (four at a time where they fit),
+        // then the forces added to the bodies in key order, so that the force law
+        // never waits on a body's running sum.
+        let friction = FRICTION && coefs.mu_particle > 0.0;
+        sink.force.clear();
+        sink.force.reserve(m);
+        let force = &mut sink.force.spare_capacity_mut()[..m];
+        while i + 4 <= m {
+            let group: &[ContactPoint; 4] = points[i..i + 4].try_into().unwrap();
+            let fit = group.iter().all(|p| !is_wall(p.b) && -p.gap > 0.0);
+            if !fit {
+                for (q, p) in group.iter().enumerate() {
+                    let mut s = carry.take(p.key);
+                    force[i + q].write(point_force::<FRICTION, ROTATE>(
+                        p,
+                        &mut s,
+                        &bodies,
+                        &coefs,
+                        cn[i + q],
+                    ));
+                    state[i + q].write(s);
+                }
+                i += 4;
+                continue;
+            }
+            // In key order (an array's `map` is not inlined here).
+            let s = [
+                carry.take(group[0].key),
+                carry.take(group[1].key),
+                carry.take(group[2].key),
+                carry.take(group[3].key),
+            ];
+            let cn4: &[Real; 4] = cn[i..i + 4].try_into().unwrap();
+            let out: &mut [MaybeUninit<PointForce>; 4] = (&mut force[i..i + 4]).try_into().unwrap();
+            // SAFETY: `LANES` is set only by the instances for AVX2 and AVX-512, which
+            // run where the CPU has AVX2.
+            let four = unsafe {
+                lanes::point_forces::<ROTATE>(
+                    group,
+                    [0, 1, 2, 3].map(|q| s[q].tangent_spring),
+                    cn4,
+                    &bodies,
+                    &coefs,
+                    friction,
+                    out,
+                )
+            };
+            for q in 0..4 {
+                state[i + q].write(PointState {
+                    normal_impulse: four.normal_impulse[q],
+                    tangent_impulse: four.tangent_impulse[q],
+                    tangent_spring: four.spring[q],
+                    age: s[q].age,
+                });
+            }
+            i += 4;
+        }
+        for q in i..m {
+            let mut s = carry.take(points[q].key);
+            force[q].write(point_force::<FRICTION, ROTATE>(
+                &points[q], &mut s, &bodies, &coefs, cn[q],
+            ));
+            state[q].write(s);
+        }
+        // SAFETY: the loops above wrote the first `m` forces.
+        unsafe { sink.force.set_len(m) };
+        for (p, f) in points.iter().zip(sink.force.iter()) {
+            add::<ROTATE>(p, *f, load, lo, &mut totals, halo);
+        }
+        i = m;
+    }
+    for ((p, s_out), &cn) in points[i..]
+        .iter()
+        .zip(state[i..].iter_mut())
+        .zip(cn[i..].iter())
+    {
         let mut s = carry.take(p.key);
         let f = point_force::<FRICTION, ROTATE>(p, &mut s, &bodies, &coefs, cn);
         s_out.write(s);
-        let la = &mut load[p.a as usize - lo];
-        la.force -= f.force;
-        if ROTATE {
-            la.torque += f.torque_a;
-        }
-        if is_wall(p.b) {
-            let side = Side::of(p.b);
-            totals.reaction[side as usize] += f.force[side.axis()];
-        } else if let Some(lb) = load.get_mut((p.b as usize).wrapping_sub(lo)) {
-            // One comparison: a body below `lo` wraps around to a large index.
-            lb.force += f.force;
-            if ROTATE {
-                lb.torque += f.torque_b;
-            }
-        } else {
-            sink.halo.push(Halo {
-                body: p.b,
-                force: f.force,
-                torque: f.torque_b,
-            });
-        }
+        add::<ROTATE>(p, f, load, lo, &mut totals, halo);
     }
-    // SAFETY: the loop wrote one state per point, the `m` elements reserved beyond
+    // SAFETY: the loops wrote one state per point, the `m` elements reserved beyond
     // `state_len`.
     unsafe { sink.state.set_len(state_len + m) };
     totals
+}
+
+/// Adds the force of point `p` to its bodies in the chunk's `load` (bodies from `lo`),
+/// to the halo for a body of a later chunk, or to a wall's reaction. A function, not
+/// a closure: a closure was not always inlined into the AVX2 and AVX-512 instances.
+#[inline(always)]
+fn add<const ROTATE: bool>(
+    p: &ContactPoint,
+    f: PointForce,
+    load: &mut [Load],
+    lo: usize,
+    totals: &mut Totals,
+    halo: &mut Vec<Halo>,
+) {
+    let la = &mut load[p.a as usize - lo];
+    la.force -= f.force;
+    if ROTATE {
+        la.torque += f.torque_a;
+    }
+    if is_wall(p.b) {
+        let side = Side::of(p.b);
+        totals.reaction[side as usize] += f.force[side.axis()];
+    } else if let Some(lb) = load.get_mut((p.b as usize).wrapping_sub(lo)) {
+        // One comparison: a body below `lo` wraps around to a large index.
+        lb.force += f.force;
+        if ROTATE {
+            lb.torque += f.torque_b;
+        }
+    } else {
+        halo.push(Halo {
+            body: p.b,
+            force: f.force,
+            torque: f.torque_b,
+        });
+    }
 }
 
 /// The bodies' positions and velocities, cut to one length (one index check covers
