@@ -376,7 +376,7 @@ impl MdSolver {
     pub fn neighbour_pairs(&self) -> usize {
         self.ws.pairs.len()
     }
-    /// Runs the force pass's disk chunks and the integration in their instances for
+    /// Runs the force pass's chunks and the integration in their instances for
     /// `instructions`, or the widest below it that the CPU has: for the test that all
     /// instances give the same bits. Returns the set taken.
     #[doc(hidden)]
@@ -503,11 +503,6 @@ mod tests {
     #[test]
     fn the_avx2_and_avx512_instances_give_the_baseline_bits() {
         use crate::effect::Friction;
-        let mut w = world(120, Family::Disk, 0.0, 3);
-        // Squeezed, so that disks and walls overlap and the springs load and slide.
-        for x in &mut w.bodies.position {
-            *x *= 0.97;
-        }
         let effects = Effects {
             friction: Some(Friction {
                 particle: 0.5,
@@ -515,34 +510,52 @@ mod tests {
             }),
             ..Effects::default()
         };
-        let run = |instructions: Instructions| {
-            let mut w = w.clone();
-            let mut s = MdSolver::new(MdParams::default(), &w, 1.0).unwrap();
-            s.use_instructions(instructions);
-            let (mut c, mut det) = (ContactSet::default(), Detector::new());
-            for _ in 0..300 {
-                s.step(&mut w, &mut c, &mut det, &effects);
+        // The disks' chunk, and the general one on trimers (circles) and on hexagons
+        // (the narrow phase).
+        for (family, eta, n, squeeze) in [
+            (Family::Disk, 0.0, 120, 0.97),
+            (Family::Trimer, 0.4, 60, 0.9),
+            (Family::TruncatedTriangle, 0.3, 40, 0.9),
+        ] {
+            let mut w = world(n, family, eta, 3);
+            // Squeezed, so that particles and walls overlap and the springs load and
+            // slide.
+            for x in &mut w.bodies.position {
+                *x *= squeeze;
             }
-            (w, c)
-        };
-        let base = run(Instructions::Baseline);
-        assert!(base.1.len() > 100, "{} points", base.1.len());
-        assert!(base.1.state.iter().any(|s| s.tangent_spring != 0.0));
-        let bits = |w: &World| -> Vec<u64> {
-            let b = &w.bodies;
-            (0..b.len())
-                .flat_map(|i| {
-                    let (x, v) = (b.position[i], b.velocity[i]);
-                    [x.x, x.y, v.x, v.y, b.angle[i], b.spin[i]].map(f64::to_bits)
-                })
-                .collect()
-        };
-        // Each set the CPU has (a narrower one stands in for a missing one).
-        for wide in [Instructions::Avx2, Instructions::Avx512] {
-            let fast = run(wide);
-            assert_eq!(bits(&base.0), bits(&fast.0), "{wide:?}");
-            assert_eq!(base.1.points, fast.1.points, "{wide:?}");
-            assert_eq!(base.1.state, fast.1.state, "{wide:?}");
+            let run = |instructions: Instructions| {
+                let mut w = w.clone();
+                let mut s = MdSolver::new(MdParams::default(), &w, 1.0).unwrap();
+                s.use_instructions(instructions);
+                let (mut c, mut det) = (ContactSet::default(), Detector::new());
+                let (mut most, mut springs) = (0, false);
+                for _ in 0..300 {
+                    s.step(&mut w, &mut c, &mut det, &effects);
+                    most = most.max(c.len());
+                    springs |= c.state.iter().any(|s| s.tangent_spring != 0.0);
+                }
+                (w, c, most, springs)
+            };
+            let base = run(Instructions::Baseline);
+            // Enough points for groups of four (and some left over), springs loaded.
+            assert!(base.2 > n, "{family:?}: at most {} points", base.2);
+            assert!(base.3, "{family:?}: no spring loaded");
+            let bits = |w: &World| -> Vec<u64> {
+                let b = &w.bodies;
+                (0..b.len())
+                    .flat_map(|i| {
+                        let (x, v) = (b.position[i], b.velocity[i]);
+                        [x.x, x.y, v.x, v.y, b.angle[i], b.spin[i]].map(f64::to_bits)
+                    })
+                    .collect()
+            };
+            // Each set the CPU has (a narrower one stands in for a missing one).
+            for wide in [Instructions::Avx2, Instructions::Avx512] {
+                let fast = run(wide);
+                assert_eq!(bits(&base.0), bits(&fast.0), "{family:?} {wide:?}");
+                assert_eq!(base.1.points, fast.1.points, "{family:?} {wide:?}");
+                assert_eq!(base.1.state, fast.1.state, "{family:?} {wide:?}");
+            }
         }
     }
 

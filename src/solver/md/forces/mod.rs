@@ -28,14 +28,15 @@
 //! same chunks run in order and write the new contact set in place; on more, each chunk
 //! writes its own buffer and the buffers are copied end to end in parallel.
 //!
-//! **Instruction sets.** The disks' chunk has instances compiled for AVX2 and for
-//! AVX-512, taken at run time where the CPU has them (`instances`). They compute the
-//! forces of four particle–particle points at once in the lanes of vector registers
-//! (`lanes`) into a buffer, then add them to the bodies in key order in a second loop:
-//! each lane does the scalar law's operations in its order, and Rust forms no fused
-//! multiply–add by itself, so the same bits as the baseline (tested). The integration
-//! has an AVX2 instance too (`update`). Other shapes' chunks, whose AVX2 instance was
-//! slower, run the baseline instructions.
+//! **Instruction sets.** Both chunks, the disks' and the general one, have instances
+//! compiled for AVX2 and for AVX-512, taken at run time where the CPU has them
+//! (`instances`). They compute the forces of four particle–particle points at once in
+//! the lanes of vector registers (`lanes`) into a buffer, then add them to the bodies
+//! in key order in a second loop: each lane does the scalar law's operations in its
+//! order, and Rust forms no fused multiply–add by itself, so the same bits as the
+//! baseline (tested for disks, trimers and hexagons). The integration has an AVX2
+//! instance too (`update`). The narrow phase, called out of line, runs the baseline
+//! instructions in every instance.
 
 mod instances;
 mod lanes;
@@ -164,13 +165,7 @@ impl MdSolver {
             old_state: &contacts.state,
             coefs: *coefs,
         };
-        let run: ChunkFn = match (ws.all_disks, friction) {
-            (true, _) => instances::disk_chunk_fn(friction, rotate, ws.instructions),
-            // Other shapes keep the baseline: an AVX2 instance of `run_chunk` was slower
-            // (benches/README.md).
-            (false, false) => run_chunk::<false, true>,
-            (false, true) => run_chunk::<true, true>,
-        };
+        let run = instances::chunk_fn(ws.all_disks, friction, rotate, ws.instructions);
         let first = &ws.chunk_first;
         let pairs = |c: usize| first[c]..first[c + 1];
         let mut totals = Totals::default();
@@ -458,8 +453,9 @@ impl Acc<'_, '_> {
 /// for each pair in order, its overlapping points are written to the sink; then the
 /// chunk's forces are zeroed and each point's state carried over, its force computed
 /// and added to its bodies, in the same (key) order. Packings of disks only take
-/// [`run_disk_chunk`].
-fn run_chunk<const FRICTION: bool, const ROTATE: bool>(
+/// [`disk_chunk`]. Inlined into its instances (`instances`).
+#[inline(always)]
+fn run_chunk<const FRICTION: bool, const ROTATE: bool, const LANES: bool>(
     pass: &Pass,
     pairs: std::ops::Range<usize>,
     lo: usize,
@@ -540,7 +536,7 @@ fn run_chunk<const FRICTION: bool, const ROTATE: bool>(
     // walk of the old set runs in the force loop, which waits on its chain of
     // dependent operations and has issue slots to spare, not in the geometry loop.
     let max_overlap = acc.max_overlap;
-    chunk_forces::<FRICTION, ROTATE, false>(pass, lo, load, acc.sink, first, max_overlap)
+    chunk_forces::<FRICTION, ROTATE, LANES>(pass, lo, load, acc.sink, first, max_overlap)
 }
 
 /// [`run_chunk`] for a packing of disks only: its own geometry loop, with positions and
