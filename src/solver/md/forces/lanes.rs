@@ -10,7 +10,6 @@
 //! springs over and adds the forces to the bodies in key order. It runs only where the
 //! CPU has AVX2.
 
-#[cfg(target_arch = "x86_64")]
 use std::arch::x86_64::*;
 
 use std::mem::MaybeUninit;
@@ -34,7 +33,6 @@ pub(super) struct Four {
 ///
 /// # Safety
 /// The CPU must have AVX2.
-#[cfg(target_arch = "x86_64")]
 #[inline(always)]
 pub(super) unsafe fn point_forces<const ROTATE: bool>(
     p: &[ContactPoint; 4],
@@ -130,7 +128,6 @@ pub(super) unsafe fn point_forces<const ROTATE: bool>(
     }
 }
 
-#[cfg(target_arch = "x86_64")]
 #[inline(always)]
 unsafe fn zero_pd() -> __m256d {
     // SAFETY: the caller runs where the CPU has AVX2 (this function's contract).
@@ -138,7 +135,6 @@ unsafe fn zero_pd() -> __m256d {
 }
 
 /// `−x`, a flip of the sign bit as the scalar negation.
-#[cfg(target_arch = "x86_64")]
 #[inline(always)]
 unsafe fn neg(x: __m256d) -> __m256d {
     // SAFETY: the caller runs where the CPU has AVX2 (this function's contract).
@@ -146,7 +142,6 @@ unsafe fn neg(x: __m256d) -> __m256d {
 }
 
 /// Four vectors as lanes of x and of y.
-#[cfg(target_arch = "x86_64")]
 #[inline(always)]
 unsafe fn transpose(v: [Vec2; 4]) -> (__m256d, __m256d) {
     // SAFETY: the caller runs where the CPU has AVX2 (this function's contract).
@@ -160,7 +155,6 @@ unsafe fn transpose(v: [Vec2; 4]) -> (__m256d, __m256d) {
 }
 
 /// Four values as lanes.
-#[cfg(target_arch = "x86_64")]
 #[inline(always)]
 unsafe fn from(v: [Real; 4]) -> __m256d {
     // SAFETY: the caller runs where the CPU has AVX2 (this function's contract).
@@ -168,7 +162,6 @@ unsafe fn from(v: [Real; 4]) -> __m256d {
 }
 
 /// A register's four lanes.
-#[cfg(target_arch = "x86_64")]
 #[inline(always)]
 unsafe fn lanes(v: __m256d) -> [Real; 4] {
     // SAFETY: the caller runs where the CPU has AVX2 (this function's contract).

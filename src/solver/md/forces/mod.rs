@@ -39,6 +39,7 @@
 //! instructions in every instance.
 
 mod instances;
+#[cfg(target_arch = "x86_64")]
 mod lanes;
 
 use super::circles::circle_point;
@@ -52,7 +53,6 @@ use crate::law::md::{Tangential, normal_force, tangential_force};
 use crate::math::{Real, Vec2, cross, cross_scalar, perp};
 use crate::world::{Bodies, BodyId, Side, WALL_BASE, Wall, World, is_wall};
 use rayon::prelude::*;
-use std::mem::MaybeUninit;
 use std::sync::atomic::Ordering;
 
 /// Bodies per chunk of the force pass. **(choice)** 256: fixed, so that the grouping of
@@ -359,6 +359,7 @@ struct Sink<'a> {
     /// The dashpot of each point of the current chunk.
     cn: &'a mut Vec<Real>,
     /// The force of each point of the current chunk (`LANES`' first loop).
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
     force: &'a mut Vec<PointForce>,
 }
 
@@ -628,6 +629,8 @@ fn chunk_forces<const FRICTION: bool, const ROTATE: bool, const LANES: bool>(
     let mut carry = Carry::new(pass, lo);
     let bodies = Kinematics::of(pass.bodies);
     let coefs = pass.coefs;
+    // The points before `i` are done (all of them, by the lanes' two loops).
+    #[cfg_attr(not(target_arch = "x86_64"), allow(unused_mut))]
     let mut i = 0;
     #[cfg(target_arch = "x86_64")]
     if LANES {
@@ -664,7 +667,8 @@ fn chunk_forces<const FRICTION: bool, const ROTATE: bool, const LANES: bool>(
                 carry.take(group[3].key),
             ];
             let cn4: &[Real; 4] = cn[i..i + 4].try_into().unwrap();
-            let out: &mut [MaybeUninit<PointForce>; 4] = (&mut force[i..i + 4]).try_into().unwrap();
+            let out: &mut [std::mem::MaybeUninit<PointForce>; 4] =
+                (&mut force[i..i + 4]).try_into().unwrap();
             // SAFETY: `LANES` is set only by the instances for AVX2 and AVX-512, which
             // run where the CPU has AVX2.
             let four = unsafe {
