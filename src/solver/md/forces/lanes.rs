@@ -84,7 +84,10 @@ pub(super) unsafe fn point_forces<const ROTATE: bool>(
             let trial = _mm256_sub_pd(_mm256_mul_pd(neg(kt), spring), _mm256_mul_pd(ct, slip));
             // `μ max(f_n, 0)`: a NaN force gives 0, as `f64::max`; the sign of a zero cap
             // does not matter (it is compared, then its magnitude taken).
-            let cap = _mm256_mul_pd(_mm256_set1_pd(c.mu_particle), _mm256_max_pd(f_n, zero_pd()));
+            let cap = _mm256_mul_pd(
+                _mm256_set1_pd(c.mu_particle),
+                _mm256_max_pd(f_n, _mm256_setzero_pd()),
+            );
             let sign = _mm256_set1_pd(-0.0);
             let stick = _mm256_cmp_pd::<_CMP_LE_OQ>(_mm256_andnot_pd(sign, trial), cap);
             // Sliding: `cap.copysign(trial)`, and the spring `−f / kt` that it holds.
@@ -96,7 +99,7 @@ pub(super) unsafe fn point_forces<const ROTATE: bool>(
             fy = _mm256_add_pd(fy, _mm256_mul_pd(nx, ft));
             (ft, spring)
         } else {
-            (zero_pd(), zero_pd())
+            (_mm256_setzero_pd(), _mm256_setzero_pd())
         };
         let (torque_a, torque_b) = if ROTATE {
             // −cross(ra, f) and cross(rb, f), cross(r, f) = r.x f.y − r.y f.x.
@@ -104,7 +107,7 @@ pub(super) unsafe fn point_forces<const ROTATE: bool>(
             let tb = _mm256_sub_pd(_mm256_mul_pd(rbx, fy), _mm256_mul_pd(rby, fx));
             (neg(ta), tb)
         } else {
-            (zero_pd(), zero_pd())
+            (_mm256_setzero_pd(), _mm256_setzero_pd())
         };
         // (fx, fy, ta, tb) of lane q is `PointForce` q (`repr(C)`: four f64).
         let lo_a = _mm256_unpacklo_pd(fx, fy); // fx0 fy0 fx2 fy2
@@ -126,12 +129,6 @@ pub(super) unsafe fn point_forces<const ROTATE: bool>(
             spring: lanes(spring),
         }
     }
-}
-
-#[inline(always)]
-unsafe fn zero_pd() -> __m256d {
-    // SAFETY: the caller runs where the CPU has AVX2 (this function's contract).
-    unsafe { _mm256_setzero_pd() }
 }
 
 /// `−x`, a flip of the sign bit as the scalar negation.
